@@ -1,0 +1,54 @@
+# icestab — Monte Carlo stability analysis of ARS-LQR flight control under icing.
+# SPDX-License-Identifier: GPL-3.0-or-later
+cmake_minimum_required(VERSION 3.25)
+project(icestab VERSION 0.1.0 LANGUAGES C CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(ICESTAB_WERROR "Treat warnings as errors" OFF)
+option(ICESTAB_BUILD_TESTS "Build the tests" ON)
+option(ICESTAB_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(ICESTAB_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+# Our own finders first: CGAL's module path would otherwise shadow them (and Eigen's config).
+list(PREPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(CGAL REQUIRED)
+find_package(SuiteSparse REQUIRED COMPONENTS KLU UMFPACK)
+find_package(LAPACKE REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(CLI11 REQUIRED)
+
+add_library(icestab_warnings INTERFACE)
+target_compile_options(icestab_warnings INTERFACE -Wall -Wextra -Wpedantic
+                       $<$<BOOL:${ICESTAB_WERROR}>:-Werror>)
+if(ICESTAB_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# Version and commit, baked into the binary (results manifests record them).
+execute_process(COMMAND git rev-parse --short=12 HEAD
+                WORKING_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}"
+                OUTPUT_VARIABLE ICESTAB_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE
+                ERROR_QUIET)
+if(NOT ICESTAB_GIT_COMMIT)
+  set(ICESTAB_GIT_COMMIT "unknown")
+endif()
+configure_file(cmake/version.hpp.in "${CMAKE_CURRENT_BINARY_DIR}/generated/icestab/version.hpp" @ONLY)
+
+add_subdirectory(src)
+
+if(ICESTAB_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()

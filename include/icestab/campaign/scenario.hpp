@@ -1,0 +1,40 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#pragma once
+/// @file Scenario files (docs/campaign-format.md): a TOML file naming an aircraft, a trim
+/// condition, the simulation settings and the icing, with one or more [[scenario]] tables
+/// that override any of those sections key by key.
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "icestab/model/aircraft.hpp"
+#include "icestab/model/icing.hpp"
+#include "icestab/model/trim.hpp"
+#include "icestab/sim/open_loop.hpp"
+
+namespace icestab {
+
+/// One fully resolved run description.
+struct Scenario {
+  std::string name;                         ///< unique in its file; a folder name
+  std::string controller = "open_loop";     ///< "open_loop": trim controls held
+  std::filesystem::path aircraft_path;      ///< resolved path of the aircraft file
+  std::shared_ptr<const Aircraft> aircraft;
+  TrimOptions trim;
+  IcingSchedule icing;
+  SimulationOptions simulation;
+};
+
+struct ScenarioFile {
+  std::filesystem::path path;
+  std::string description;
+  std::vector<Scenario> scenarios;
+};
+
+/// Loads and validates a scenario file and the aircraft files it names. Throws InputError
+/// listing every problem (file:line:column, key, value, what is allowed) before any run.
+ScenarioFile LoadScenarioFile(const std::filesystem::path& path);
+
+}  // namespace icestab

@@ -1,0 +1,29 @@
+# Tests: GoogleTest via ctest, one executable per layer folder.
+include(GoogleTest)
+
+# icestab_add_test(NAME <name> SOURCES <files...> LIBS <targets...>)
+function(icestab_add_test)
+  cmake_parse_arguments(ARG "" "NAME" "SOURCES;LIBS" ${ARGN})
+  add_executable(${ARG_NAME} ${ARG_SOURCES})
+  target_link_libraries(${ARG_NAME} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main icestab_warnings)
+  target_compile_definitions(${ARG_NAME} PRIVATE
+    ICESTAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    ICESTAB_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  gtest_discover_tests(${ARG_NAME} WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}"
+                       DISCOVERY_TIMEOUT 60)
+endfunction()
+
+# A counting global allocator, linked into tests that prove "no heap allocation".
+add_library(icestab_alloc_counter STATIC support/alloc_counter.cpp)
+target_include_directories(icestab_alloc_counter PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
+
+foreach(layer IN ITEMS model sim control campaign analysis cli)
+  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${layer}/CMakeLists.txt")
+    add_subdirectory(${layer})
+  endif()
+endforeach()
+
+if(ICESTAB_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,15 @@
+# Google Benchmark programs (not tests: they are run by hand or by tools/icestab-dev bench, and
+# their figures go to docs/performance.md).
+function(icestab_add_benchmark)
+  cmake_parse_arguments(ARG "" "NAME" "SOURCES;LIBS" ${ARGN})
+  add_executable(${ARG_NAME} ${ARG_SOURCES})
+  target_link_libraries(${ARG_NAME} PRIVATE ${ARG_LIBS} benchmark::benchmark icestab_warnings)
+  target_compile_definitions(${ARG_NAME} PRIVATE ICESTAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endfunction()
+
+icestab_add_benchmark(NAME model_bench SOURCES model_bench.cpp LIBS icestab_sim icestab_model)
+foreach(layer IN ITEMS control campaign analysis)
+  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${layer}/CMakeLists.txt")
+    add_subdirectory(${layer})
+  endif()
+endforeach()

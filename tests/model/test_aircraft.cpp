@@ -1,0 +1,12 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#include "model/test_aircraft.hpp"
+
+namespace icestab::testing {
+std::filesystem::path AircraftFile(const char* name) {
+  return std::filesystem::path(ICESTAB_SOURCE_DIR) / "campaigns" / "aircraft" / name;
+}
+const Aircraft& TwinOtter() {
+  static const Aircraft ac = LoadAircraft(AircraftFile());
+  return ac;
+}
+}  // namespace icestab::testing
