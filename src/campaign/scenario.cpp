@@ -109,10 +109,14 @@ ScenarioFile LoadScenarioFile(const std::filesystem::path& path) {
   std::vector<TomlSection> tables = root.TableArray("scenario", true);
   std::set<std::string> names;
   static const std::regex kNamePattern("[A-Za-z0-9][A-Za-z0-9_.-]*");
+  // Without any [[scenario]], the file-level sections are still validated, as one unnamed
+  // scenario that is not kept.
+  const bool none = tables.empty();
+  if (none) tables.emplace_back(&doc, nullptr, "scenario", nullptr);
   for (TomlSection& st : tables) {
     TomlSection s = st.WithFallback(root);
     Scenario sc;
-    sc.name = st.String("name");
+    if (!none) sc.name = st.String("name");
     if (!sc.name.empty() && !std::regex_match(sc.name, kNamePattern)) {
       st.Problem("name", "not usable as a folder name", st.Given("name"),
                  "letters, digits, '_', '.', '-', starting with a letter or digit");
@@ -124,7 +128,7 @@ ScenarioFile LoadScenarioFile(const std::filesystem::path& path) {
     sc.trim = ReadTrim(st.Table("trim").WithFallback(trim));
     sc.simulation = ReadSimulation(st.Table("simulation").WithFallback(simulation));
     sc.icing = ReadIcing(st.Table("icing").WithFallback(icing));
-    file.scenarios.push_back(std::move(sc));
+    if (!none) file.scenarios.push_back(std::move(sc));
   }
   // Keys read at the top level only as fallbacks still count as known there.
   try {

@@ -9,7 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "icestab/common/input_error.hpp"
-#include "model/test_aircraft.hpp"
+#include "support/test_aircraft.hpp"
 
 namespace icestab {
 namespace {

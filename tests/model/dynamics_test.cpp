@@ -11,7 +11,7 @@
 
 #include "icestab/model/icing.hpp"
 #include "icestab/model/trim.hpp"
-#include "model/test_aircraft.hpp"
+#include "support/test_aircraft.hpp"
 
 namespace icestab {
 namespace {

@@ -3,7 +3,7 @@
 
 #include <gtest/gtest.h>
 
-#include "model/test_aircraft.hpp"
+#include "support/test_aircraft.hpp"
 
 namespace icestab {
 namespace {

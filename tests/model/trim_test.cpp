@@ -6,7 +6,7 @@
 
 #include <gtest/gtest.h>
 
-#include "model/test_aircraft.hpp"
+#include "support/test_aircraft.hpp"
 
 namespace icestab {
 namespace {

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
-#include "model/test_aircraft.hpp"
+#include "support/test_aircraft.hpp"
 
 namespace icestab::testing {
 std::filesystem::path AircraftFile(const char* name) {

@@ -1,0 +1,1 @@
+icestab_add_test(NAME analysis_test SOURCES hull_test.cpp LIBS icestab_analysis)

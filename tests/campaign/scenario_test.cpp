@@ -1,0 +1,189 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#include "icestab/campaign/scenario.hpp"
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "icestab/campaign/scenario_run.hpp"
+#include "icestab/common/input_error.hpp"
+
+namespace icestab {
+namespace {
+
+namespace fs = std::filesystem;
+const fs::path kSource(ICESTAB_SOURCE_DIR);
+
+fs::path Write(const std::string& name, const std::string& text) {
+  const fs::path dir = fs::temp_directory_path() / "icestab_scenario_test";
+  fs::create_directories(dir);
+  const fs::path p = dir / (name + ".toml");
+  std::ofstream(p) << text;
+  return p;
+}
+
+const std::string kAircraftLine =
+    "aircraft = \"" + (kSource / "campaigns/aircraft/twin_otter.toml").string() + "\"\n";
+
+std::vector<InputProblem> Problems(const fs::path& p) {
+  try {
+    LoadScenarioFile(p);
+  } catch (const InputError& e) {
+    return e.problems();
+  }
+  ADD_FAILURE() << "no InputError for " << p;
+  return {};
+}
+
+TEST(ScenarioFile, Fig09LoadsFourScenariosWithOverrides) {
+  const ScenarioFile f = LoadScenarioFile(kSource / "campaigns/paper/fig09_open_loop.toml");
+  ASSERT_EQ(f.scenarios.size(), 4u);
+  const char* names[] = {"clean", "wing", "tail", "wing_and_tail"};
+  const IcingConfiguration configs[] = {IcingConfiguration::kNone, IcingConfiguration::kWing,
+                                        IcingConfiguration::kTail,
+                                        IcingConfiguration::kWingAndTail};
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_EQ(f.scenarios[i].name, names[i]);
+    EXPECT_EQ(f.scenarios[i].icing.configuration, configs[i]);
+    EXPECT_EQ(f.scenarios[i].icing.kappa, 3.0);   // from the file-level [icing]
+    EXPECT_EQ(f.scenarios[i].icing.start_s, 1.0);
+    EXPECT_EQ(f.scenarios[i].icing.duration_s, 99.0);
+    EXPECT_EQ(f.scenarios[i].simulation.dt_s, 0.1);
+    EXPECT_EQ(f.scenarios[i].simulation.t_end_s, 100.0);
+    EXPECT_EQ(f.scenarios[i].trim.altitude_m, 1713.0);
+  }
+  // One aircraft object shared by all scenarios.
+  EXPECT_EQ(f.scenarios[0].aircraft.get(), f.scenarios[3].aircraft.get());
+}
+
+TEST(ScenarioFile, RelativeAircraftPathResolvesFromAncestorFolders) {
+  // fig09 names "campaigns/aircraft/twin_otter.toml", relative to the repository root: it must
+  // resolve from any working directory.
+  const fs::path cwd = fs::current_path();
+  fs::current_path(fs::temp_directory_path());
+  EXPECT_NO_THROW(LoadScenarioFile(kSource / "campaigns/paper/fig09_open_loop.toml"));
+  fs::current_path(cwd);
+}
+
+TEST(ScenarioFile, UnknownKeyInScenarioTableSuggestsTheRightOne) {
+  const fs::path p = Write("typo", kAircraftLine +
+                                       "[[scenario]]\nname = \"a\"\n"
+                                       "[scenario.icing]\nkapa = 2.0\n");
+  const auto problems = Problems(p);
+  ASSERT_EQ(problems.size(), 1u);
+  EXPECT_EQ(problems[0].key, "scenario[0].icing.kapa");
+  EXPECT_EQ(problems[0].line, 5);
+  EXPECT_NE(problems[0].allowed.find("did you mean \"kappa\""), std::string::npos);
+}
+
+TEST(ScenarioFile, KappaOutsideRangeWithoutExtrapolationIsRejected) {
+  const fs::path p = Write("kappa", kAircraftLine + "[icing]\nkappa = 3.5\n"
+                                                    "[[scenario]]\nname = \"a\"\n");
+  const auto problems = Problems(p);
+  ASSERT_EQ(problems.size(), 1u);
+  EXPECT_EQ(problems[0].key, "icing.kappa");
+  EXPECT_EQ(problems[0].given, "3.5");
+  EXPECT_EQ(problems[0].line, 3);
+  EXPECT_NE(problems[0].allowed.find("allow_extrapolation = true"), std::string::npos);
+}
+
+TEST(ScenarioFile, KappaOutsideRangeWithExtrapolationIsAccepted) {
+  const fs::path p = Write("kappa_ok", kAircraftLine +
+                                           "[icing]\nkappa = 6.0\nallow_extrapolation = true\n"
+                                           "[[scenario]]\nname = \"a\"\n");
+  const ScenarioFile f = LoadScenarioFile(p);
+  EXPECT_EQ(f.scenarios[0].icing.kappa, 6.0);
+}
+
+TEST(ScenarioFile, BadEnumValueListsTheChoices) {
+  const fs::path p = Write("enum", kAircraftLine + "[[scenario]]\nname = \"a\"\n"
+                                                   "icing.configuration = \"both\"\n");
+  const auto problems = Problems(p);
+  ASSERT_EQ(problems.size(), 1u);
+  EXPECT_EQ(problems[0].key, "scenario[0].icing.configuration");
+  EXPECT_NE(problems[0].allowed.find("\"wing_and_tail\""), std::string::npos);
+}
+
+TEST(ScenarioFile, MissingAircraftFileIsReportedWithItsKey) {
+  const fs::path p = Write("noac", "aircraft = \"nowhere/plane.toml\"\n"
+                                   "[[scenario]]\nname = \"a\"\n");
+  const auto problems = Problems(p);
+  ASSERT_EQ(problems.size(), 1u);
+  EXPECT_EQ(problems[0].key, "aircraft");
+  EXPECT_EQ(problems[0].problem, "aircraft file not found");
+  EXPECT_EQ(problems[0].line, 1);
+}
+
+TEST(ScenarioFile, ProblemsInTheAircraftFileAreReportedWithThatFile) {
+  std::ifstream in(kSource / "campaigns/aircraft/twin_otter.toml");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  text.replace(text.find("iyy_kgm2 = 30969.0"), 18, "iyy_kgm2 = -1.0");
+  const fs::path ac = Write("bad_aircraft", text);
+  const fs::path p = Write("uses_bad", "aircraft = \"" + ac.string() + "\"\n"
+                                       "[[scenario]]\nname = \"a\"\n");
+  const auto problems = Problems(p);
+  ASSERT_EQ(problems.size(), 1u);
+  EXPECT_EQ(problems[0].file, ac.string());
+  EXPECT_EQ(problems[0].key, "mass.iyy_kgm2");
+}
+
+TEST(ScenarioFile, DuplicateAndInvalidNamesAreRejected) {
+  const fs::path p = Write("names", kAircraftLine +
+                                        "[[scenario]]\nname = \"a\"\n"
+                                        "[[scenario]]\nname = \"a\"\n"
+                                        "[[scenario]]\nname = \"../x\"\n");
+  const auto problems = Problems(p);
+  ASSERT_EQ(problems.size(), 2u);
+  EXPECT_EQ(problems[0].problem, "duplicate scenario name");
+  EXPECT_EQ(problems[1].problem, "not usable as a folder name");
+}
+
+TEST(ScenarioFile, NoScenarioTableIsAnError) {
+  const auto problems = Problems(Write("empty", kAircraftLine));
+  ASSERT_EQ(problems.size(), 1u);
+  EXPECT_EQ(problems[0].key, "scenario");
+  EXPECT_EQ(problems[0].problem, "missing required key");
+}
+
+TEST(ScenarioFile, NonPositiveStepIsRejected) {
+  const fs::path p = Write("dt", kAircraftLine + "[simulation]\ndt = 0\n"
+                                                 "[[scenario]]\nname = \"a\"\n");
+  const auto problems = Problems(p);
+  ASSERT_EQ(problems.size(), 1u);
+  EXPECT_EQ(problems[0].key, "simulation.dt");
+  EXPECT_NE(problems[0].allowed.find("(s)"), std::string::npos);
+}
+
+TEST(ScenarioFile, RunWritesTimeSeriesWithTheDocumentedHeader) {
+  const fs::path p = Write("short", kAircraftLine + "[simulation]\nt_end = 2.0\n"
+                                                    "[[scenario]]\nname = \"s\"\n");
+  const ScenarioFile f = LoadScenarioFile(p);
+  const ScenarioOutcome o = RunScenario(f.scenarios[0]);
+  ASSERT_EQ(o.status, "ok") << o.message;
+  const fs::path out = fs::temp_directory_path() / "icestab_scenario_test" / "out";
+  WriteScenarioOutputs(out, f.scenarios[0], o);
+  std::ifstream csv(out / "s" / "timeseries.csv");
+  std::string header;
+  std::getline(csv, header);
+  EXPECT_EQ(header, "t,h,w,q,theta,u,alpha,V,delta_e,delta_t,x,ice");
+  int rows = 0;
+  for (std::string line; std::getline(csv, line);) ++rows;
+  EXPECT_EQ(rows, 21);
+  EXPECT_TRUE(fs::exists(out / "s" / "summary.json"));
+  EXPECT_FALSE(fs::exists(out / "s" / "summary.json.tmp"));
+}
+
+TEST(ScenarioFile, CsvNumbersRoundTripExactly) {
+  const std::vector<TimeSample> samples = {
+      {0.1, 1713.0000000000002, 1.0 / 3.0, -1e-300, 0.1, 57.3, 0.0, 1.0, -0.0, 0.5, 2.0, 1.0}};
+  const std::string csv = TimeSeriesCsv(samples);
+  const std::string row = csv.substr(csv.find('\n') + 1);
+  EXPECT_EQ(row.substr(0, row.find(',', 4)), "0.1,1713.0000000000002");
+  EXPECT_NE(row.find("0.3333333333333333,"), std::string::npos);
+  EXPECT_NE(row.find("-1e-300,"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace icestab
