@@ -1,0 +1,494 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#include "icestab/control/dense_kernels.hpp"
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <limits>
+
+#include <Eigen/LU>
+#include <Eigen/QR>
+
+namespace icestab {
+namespace {
+
+constexpr double kEps = std::numeric_limits<double>::epsilon();
+constexpr double kSafeMin = std::numeric_limits<double>::min();
+constexpr double kSwapTolerance = 100.0;
+
+using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 4, 4>;
+
+// x' = c·x + s·y, y' = c·y − s·x on two rows/columns (BLAS drot).
+template <typename X, typename Y>
+void Rotate(X&& x, Y&& y, double c, double s) {
+  for (Eigen::Index i = 0; i < x.size(); ++i) {
+    const double xi = x[i], yi = y[i];
+    x[i] = c * xi + s * yi;
+    y[i] = c * yi - s * xi;
+  }
+}
+
+// Solves T11·X − X·T22 = T12 (n1×n2, n1, n2 ≤ 2) through its Kronecker form with complete
+// pivoting; padded to 4×4 so that only fixed-size types are used.
+void SolveSmallSylvester(const Small& D, int n1, int n2, Small& X) {
+  Eigen::Matrix4d M = Eigen::Matrix4d::Identity();
+  Eigen::Vector4d rhs = Eigen::Vector4d::Zero();
+  for (int b = 0; b < n2; ++b) {
+    for (int a = 0; a < n1; ++a) {
+      const int row = a + n1 * b;
+      rhs[row] = D(a, n1 + b);
+      for (int d = 0; d < n2; ++d) {
+        for (int c = 0; c < n1; ++c) {
+          const int col = c + n1 * d;
+          double v = 0.0;
+          if (b == d) v += D(a, c);            // (I ⊗ T11)
+          if (a == c) v -= D(n1 + d, n1 + b);  // (T22' ⊗ I)
+          M(row, col) = v;
+        }
+      }
+    }
+  }
+  const double mnorm = M.cwiseAbs().maxCoeff();
+  Eigen::FullPivLU<Eigen::Matrix4d> lu(M);
+  // A (nearly) singular Sylvester operator means close eigenvalues; the stability test of
+  // the caller rejects the swap in that case, we only avoid dividing by zero here.
+  lu.setThreshold(kEps);
+  Eigen::Vector4d x = Eigen::Vector4d::Zero();
+  if (lu.rank() == 4 || mnorm == 0.0) {
+    x = lu.solve(rhs);
+  } else {
+    Eigen::Matrix4d Mp = M;
+    for (int i = 0; i < n1 * n2; ++i) Mp(i, i) += kEps * std::max(mnorm, kSafeMin);
+    x = Eigen::FullPivLU<Eigen::Matrix4d>(Mp).solve(rhs);
+  }
+  X.resize(n1, n2);
+  for (int b = 0; b < n2; ++b)
+    for (int a = 0; a < n1; ++a) X(a, b) = x[a + n1 * b];
+}
+
+// Householder reflector H = I − τ·v·v', v = [1; ess], with H·[c0; tail] = [β; 0] (Eigen's
+// makeHouseholder). Returns false (H = I) when the tail is zero.
+inline bool MakeHouseholder(double c0, const double* tail, int len, double* ess, double& tau,
+                            double& beta) {
+  double tail_sq = 0.0;
+  for (int i = 0; i < len; ++i) tail_sq += tail[i] * tail[i];
+  if (tail_sq <= kSafeMin) {
+    tau = 0.0;
+    beta = c0;
+    for (int i = 0; i < len; ++i) ess[i] = 0.0;
+    return false;
+  }
+  beta = std::sqrt(c0 * c0 + tail_sq);
+  if (c0 >= 0.0) beta = -beta;
+  const double inv = 1.0 / (c0 - beta);
+  for (int i = 0; i < len; ++i) ess[i] = tail[i] * inv;
+  tau = (beta - c0) / beta;
+  return true;
+}
+
+// M(r0 .. r0+len, c0 .. c1) ← H·M with H = I − τ·[1; ess][1; ess]'.
+template <typename M>
+inline void ReflectRows(M& X, int r0, int len, int c0, int c1, const double* ess, double tau) {
+  for (int c = c0; c < c1; ++c) {
+    double s = X(r0, c);
+    for (int k = 0; k < len; ++k) s += ess[k] * X(r0 + 1 + k, c);
+    s *= tau;
+    X(r0, c) -= s;
+    for (int k = 0; k < len; ++k) X(r0 + 1 + k, c) -= s * ess[k];
+  }
+}
+
+// M(r0 .. r1, c0 .. c0+len) ← M·H.
+template <typename M>
+inline void ReflectCols(M& X, int r0, int r1, int c0, int len, const double* ess, double tau) {
+  double s[kMaxSchurOrder];
+  for (int r = r0; r < r1; ++r) s[r - r0] = X(r, c0);
+  for (int k = 0; k < len; ++k) {
+    const double e = ess[k];
+    for (int r = r0; r < r1; ++r) s[r - r0] += X(r, c0 + 1 + k) * e;
+  }
+  for (int r = r0; r < r1; ++r) {
+    s[r - r0] *= tau;
+    X(r, c0) -= s[r - r0];
+  }
+  for (int k = 0; k < len; ++k) {
+    const double e = ess[k];
+    for (int r = r0; r < r1; ++r) X(r, c0 + 1 + k) -= s[r - r0] * e;
+  }
+}
+
+template <typename M>
+bool RealSchurImpl(M& T, M& Z, bool want_z) {
+  const int n = static_cast<int>(T.rows());
+  assert(T.cols() == n && n <= kMaxSchurOrder);
+  if (want_z) Z.setIdentity(n, n);
+  if (n == 0) return true;
+  const double scale = T.cwiseAbs().maxCoeff();
+  if (scale < kSafeMin) {
+    T.setZero();
+    return true;
+  }
+  T /= scale;
+
+  // Hessenberg reduction: T ← H_i·T·H_i, Z ← Z·H_i.
+  double ess[kMaxSchurOrder];
+  for (int i = 0; i + 2 < n; ++i) {
+    const int len = n - i - 2;  // tail below T(i+1, i)
+    double tau = 0.0, beta = 0.0;
+    double tail[kMaxSchurOrder];
+    for (int k = 0; k < len; ++k) tail[k] = T(i + 2 + k, i);
+    if (!MakeHouseholder(T(i + 1, i), tail, len, ess, tau, beta)) continue;
+    T(i + 1, i) = beta;
+    for (int k = 0; k < len; ++k) T(i + 2 + k, i) = 0.0;
+    ReflectRows(T, i + 1, len, i + 1, n, ess, tau);
+    ReflectCols(T, 0, n, i + 1, len, ess, tau);
+    if (want_z) ReflectCols(Z, 0, n, i + 1, len, ess, tau);
+  }
+
+  double norm = 0.0;
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i <= std::min(n - 1, j + 1); ++i) norm += std::abs(T(i, j));
+  const double zero = std::max(norm * kEps * kEps, kSafeMin);
+  const int max_iters = 40 * n;
+  int iu = n - 1, iter = 0, total_iter = 0;
+  double exshift = 0.0;
+  bool converged = true;
+  while (norm != 0.0 && iu >= 0) {
+    int il = iu;  // findSmallSubdiagEntry
+    while (il > 0) {
+      const double s = std::max((std::abs(T(il - 1, il - 1)) + std::abs(T(il, il))) * kEps, zero);
+      if (std::abs(T(il, il - 1)) <= s) break;
+      --il;
+    }
+    if (il == iu) {  // one root
+      T(iu, iu) += exshift;
+      if (iu > 0) T(iu, iu - 1) = 0.0;
+      --iu;
+      iter = 0;
+    } else if (il == iu - 1) {  // two roots: split a real pair
+      const double p = 0.5 * (T(iu - 1, iu - 1) - T(iu, iu));
+      const double q = p * p + T(iu, iu - 1) * T(iu - 1, iu);
+      T(iu, iu) += exshift;
+      T(iu - 1, iu - 1) += exshift;
+      if (q >= 0.0) {
+        const double z = std::sqrt(std::abs(q));
+        const double a = p >= 0.0 ? p + z : p - z, b = T(iu, iu - 1);
+        // Givens G with G'·[a; b] = [r; 0] (Eigen's makeGivens), applied as rows/cols
+        // x' = c·x − s·y, y' = s·x + c·y.
+        double c, s;
+        if (b == 0.0) {
+          c = a < 0.0 ? -1.0 : 1.0;
+          s = 0.0;
+        } else if (a == 0.0) {
+          c = 0.0;
+          s = b < 0.0 ? 1.0 : -1.0;
+        } else if (std::abs(a) > std::abs(b)) {
+          const double t = b / a;
+          double u = std::sqrt(1.0 + t * t);
+          if (a < 0.0) u = -u;
+          c = 1.0 / u;
+          s = -t * c;
+        } else {
+          const double t = a / b;
+          double u = std::sqrt(1.0 + t * t);
+          if (b < 0.0) u = -u;
+          s = -1.0 / u;
+          c = -t * s;
+        }
+        for (int col = iu - 1; col < n; ++col) {
+          const double x = T(iu - 1, col), y = T(iu, col);
+          T(iu - 1, col) = c * x - s * y;
+          T(iu, col) = s * x + c * y;
+        }
+        for (int row = 0; row <= iu; ++row) {
+          const double x = T(row, iu - 1), y = T(row, iu);
+          T(row, iu - 1) = c * x - s * y;
+          T(row, iu) = s * x + c * y;
+        }
+        T(iu, iu - 1) = 0.0;
+        if (want_z) {
+          for (int row = 0; row < n; ++row) {
+            const double x = Z(row, iu - 1), y = Z(row, iu);
+            Z(row, iu - 1) = c * x - s * y;
+            Z(row, iu) = s * x + c * y;
+          }
+        }
+      }
+      if (iu > 1) T(iu - 1, iu - 2) = 0.0;
+      iu -= 2;
+      iter = 0;
+    } else {
+      // Shift (with the exceptional shifts at iterations 10 and 30).
+      double sh0 = T(iu, iu), sh1 = T(iu - 1, iu - 1), sh2 = T(iu, iu - 1) * T(iu - 1, iu);
+      if (iter == 10) {
+        exshift += sh0;
+        for (int i = 0; i <= iu; ++i) T(i, i) -= sh0;
+        const double s = std::abs(T(iu, iu - 1)) + std::abs(T(iu - 1, iu - 2));
+        sh0 = 0.75 * s;
+        sh1 = 0.75 * s;
+        sh2 = -0.4375 * s * s;
+      }
+      if (iter == 30) {
+        double s = 0.5 * (sh1 - sh0);
+        s = s * s + sh2;
+        if (s > 0.0) {
+          s = std::sqrt(s);
+          if (sh1 < sh0) s = -s;
+          s = s + 0.5 * (sh1 - sh0);
+          s = sh0 - sh2 / s;
+          exshift += s;
+          for (int i = 0; i <= iu; ++i) T(i, i) -= s;
+          sh0 = sh1 = sh2 = 0.964;
+        }
+      }
+      ++iter;
+      if (++total_iter > max_iters) {
+        converged = false;
+        break;
+      }
+      // First Householder vector of the double-shift step.
+      double v[3] = {0.0, 0.0, 0.0};
+      int im = iu - 2;
+      for (; im >= il; --im) {
+        const double tmm = T(im, im);
+        const double r = sh0 - tmm, s = sh1 - tmm;
+        v[0] = (r * s - sh2) / T(im + 1, im) + T(im, im + 1);
+        v[1] = T(im + 1, im + 1) - tmm - r - s;
+        v[2] = T(im + 2, im + 1);
+        if (im == il) break;
+        const double lhs = T(im, im - 1) * (std::abs(v[1]) + std::abs(v[2]));
+        const double rhs = v[0] * (std::abs(T(im - 1, im - 1)) + std::abs(tmm) +
+                                   std::abs(T(im + 1, im + 1)));
+        if (std::abs(lhs) < kEps * rhs) break;
+      }
+      // Chase the bulge.
+      for (int k = im; k <= iu - 2; ++k) {
+        const bool first = k == im;
+        double x0, tl[2];
+        if (first) {
+          x0 = v[0];
+          tl[0] = v[1];
+          tl[1] = v[2];
+        } else {
+          x0 = T(k, k - 1);
+          tl[0] = T(k + 1, k - 1);
+          tl[1] = T(k + 2, k - 1);
+        }
+        double e[2], tau, beta;
+        if (MakeHouseholder(x0, tl, 2, e, tau, beta)) {
+          if (first && k > il)
+            T(k, k - 1) = -T(k, k - 1);
+          else if (!first)
+            T(k, k - 1) = beta;
+          ReflectRows(T, k, 2, k, n, e, tau);
+          ReflectCols(T, 0, std::min(iu, k + 3) + 1, k, 2, e, tau);
+          if (want_z) ReflectCols(Z, 0, n, k, 2, e, tau);
+        }
+      }
+      {
+        double e[1], tau, beta;
+        const double tl[1] = {T(iu, iu - 2)};
+        if (MakeHouseholder(T(iu - 1, iu - 2), tl, 1, e, tau, beta)) {
+          T(iu - 1, iu - 2) = beta;
+          ReflectRows(T, iu - 1, 1, iu - 1, n, e, tau);
+          ReflectCols(T, 0, iu + 1, iu - 1, 1, e, tau);
+          if (want_z) ReflectCols(Z, 0, n, iu - 1, 1, e, tau);
+        }
+      }
+      for (int i = im + 2; i <= iu; ++i) {
+        T(i, i - 2) = 0.0;
+        if (i > im + 2) T(i, i - 3) = 0.0;
+      }
+    }
+  }
+  T *= scale;
+  // Exact zeros below the subdiagonal (the Hessenberg reduction and the cleanup ensure it;
+  // kept explicit for the block detection of the callers).
+  for (int j = 0; j < n; ++j)
+    for (int i = j + 2; i < n; ++i) T(i, j) = 0.0;
+  return converged;
+}
+
+}  // namespace
+
+bool RealSchurInPlace(SchurMatrix& T, SchurMatrix& Z, bool want_z) {
+  return RealSchurImpl(T, Z, want_z);
+}
+bool RealSchurInPlace(LyapunovMatrix& T, LyapunovMatrix& Z, bool want_z) {
+  return RealSchurImpl(T, Z, want_z);
+}
+
+bool SwapSchurBlocks(SchurMatrix& T, SchurMatrix& U, int j, int n1, int n2) {
+  const int N = static_cast<int>(T.rows());
+  assert(j >= 0 && n1 >= 1 && n1 <= 2 && n2 >= 1 && n2 <= 2 && j + n1 + n2 <= N);
+  if (n1 == 1 && n2 == 1) {
+    // dlaexc: rotate so that t22 moves up; the rotation maps the eigenvector of t22 onto e1.
+    const double t11 = T(j, j), t22 = T(j + 1, j + 1);
+    const double f = T(j, j + 1), g = t22 - t11;
+    const double r = std::hypot(f, g);
+    if (r == 0.0) return true;  // equal eigenvalues and zero coupling: nothing to do
+    const double c = f / r, s = g / r;
+    if (j + 2 < N) Rotate(T.row(j).tail(N - j - 2), T.row(j + 1).tail(N - j - 2), c, s);
+    if (j > 0) Rotate(T.col(j).head(j), T.col(j + 1).head(j), c, s);
+    T(j, j) = t22;
+    T(j + 1, j + 1) = t11;
+    Rotate(U.col(j), U.col(j + 1), c, s);
+    return true;
+  }
+  const int k = n1 + n2;
+  // Everything below works on 4×4 fixed-size matrices, padded with the identity.
+  Small Dk = T.block(j, j, k, k);
+  Eigen::Matrix4d D = Eigen::Matrix4d::Identity();
+  D.topLeftCorner(k, k) = Dk;
+  const double dnorm = Dk.cwiseAbs().maxCoeff();
+  // LAPACK dlaexc uses 10·eps·‖D‖ for its weak test; our strong test re-forms Z·D̃·Z' with two
+  // more 4×4 products, whose own rounding reaches ~2e1·eps·‖D‖ (measured on random
+  // Hamiltonians), so both tests use 100·eps·‖D‖.
+  const double thresh = std::max(kSwapTolerance * kEps * dnorm, kSafeMin / kEps);
+
+  Small X;
+  SolveSmallSylvester(Dk, n1, n2, X);
+  // The columns of [−X; I] span the invariant subspace of D belonging to T22; rows k..3 of
+  // the padded Z are zero, so its Q is the identity there.
+  Eigen::Matrix<double, 4, 2> Z = Eigen::Matrix<double, 4, 2>::Zero();
+  Z.block(0, 0, n1, n2) = -X;
+  for (int i = 0; i < n2; ++i) Z(n1 + i, i) = 1.0;
+  const Eigen::HouseholderQR<Eigen::Matrix<double, 4, 2>> qr(Z);
+  const Eigen::Matrix4d Qz = qr.householderQ();
+
+  Eigen::Matrix4d Ds = Qz.transpose() * D * Qz;
+  // Weak stability test: the new lower-left block must vanish to working precision.
+  if (Ds.block(n2, 0, n1, n2).cwiseAbs().maxCoeff() > thresh) return false;
+  Ds.block(n2, 0, n1, n2).setZero();
+  // Strong stability test: the swapped block must be similar to D to working precision.
+  const Eigen::Matrix4d back = Qz * Ds * Qz.transpose();
+  if ((back - D).topLeftCorner(k, k).cwiseAbs().maxCoeff() > thresh) return false;
+
+  // T(j:j+k, j:N) ← Qz'·T(j:j+k, j:N);  T(0:j+k, j:j+k) ← T(0:j+k, j:j+k)·Qz;  U ← U·Qz.
+  double tmp[4];
+  for (int c = j; c < N; ++c) {
+    for (int a = 0; a < k; ++a) {
+      double v = 0.0;
+      for (int b = 0; b < k; ++b) v += Qz(b, a) * T(j + b, c);
+      tmp[a] = v;
+    }
+    for (int a = 0; a < k; ++a) T(j + a, c) = tmp[a];
+  }
+  auto right = [&](SchurMatrix& M, int rows) {
+    for (int r = 0; r < rows; ++r) {
+      for (int a = 0; a < k; ++a) {
+        double v = 0.0;
+        for (int b = 0; b < k; ++b) v += M(r, j + b) * Qz(b, a);
+        tmp[a] = v;
+      }
+      for (int a = 0; a < k; ++a) M(r, j + a) = tmp[a];
+    }
+  };
+  right(T, j + k);
+  right(U, N);
+  T.block(j + n2, j, n1, n2).setZero();
+  return true;
+}
+
+int ReorderSchurStableFirst(SchurMatrix& T, SchurMatrix& U) {
+  const int N = static_cast<int>(T.rows());
+  int ks = 0;  // first row of the not-yet-ordered part
+  for (int i = 0; i < N;) {
+    const int sz = (i + 1 < N && T(i + 1, i) != 0.0) ? 2 : 1;
+    const double re = sz == 1 ? T(i, i) : 0.5 * (T(i, i) + T(i + 1, i + 1));
+    if (re < 0.0) {
+      int pos = i;
+      while (pos > ks) {
+        const int psz = (pos - 2 >= ks && T(pos - 1, pos - 2) != 0.0) ? 2 : 1;
+        if (!SwapSchurBlocks(T, U, pos - psz, psz, sz)) return -1;
+        pos -= psz;
+      }
+      ks += sz;
+    }
+    i += sz;
+  }
+  return ks;
+}
+
+void SolveQuasiTriangularLyapunov(const LyapunovMatrix& T, LyapunovMatrix& C) {
+  const int n = static_cast<int>(T.rows());
+  assert(n <= kMaxLyapunovOrder && C.rows() == n && C.cols() == n);
+  // Block starts: start[b], size[b].
+  int start[kMaxLyapunovOrder + 1];
+  int size[kMaxLyapunovOrder];
+  int nb = 0;
+  for (int i = 0; i < n;) {
+    const int s = (i + 1 < n && T(i + 1, i) != 0.0) ? 2 : 1;
+    start[nb] = i;
+    size[nb] = s;
+    ++nb;
+    i += s;
+  }
+  start[nb] = n;
+  const double smin = std::max(kEps * T.cwiseAbs().maxCoeff(), kSafeMin);
+
+  // Column block l, row blocks k ≥ l; Y(k,l) = F / (T_kk' ⊗ · + · ⊗ T_ll), then mirrored.
+  //   T_kk'·Y_kl + Y_kl·T_ll = C_kl − Σ_{i<k} T_ik'·Y_il − Σ_{j<l} Y_kj·T_jl
+  for (int l = 0; l < nb; ++l) {
+    const int l0 = start[l], sl = size[l];
+    for (int k = l; k < nb; ++k) {
+      const int k0 = start[k], sk = size[k];
+      Eigen::Matrix2d F = Eigen::Matrix2d::Zero();
+      for (int b = 0; b < sl; ++b) {
+        for (int a = 0; a < sk; ++a) {
+          double v = C(k0 + a, l0 + b);
+          for (int i = 0; i < k0; ++i) v -= T(i, k0 + a) * C(i, l0 + b);
+          for (int jj = 0; jj < l0; ++jj) v -= C(k0 + a, jj) * T(jj, l0 + b);
+          F(a, b) = v;
+        }
+      }
+      Eigen::Matrix2d Y = Eigen::Matrix2d::Zero();
+      if (sk == 1 && sl == 1) {
+        double den = T(k0, k0) + T(l0, l0);
+        if (std::abs(den) < smin) den = den < 0.0 ? -smin : smin;
+        Y(0, 0) = F(0, 0) / den;
+      } else {
+        // vec(T_kk'·Y) = (I ⊗ T_kk') vec Y, vec(Y·T_ll) = (T_ll' ⊗ I) vec Y.
+        Eigen::Matrix4d M = Eigen::Matrix4d::Identity();
+        Eigen::Vector4d rhs = Eigen::Vector4d::Zero();
+        for (int b = 0; b < sl; ++b) {
+          for (int a = 0; a < sk; ++a) {
+            const int row = a + sk * b;
+            rhs[row] = F(a, b);
+            for (int d = 0; d < sl; ++d) {
+              for (int c = 0; c < sk; ++c) {
+                double v = 0.0;
+                if (b == d) v += T(k0 + c, k0 + a);  // (I ⊗ T_kk'): T_kk(c,a)
+                if (a == c) v += T(l0 + d, l0 + b);  // (T_ll' ⊗ I): T_ll(d,b)
+                M(row, c + sk * d) = v;
+              }
+            }
+          }
+        }
+        Eigen::FullPivLU<Eigen::Matrix4d> lu(M);
+        const int dim = sk * sl;
+        double pmin = std::abs(lu.matrixLU()(dim - 1, dim - 1));
+        if (pmin < smin) {
+          for (int i = 0; i < dim; ++i) M(i, i) += smin;
+          lu.compute(M);
+        }
+        const Eigen::Vector4d y = lu.solve(rhs);
+        for (int b = 0; b < sl; ++b)
+          for (int a = 0; a < sk; ++a) Y(a, b) = y[a + sk * b];
+      }
+      for (int b = 0; b < sl; ++b) {
+        for (int a = 0; a < sk; ++a) {
+          C(k0 + a, l0 + b) = Y(a, b);
+          C(l0 + b, k0 + a) = Y(a, b);
+        }
+      }
+      if (k == l && sk == 2) {  // a diagonal 2×2 block is symmetric in exact arithmetic
+        const double s = 0.5 * (C(k0, k0 + 1) + C(k0 + 1, k0));
+        C(k0, k0 + 1) = s;
+        C(k0 + 1, k0) = s;
+      }
+    }
+  }
+}
+
+}  // namespace icestab

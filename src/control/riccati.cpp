@@ -1,0 +1,648 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#include "icestab/control/riccati.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <limits>
+#include <stdexcept>
+
+#include <Eigen/SVD>
+
+namespace icestab {
+namespace {
+
+constexpr double kEps = std::numeric_limits<double>::epsilon();
+constexpr int kMessageCapacity = 1024;
+// Balancing factors are powers of two within [2^-kMaxScaleExponent, 2^kMaxScaleExponent].
+constexpr int kMaxScaleExponent = 400;
+constexpr int kMaxBalancingSweeps = 60;
+// Polish on the caller's data when its residual exceeds the balanced one by this factor.
+constexpr double kPolishRatio = 100.0;
+
+// Appends printf-formatted text to a fixed buffer (no allocation).
+struct MessageBuffer {
+  char text[kMessageCapacity] = {};
+  int length = 0;
+  void Add(const char* format, ...) __attribute__((format(printf, 2, 3))) {
+    if (length >= kMessageCapacity - 1) return;
+    va_list args;
+    va_start(args, format);
+    const int written = std::vsnprintf(text + length, kMessageCapacity - length, format, args);
+    va_end(args);
+    if (written > 0) length = std::min(length + written, kMessageCapacity - 1);
+  }
+};
+
+template <typename M>
+void Symmetrize(M& X) {
+  const Eigen::Index n = X.rows();
+  for (Eigen::Index j = 0; j < n; ++j) {
+    for (Eigen::Index i = j + 1; i < n; ++i) {
+      const double s = 0.5 * (X(i, j) + X(j, i));
+      X(i, j) = s;
+      X(j, i) = s;
+    }
+  }
+}
+
+template <typename M>
+double MaxAsymmetry(const M& X) {
+  double a = 0.0;
+  for (Eigen::Index j = 0; j < X.cols(); ++j)
+    for (Eigen::Index i = j + 1; i < X.rows(); ++i) a = std::max(a, std::abs(X(i, j) - X(j, i)));
+  return a;
+}
+
+// Largest real part over the diagonal blocks of a quasi-triangular T.
+template <typename M>
+double MaxRealPart(const M& T) {
+  const int N = static_cast<int>(T.rows());
+  double worst = -std::numeric_limits<double>::infinity();
+  for (int i = 0; i < N;) {
+    if (i + 1 < N && T(i + 1, i) != 0.0) {
+      worst = std::max(worst, 0.5 * (T(i, i) + T(i + 1, i + 1)));
+      i += 2;
+    } else {
+      worst = std::max(worst, T(i, i));
+      i += 1;
+    }
+  }
+  return worst;
+}
+
+}  // namespace
+
+std::string CareOptions::Validate() const {
+  MessageBuffer m;
+  auto positive = [&m](const char* name, double v) {
+    if (!(v > 0.0) || !std::isfinite(v)) m.Add("%s = %g must be positive and finite; ", name, v);
+  };
+  positive("symmetry_tolerance", symmetry_tolerance);
+  positive("axis_tolerance", axis_tolerance);
+  positive("residual_tolerance", residual_tolerance);
+  positive("acceptable_residual", acceptable_residual);
+  if (!(max_condition_estimate > 0.0))  // +∞ allowed (the default)
+    m.Add("max_condition_estimate = %g must be positive; ", max_condition_estimate);
+  positive("max_u11_condition", max_u11_condition);
+  positive("pbh_tolerance", pbh_tolerance);
+  if (max_refinement_iterations < 0)
+    m.Add("max_refinement_iterations = %d must be ≥ 0; ", max_refinement_iterations);
+  if (max_newton_iterations < 1)
+    m.Add("max_newton_iterations = %d must be ≥ 1; ", max_newton_iterations);
+  if (residual_tolerance > acceptable_residual)
+    m.Add("residual_tolerance = %g must not exceed acceptable_residual = %g; ",
+          residual_tolerance, acceptable_residual);
+  std::string out(m.text, static_cast<std::size_t>(m.length));
+  if (out.size() >= 2) out.resize(out.size() - 2);  // drop the trailing "; "
+  return out;
+}
+
+std::string_view ToString(CareStatus s) {
+  switch (s) {
+    case CareStatus::kNotRun: return "not_run";
+    case CareStatus::kOk: return "ok";
+    case CareStatus::kNotStabilizable: return "not_stabilizable";
+    case CareStatus::kNotDetectable: return "not_detectable";
+    case CareStatus::kHamiltonianEigenvalueOnAxis: return "hamiltonian_eigenvalue_on_axis";
+    case CareStatus::kIllConditioned: return "ill_conditioned";
+    case CareStatus::kNotConverged: return "not_converged";
+    case CareStatus::kBadInput: return "bad_input";
+  }
+  return "unknown";
+}
+
+std::string_view ToString(CarePath p) {
+  switch (p) {
+    case CarePath::kNone: return "none";
+    case CarePath::kCold: return "cold";
+    case CarePath::kWarm: return "warm";
+  }
+  return "unknown";
+}
+
+CareSolver::CareSolver(const CareOptions& options)
+    : options_(options),
+      u11_lu_(kMaxCareStates),
+      diagnosis_eigen_(kMaxCareStates) {
+  const std::string problems = options_.Validate();
+  if (!problems.empty()) throw std::invalid_argument("CareOptions: " + problems);
+  result_.message.reserve(kMessageCapacity);
+}
+
+void CareSolver::ResetResult() {
+  result_.status = CareStatus::kNotRun;
+  result_.message.assign("not run");
+  result_.path = CarePath::kNone;
+  result_.warm_start_rejected = false;
+  result_.P.resize(0, 0);
+  result_.K.resize(0, 0);
+  result_.closed_loop_eigenvalues.resize(0);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  result_.relative_residual = nan;
+  result_.balanced_residual = nan;
+  result_.condition_estimate = nan;
+  result_.u11_condition = nan;
+  result_.newton_iterations = 0;
+}
+
+void CareSolver::Fail(CareStatus status, const char* format, ...) {
+  char text[kMessageCapacity];
+  va_list args;
+  va_start(args, format);
+  std::vsnprintf(text, sizeof text, format, args);
+  va_end(args);
+  result_.status = status;
+  result_.message.assign(text);
+}
+
+bool CareSolver::Prepare(const Eigen::Ref<const Eigen::MatrixXd>& A,
+                         const Eigen::Ref<const Eigen::MatrixXd>& B,
+                         const Eigen::Ref<const Eigen::MatrixXd>& Q,
+                         const Eigen::Ref<const Eigen::MatrixXd>& R,
+                         const Eigen::Ref<const Eigen::MatrixXd>* K0) {
+  ResetResult();
+  MessageBuffer m;
+  const int n = static_cast<int>(A.rows());
+  const int m_in = static_cast<int>(B.cols());
+  if (A.rows() != A.cols() || n < 1 || n > kMaxCareStates)
+    m.Add("A is %d×%d, it must be square with 1 ≤ n ≤ %d; ", n, static_cast<int>(A.cols()),
+          kMaxCareStates);
+  if (B.rows() != A.rows() || m_in < 1 || m_in > kMaxCareInputs)
+    m.Add("B is %d×%d, it must be n×m with n = %d and 1 ≤ m ≤ %d; ",
+          static_cast<int>(B.rows()), m_in, n, kMaxCareInputs);
+  if (Q.rows() != A.rows() || Q.cols() != A.rows())
+    m.Add("Q is %d×%d, it must be n×n with n = %d; ", static_cast<int>(Q.rows()),
+          static_cast<int>(Q.cols()), n);
+  if (R.rows() != B.cols() || R.cols() != B.cols())
+    m.Add("R is %d×%d, it must be m×m with m = %d; ", static_cast<int>(R.rows()),
+          static_cast<int>(R.cols()), m_in);
+  if (K0 != nullptr && (K0->rows() != B.cols() || K0->cols() != A.rows()))
+    m.Add("K0 is %d×%d, it must be m×n = %d×%d; ", static_cast<int>(K0->rows()),
+          static_cast<int>(K0->cols()), m_in, n);
+  if (m.length == 0) {
+    if (!A.allFinite()) m.Add("A has a non-finite entry; ");
+    if (!B.allFinite()) m.Add("B has a non-finite entry; ");
+    if (!Q.allFinite()) m.Add("Q has a non-finite entry; ");
+    if (!R.allFinite()) m.Add("R has a non-finite entry; ");
+    if (K0 != nullptr && !K0->allFinite()) m.Add("K0 has a non-finite entry; ");
+  }
+  if (m.length == 0) {
+    const double qmax = Q.cwiseAbs().maxCoeff();
+    const double qasym = MaxAsymmetry(Q);
+    if (qasym > options_.symmetry_tolerance * qmax)
+      m.Add("Q is not symmetric (max|Q − Q'| = %.3g, max|Q| = %.3g); ", qasym, qmax);
+    const double rmax = R.cwiseAbs().maxCoeff();
+    const double rasym = MaxAsymmetry(R);
+    if (rasym > options_.symmetry_tolerance * rmax)
+      m.Add("R is not symmetric (max|R − R'| = %.3g, max|R| = %.3g); ", rasym, rmax);
+  }
+  if (m.length > 0) {
+    if (m.length >= 2) m.text[m.length - 2] = '\0';
+    Fail(CareStatus::kBadInput, "%s", m.text);
+    return false;
+  }
+
+  n_ = n;
+  m_ = m_in;
+  A_ = A;
+  B_ = B;
+  Q_ = Q;
+  Symmetrize(Q_);
+  R_ = R;
+  Symmetrize(R_);
+  llt_.compute(R_);
+  const double rmax = R_.cwiseAbs().maxCoeff();
+  if (llt_.info() != Eigen::Success) {
+    Fail(CareStatus::kBadInput, "R is not positive definite (Cholesky factorisation failed)");
+    return false;
+  }
+  const double lmin = llt_.matrixLLT().diagonal().minCoeff();
+  if (lmin * lmin <= 10.0 * kEps * rmax) {
+    Fail(CareStatus::kBadInput,
+         "R is not positive definite to working precision (smallest Cholesky pivot² %.3g ≤ "
+         "10·eps·max|R| = %.3g)",
+         lmin * lmin, 10.0 * kEps * rmax);
+    return false;
+  }
+  // W = B·L⁻ᵀ, so that G = B·R⁻¹·B' = W·W'.
+  work_mn_ = B_.transpose();
+  llt_.matrixL().solveInPlace(work_mn_);
+  W_ = work_mn_.transpose();
+  if (K0 != nullptr) K0_ = *K0;
+  return true;
+}
+
+void CareSolver::ComputeScaling() {
+  const int n = n_;
+  Gs_.noalias() = W_ * W_.transpose();
+  As_ = A_;
+  Qs_ = Q_;
+  Ws_ = W_;
+  d_.setOnes(n);
+  sigma_ = 1.0;
+  if (!options_.balance) return;
+
+  // σ = 4^k ≈ ‖Q‖/‖G‖ makes the two off-diagonal blocks of H equally large (√σ exact).
+  const double qn = Qs_.norm(), gn = Gs_.norm();
+  if (qn > 0.0 && gn > 0.0) {
+    const int k = static_cast<int>(std::lround(0.25 * std::log2(qn / gn)));
+    const int kc = std::clamp(k, -kMaxScaleExponent / 2, kMaxScaleExponent / 2);
+    sigma_ = std::ldexp(1.0, 2 * kc);
+    Gs_ *= sigma_;
+    Qs_ /= sigma_;
+    Ws_ *= std::ldexp(1.0, kc);
+  }
+
+  // Symplectic balancing (dgebal's scaling loop restricted to diag(D⁻¹, D)): raising d_i by f
+  // multiplies column i of H and row n+i by f and divides row i and column n+i by f, i.e.
+  // scales column i of A and of Q by f, row i of A and of G by 1/f.
+  const double lo = std::ldexp(1.0, -kMaxScaleExponent), hi = std::ldexp(1.0, kMaxScaleExponent);
+  for (int sweep = 0; sweep < kMaxBalancingSweeps; ++sweep) {
+    bool changed = false;
+    for (int i = 0; i < n; ++i) {
+      double c = std::sqrt(As_.col(i).squaredNorm() - As_(i, i) * As_(i, i) +
+                           Qs_.col(i).squaredNorm());
+      double r = std::sqrt(As_.row(i).squaredNorm() - As_(i, i) * As_(i, i) +
+                           Gs_.row(i).squaredNorm());
+      if (!(c > 0.0) || !(r > 0.0)) continue;
+      const double s = c + r;
+      double f = 1.0;
+      double g = r / 2.0;
+      while (c < g && d_[i] * f < hi) {
+        f *= 2.0;
+        c *= 2.0;
+        r /= 2.0;
+        g /= 2.0;
+      }
+      g = c / 2.0;
+      while (g >= r && d_[i] * f > lo) {
+        f /= 2.0;
+        c /= 2.0;
+        g /= 2.0;
+        r *= 2.0;
+      }
+      if (c + r >= 0.95 * s) continue;
+      d_[i] *= f;
+      As_.col(i) *= f;
+      As_.row(i) /= f;
+      Qs_.col(i) *= f;
+      Qs_.row(i) *= f;
+      Gs_.col(i) /= f;
+      Gs_.row(i) /= f;
+      Ws_.row(i) /= f;
+      changed = true;
+    }
+    if (!changed) break;
+  }
+}
+
+double CareSolver::BalancedResidual(const CareStateMatrix& P, CareStateMatrix& residual) {
+  work1_.noalias() = As_.transpose() * P;
+  work_nm_.noalias() = P * Ws_;
+  work2_.noalias() = work_nm_ * work_nm_.transpose();
+  residual = work1_ + work1_.transpose() - work2_ + Qs_;
+  const double den = 2.0 * work1_.norm() + work2_.norm() + Qs_.norm();
+  return den > 0.0 ? residual.norm() / den : 0.0;
+}
+
+int CareSolver::SchurOfClosedLoop() {
+  Tc_ = Ac_;
+  if (!RealSchurInPlace(Tc_, Uc_, true)) return 2;
+  closed_loop_max_real_ = MaxRealPart(Tc_);
+  return closed_loop_max_real_ < 0.0 ? 0 : 1;
+}
+
+void CareSolver::SolveLyapunovInPlace(LyapunovMatrix& C) {
+  // Ac = Uc·Tc·Uc':  Tc'(Uc'XUc) + (Uc'XUc)Tc = Uc'CUc.
+  Y_.noalias() = Uc_.transpose() * C;
+  C.noalias() = Y_ * Uc_;
+  SolveQuasiTriangularLyapunov(Tc_, C);
+  Y_.noalias() = Uc_ * C;
+  C.noalias() = Y_ * Uc_.transpose();
+  Symmetrize(C);
+}
+
+CareSolver::NewtonOutcome CareSolver::NewtonSteps(int max_steps, bool from_gain) {
+  int steps = 0;
+  if (from_gain) {
+    // Kleinman's first step from the gain: (As − Ws·V)'P + P(As − Ws·V) = −(Qs + V'V).
+    Ac_ = As_;
+    Ac_.noalias() -= Ws_ * V_;
+    const int s = SchurOfClosedLoop();
+    if (s != 0) return s == 1 ? NewtonOutcome::kUnstable : NewtonOutcome::kSchurFailed;
+    Ps_ = -Qs_;
+    Ps_.noalias() -= V_.transpose() * V_;
+    SolveLyapunovInPlace(Ps_);
+    ++steps;
+    ++result_.newton_iterations;
+  }
+  balanced_residual_ = BalancedResidual(Ps_, residual_);
+  for (;;) {
+    if (balanced_residual_ <= options_.residual_tolerance) return NewtonOutcome::kConverged;
+    if (steps >= max_steps) return NewtonOutcome::kMaxIterations;
+    // Newton step in correction form: Ac'Δ + ΔAc = −Res(P), Ac = As − Gs·P.
+    Ac_ = As_;
+    Ac_.noalias() -= Gs_ * Ps_;
+    const int s = SchurOfClosedLoop();
+    if (s != 0) return s == 1 ? NewtonOutcome::kUnstable : NewtonOutcome::kSchurFailed;
+    P_new_ = -residual_;
+    SolveLyapunovInPlace(P_new_);
+    P_new_ += Ps_;
+    ++steps;
+    const double r_new = BalancedResidual(P_new_, residual_new_);
+    if (!(r_new < balanced_residual_)) return NewtonOutcome::kStagnated;  // rounding floor
+    Ps_.swap(P_new_);
+    residual_.swap(residual_new_);
+    balanced_residual_ = r_new;
+    ++result_.newton_iterations;
+  }
+}
+
+void CareSolver::Diagnose(CareStatus fallback, const char* what) {
+  // PBH tests on the balanced data (same modes; better-scaled rank decisions).
+  using CMat = Eigen::Matrix<std::complex<double>, Eigen::Dynamic, Eigen::Dynamic, 0,
+                             2 * kMaxCareStates, 2 * kMaxCareStates>;
+  const int n = n_;
+  diagnosis_eigen_.compute(As_, false);
+  if (diagnosis_eigen_.info() != Eigen::Success) {
+    Fail(fallback, "%s", what);
+    return;
+  }
+  const double anorm = As_.norm(), wnorm = Ws_.norm(), qnorm = Qs_.norm();
+  const int m = m_;
+  const double near = std::sqrt(options_.pbh_tolerance);
+  CMat M;
+  for (int pass = 0; pass < 2; ++pass) {
+    for (int k = 0; k < n; ++k) {
+      const std::complex<double> lambda = diagnosis_eigen_.eigenvalues()[k];
+      const double scale = anorm + std::abs(lambda);
+      if (pass == 0) {
+        if (lambda.real() < -near * scale) continue;
+        M.setZero(n, n + m);
+        M.leftCols(n) = As_.cast<std::complex<double>>();
+        M.leftCols(n).diagonal().array() -= lambda;
+        M.rightCols(m) = Ws_.cast<std::complex<double>>();
+        Eigen::JacobiSVD<CMat> svd(M);
+        const double smin = svd.singularValues()[n - 1];
+        if (smin <= options_.pbh_tolerance * (scale + wnorm)) {
+          Fail(CareStatus::kNotStabilizable,
+               "(A, B) is not stabilizable: the mode λ = %.6g%+.6gi of A is uncontrollable "
+               "(PBH σ_min[A − λI, BL⁻ᵀ] = %.3g, R = LL'); %s",
+               lambda.real(), lambda.imag(), smin, what);
+          return;
+        }
+      } else {
+        if (std::abs(lambda.real()) > near * scale) continue;
+        M.setZero(2 * n, n);
+        M.topRows(n) = As_.cast<std::complex<double>>();
+        M.topRows(n).diagonal().array() -= lambda;
+        M.bottomRows(n) = Qs_.cast<std::complex<double>>();
+        Eigen::JacobiSVD<CMat> svd(M);
+        const double smin = svd.singularValues()[n - 1];
+        if (smin <= options_.pbh_tolerance * (scale + qnorm)) {
+          Fail(CareStatus::kNotDetectable,
+               "(Q, A) is not detectable: the mode λ = %.6g%+.6gi of A on the imaginary axis "
+               "is unobservable through Q (PBH σ_min[A − λI; Q] = %.3g); %s",
+               lambda.real(), lambda.imag(), smin, what);
+          return;
+        }
+      }
+    }
+  }
+  Fail(fallback, "%s", what);
+}
+
+void CareSolver::SolveCold() {
+  const int n = n_, N = 2 * n_;
+  result_.path = CarePath::kCold;
+  H_.resize(N, N);
+  H_.topLeftCorner(n, n) = As_;
+  H_.topRightCorner(n, n) = -Gs_;
+  H_.bottomLeftCorner(n, n) = -Qs_;
+  H_.bottomRightCorner(n, n) = -As_.transpose();
+  const double hnorm = H_.norm();
+  T_ = H_;
+  if (!RealSchurInPlace(T_, U_, true)) {
+    Fail(CareStatus::kNotConverged, "the QR algorithm did not converge on the Hamiltonian");
+    return;
+  }
+
+  char what[256];
+  for (int i = 0; i < N;) {
+    const bool pair = i + 1 < N && T_(i + 1, i) != 0.0;
+    const double re = pair ? 0.5 * (T_(i, i) + T_(i + 1, i + 1)) : T_(i, i);
+    if (std::abs(re) <= options_.axis_tolerance * hnorm) {
+      double im = 0.0;
+      if (pair) {
+        const double p = 0.5 * (T_(i, i) - T_(i + 1, i + 1));
+        const double disc = p * p + T_(i, i + 1) * T_(i + 1, i);
+        im = disc < 0.0 ? std::sqrt(-disc) : 0.0;
+      }
+      std::snprintf(what, sizeof what,
+                    "the Hamiltonian has the eigenvalue %.6g%+.6gi on the imaginary axis "
+                    "(|Re λ| ≤ %.3g·‖H‖_F): no stabilizing solution",
+                    re, im, options_.axis_tolerance);
+      Diagnose(CareStatus::kHamiltonianEigenvalueOnAxis, what);
+      return;
+    }
+    i += pair ? 2 : 1;
+  }
+
+  const int stable = ReorderSchurStableFirst(T_, U_);
+  if (stable < 0) {
+    Fail(CareStatus::kIllConditioned,
+         "the Schur form of the Hamiltonian could not be reordered stably (a block swap failed "
+         "LAPACK's stability test: stable and unstable eigenvalues nearly coincide)");
+    return;
+  }
+  if (stable != n) {
+    std::snprintf(what, sizeof what,
+                  "the Hamiltonian has %d eigenvalues with Re λ < 0, not n = %d: eigenvalues on "
+                  "or near the imaginary axis",
+                  stable, n);
+    Diagnose(CareStatus::kHamiltonianEigenvalueOnAxis, what);
+    return;
+  }
+
+  // P = U21·U11⁻¹ (balanced coordinates).
+  work1_ = U_.topLeftCorner(n, n);
+  u11_lu_.compute(work1_);
+  work2_ = u11_lu_.inverse();
+  const double cond = work1_.cwiseAbs().colwise().sum().maxCoeff() *
+                      work2_.cwiseAbs().colwise().sum().maxCoeff();
+  result_.u11_condition = cond;
+  if (!std::isfinite(cond) || cond > options_.max_u11_condition) {
+    std::snprintf(what, sizeof what,
+                  "U11 of the stable Schur basis is singular to working precision (cond₁ = "
+                  "%.3g > %.3g): the stable subspace is not the graph of a matrix",
+                  cond, options_.max_u11_condition);
+    Diagnose(CareStatus::kIllConditioned, what);
+    return;
+  }
+  Ps_.noalias() = U_.bottomLeftCorner(n, n) * work2_;
+  Symmetrize(Ps_);
+
+  const NewtonOutcome outcome = NewtonSteps(options_.max_refinement_iterations, false);
+  if (outcome == NewtonOutcome::kSchurFailed) {
+    Fail(CareStatus::kNotConverged, "the QR algorithm did not converge on A − BK");
+    return;
+  }
+  // kUnstable (the Schur solution is not stabilizing to working precision) is diagnosed in
+  // Finish() from the eigenvalues of the returned K.
+  Finish();
+}
+
+void CareSolver::UnscaleAndGain() {
+  const int n = n_;
+  // Back to the caller's coordinates: P = σ·D⁻¹·Ps·D⁻¹ (exact, powers of two).
+  result_.P.resize(n, n);
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) result_.P(i, j) = sigma_ * Ps_(i, j) / (d_[i] * d_[j]);
+  const CareStateMatrix& P = result_.P;
+  // K = R⁻¹B'P = L⁻ᵀ·W'·P.
+  work_mn_.noalias() = W_.transpose() * P;
+  llt_.matrixU().solveInPlace(work_mn_);
+  result_.K = work_mn_;
+  // Relative residual in the caller's coordinates.
+  work1_.noalias() = A_.transpose() * P;
+  work_nm_.noalias() = P * W_;
+  work2_.noalias() = work_nm_ * work_nm_.transpose();
+  residual_new_ = work1_ + work1_.transpose() - work2_ + Q_;
+  const double den = 2.0 * work1_.norm() + work2_.norm() + Q_.norm();
+  result_.relative_residual = den > 0.0 ? residual_new_.norm() / den : 0.0;
+  result_.balanced_residual = BalancedResidual(Ps_, residual_new_);
+}
+
+bool CareSolver::PolishInOriginalCoordinates() {
+  // The Frobenius-relative residual is not invariant under the balancing D: when the caller's
+  // residual is much worse than the balanced one, Newton steps on the caller's data reduce
+  // it (CAREX 2.7: 2e-11 → 1e-15). The κ estimate stays the balanced one.
+  As_ = A_;
+  Qs_ = Q_;
+  Ws_ = W_;
+  Gs_.noalias() = W_ * W_.transpose();
+  sigma_ = 1.0;
+  d_.setOnes(n_);
+  Ps_ = result_.P;
+  const NewtonOutcome outcome = NewtonSteps(options_.max_refinement_iterations, false);
+  if (outcome == NewtonOutcome::kSchurFailed) return false;
+  UnscaleAndGain();
+  Ac_ = As_;
+  Ac_.noalias() -= Gs_ * Ps_;
+  return SchurOfClosedLoop() == 0;
+}
+
+void CareSolver::Finish() {
+  const int n = n_;
+  UnscaleAndGain();
+
+  // Closed loop A − BK, similar to As − Gs·Ps (balanced), and the condition estimate.
+  Ac_ = As_;
+  Ac_.noalias() -= Gs_ * Ps_;
+  const int s = SchurOfClosedLoop();
+  if (s == 2) {
+    Fail(CareStatus::kNotConverged, "the QR algorithm did not converge on A − BK");
+    return;
+  }
+  if (s == 0) {
+    // ‖Ω⁻¹(I)‖_F = ‖Y‖_F with Tc'Y + YTc = −I (Uc orthogonal).
+    Y_ = -LyapunovMatrix::Identity(n, n);
+    SolveQuasiTriangularLyapunov(Tc_, Y_);
+    const double omega = Y_.norm();
+    const double pn = Ps_.norm();
+    result_.condition_estimate =
+        pn > 0.0 ? omega * (Qs_.norm() + 2.0 * As_.norm() * pn + Gs_.norm() * pn * pn) / pn
+                 : 0.0;
+    if (options_.balance &&
+        result_.relative_residual > kPolishRatio * result_.balanced_residual &&
+        result_.relative_residual > options_.residual_tolerance) {
+      if (!PolishInOriginalCoordinates()) {
+        Fail(CareStatus::kNotConverged, "the QR algorithm did not converge on A − BK");
+        return;
+      }
+    }
+  }
+  result_.closed_loop_eigenvalues.resize(n);
+  QuasiTriangularEigenvalues(Tc_, result_.closed_loop_eigenvalues);
+  if (closed_loop_max_real_ >= 0.0) {
+    char what[256];
+    std::snprintf(what, sizeof what,
+                  "A − BK is not stable (max Re λ = %.3g): no stabilizing solution to working "
+                  "precision",
+                  closed_loop_max_real_);
+    Diagnose(CareStatus::kIllConditioned, what);
+    return;
+  }
+
+  if (!(result_.condition_estimate <= options_.max_condition_estimate)) {
+    Fail(CareStatus::kIllConditioned,
+         "the Riccati equation is ill-conditioned (condition estimate %.3g > %.3g); P is "
+         "returned but may have no correct digits (relative residual %.3g)",
+         result_.condition_estimate, options_.max_condition_estimate,
+         result_.relative_residual);
+    return;
+  }
+  if (!(result_.relative_residual <= options_.acceptable_residual)) {
+    Fail(CareStatus::kNotConverged,
+         "the relative residual %.3g exceeds acceptable_residual = %.3g after %d Newton steps",
+         result_.relative_residual, options_.acceptable_residual, result_.newton_iterations);
+    return;
+  }
+  result_.status = CareStatus::kOk;
+  if (result_.path == CarePath::kWarm)
+    result_.message.assign("solved (warm path)");
+  else if (result_.warm_start_rejected)
+    result_.message.assign("solved (cold path; the warm start was rejected)");
+  else
+    result_.message.assign("solved (cold path)");
+}
+
+const CareResult& CareSolver::Solve(const Eigen::Ref<const Eigen::MatrixXd>& A,
+                                    const Eigen::Ref<const Eigen::MatrixXd>& B,
+                                    const Eigen::Ref<const Eigen::MatrixXd>& Q,
+                                    const Eigen::Ref<const Eigen::MatrixXd>& R) {
+  if (!Prepare(A, B, Q, R, nullptr)) return result_;
+  ComputeScaling();
+  SolveCold();
+  return result_;
+}
+
+const CareResult& CareSolver::SolveWarm(const Eigen::Ref<const Eigen::MatrixXd>& A,
+                                        const Eigen::Ref<const Eigen::MatrixXd>& B,
+                                        const Eigen::Ref<const Eigen::MatrixXd>& Q,
+                                        const Eigen::Ref<const Eigen::MatrixXd>& R,
+                                        const Eigen::Ref<const Eigen::MatrixXd>& K0) {
+  if (!Prepare(A, B, Q, R, &K0)) return result_;
+  ComputeScaling();
+  // V = L'·K0·D/√σ, so that Bs·K0s = Ws·V and K0s'·R·K0s/σ = V'V in balanced coordinates.
+  V_.noalias() = llt_.matrixU() * K0_;
+  const double root_sigma = std::sqrt(sigma_);
+  for (int j = 0; j < n_; ++j) V_.col(j) *= d_[j] / root_sigma;
+  const NewtonOutcome outcome = NewtonSteps(options_.max_newton_iterations, true);
+  if (outcome == NewtonOutcome::kConverged || outcome == NewtonOutcome::kStagnated) {
+    result_.path = CarePath::kWarm;
+    Finish();
+    return result_;
+  }
+  if (!options_.warm_fallback_to_cold) {
+    result_.path = CarePath::kWarm;
+    if (outcome == NewtonOutcome::kUnstable)
+      Fail(CareStatus::kNotConverged,
+           "Newton–Kleinman from K0 stopped: the closed loop is not stable (max Re λ = %.3g) "
+           "and warm_fallback_to_cold is off",
+           closed_loop_max_real_);
+    else
+      Fail(CareStatus::kNotConverged,
+           "Newton–Kleinman from K0 did not converge in %d steps (residual %.3g) and "
+           "warm_fallback_to_cold is off",
+           options_.max_newton_iterations, balanced_residual_);
+    return result_;
+  }
+  result_.warm_start_rejected = true;
+  SolveCold();
+  return result_;
+}
+
+}  // namespace icestab

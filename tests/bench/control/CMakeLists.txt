@@ -1,0 +1,8 @@
+# Control-layer benchmarks: the CARE solver beside SLICOT sb02md and a LAPACKE ordered-Schur
+# reference (docs/riccati.md records the figures).
+find_package(SLICOT REQUIRED)
+icestab_add_benchmark(NAME riccati_bench
+  SOURCES riccati_bench.cpp
+  LIBS icestab_control SLICOT::SLICOT LAPACKE::LAPACKE)
+# The servo-augmented test system and the sb02md declaration are shared with the tests.
+target_include_directories(riccati_bench PRIVATE "${PROJECT_SOURCE_DIR}/tests/control")

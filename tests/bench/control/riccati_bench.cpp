@@ -1,0 +1,156 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// CARE solve times for the servo-augmented aircraft-like system (n = 7, m = 2, the paper's
+// weights Q = diag(1e-11, 5e-13, 0.2, 40, 0.2, 0.2, 1e-6), R = diag(40, 4000)): our cold and
+// warm paths, SLICOT sb02md, and a plain LAPACKE ordered Schur (dgees + select, _work
+// variants). All inputs and workspaces are built outside the timed loops. Run with
+// OPENBLAS_NUM_THREADS=1 (LAPACK is OpenBLAS's on Debian).
+#include <benchmark/benchmark.h>
+#include <lapacke.h>
+
+#include <vector>
+
+#include "care_test_support.hpp"
+#include "icestab/control/riccati.hpp"
+
+namespace icestab {
+namespace {
+
+using Mat7 = Eigen::Matrix<double, 7, 7>;
+using Mat72 = Eigen::Matrix<double, 7, 2>;
+using Mat2 = Eigen::Matrix<double, 2, 2>;
+using Mat27 = Eigen::Matrix<double, 2, 7>;
+
+struct ServoInputs {
+  Mat7 A, A_next, Q;
+  Mat72 B;
+  Mat2 R;
+  Mat27 K_previous;  // cold gain at the previous frozen time
+};
+
+ServoInputs MakeInputs() {
+  const care_test::CareProblem p = care_test::ServoProblem(5);
+  ServoInputs in;
+  in.A = p.A;
+  in.Q = p.Q;
+  in.B = p.B;
+  in.R = p.R;
+  in.A_next = p.A;
+  in.A_next.bottomRightCorner(5, 5) *= 1.01;  // the next frozen time: 1 % drift
+  CareSolver solver;
+  in.K_previous = solver.Solve(in.A, in.B, in.Q, in.R).K;
+  return in;
+}
+
+void BM_CareCold(benchmark::State& state) {
+  const ServoInputs in = MakeInputs();
+  CareSolver solver;
+  for (auto _ : state) {
+    const CareResult& r = solver.Solve(in.A_next, in.B, in.Q, in.R);
+    benchmark::DoNotOptimize(r.P.data());
+  }
+  const CareResult& r = solver.Solve(in.A_next, in.B, in.Q, in.R);
+  if (!r.ok()) state.SkipWithError(r.message.c_str());
+  state.counters["newton_steps"] = r.newton_iterations;
+  state.counters["residual"] = r.relative_residual;
+}
+BENCHMARK(BM_CareCold);
+
+void BM_CareWarm(benchmark::State& state) {
+  const ServoInputs in = MakeInputs();
+  CareSolver solver;
+  for (auto _ : state) {
+    const CareResult& r = solver.SolveWarm(in.A_next, in.B, in.Q, in.R, in.K_previous);
+    benchmark::DoNotOptimize(r.P.data());
+  }
+  const CareResult& r = solver.SolveWarm(in.A_next, in.B, in.Q, in.R, in.K_previous);
+  if (!r.ok() || r.path != CarePath::kWarm) state.SkipWithError("warm path not taken");
+  state.counters["newton_steps"] = r.newton_iterations;
+  state.counters["residual"] = r.relative_residual;
+}
+BENCHMARK(BM_CareWarm);
+
+void BM_SlicotSb02md(benchmark::State& state) {
+  const ServoInputs in = MakeInputs();
+  const int n = 7, n2 = 14;
+  const Eigen::Matrix<double, 7, 7> G = in.B * in.R.llt().solve(in.B.transpose());
+  Eigen::Matrix<double, 7, 7> a, g, q;
+  std::vector<double> wr(n2), wi(n2), s(n2 * n2), u(n2 * n2);
+  const int ldwork = 6 * n + 64 * n2;
+  std::vector<double> dwork(ldwork);
+  std::vector<int> iwork(n2), bwork(n2);
+  double rcond = 0;
+  int info = 0;
+  for (auto _ : state) {
+    a = in.A_next;
+    g = G;
+    q = in.Q;
+    sb02md_("C", "D", "U", "G", "S", &n, a.data(), &n, g.data(), &n, q.data(), &n, &rcond,
+            wr.data(), wi.data(), s.data(), &n2, u.data(), &n2, iwork.data(), dwork.data(),
+            &ldwork, bwork.data(), &info, 1, 1, 1, 1, 1);
+    benchmark::DoNotOptimize(q.data());
+  }
+  if (info != 0) state.SkipWithError("sb02md failed");
+}
+BENCHMARK(BM_SlicotSb02md);
+
+lapack_logical SelectStable(const double* wr, const double* /*wi*/) { return *wr < 0.0; }
+
+void BM_LapackeOrderedSchur(benchmark::State& state) {
+  // H = [[A, −G], [−Q, −A']], dgees with select (stable first), P = U21·U11⁻¹ by dgetrf/dgetrs
+  // on U11' P' = U21'. No scaling, no refinement: the bare Laub method.
+  const ServoInputs in = MakeInputs();
+  const int n = 7, n2 = 14;
+  const Eigen::Matrix<double, 7, 7> G = in.B * in.R.llt().solve(in.B.transpose());
+  Eigen::Matrix<double, 14, 14> H0, H, U;
+  H0 << in.A_next, -G, -in.Q, -in.A_next.transpose();
+  std::vector<double> wr(n2), wi(n2);
+  std::vector<lapack_logical> bwork(n2);
+  lapack_int sdim = 0;
+  double query = 0;
+  H = H0;
+  LAPACKE_dgees_work(LAPACK_COL_MAJOR, 'V', 'S', SelectStable, n2, H.data(), n2, &sdim, wr.data(),
+                     wi.data(), U.data(), n2, &query, -1, bwork.data());
+  std::vector<double> work(static_cast<std::size_t>(query));
+  Eigen::Matrix<double, 7, 7> U11t, P;
+  std::vector<lapack_int> ipiv(n);
+  lapack_int info = 0;
+  for (auto _ : state) {
+    H = H0;
+    info = LAPACKE_dgees_work(LAPACK_COL_MAJOR, 'V', 'S', SelectStable, n2, H.data(), n2, &sdim,
+                              wr.data(), wi.data(), U.data(), n2, work.data(),
+                              static_cast<lapack_int>(work.size()), bwork.data());
+    U11t = U.topLeftCorner<7, 7>().transpose();
+    P = U.bottomLeftCorner<7, 7>().transpose();
+    info |= LAPACKE_dgetrf_work(LAPACK_COL_MAJOR, n, n, U11t.data(), n, ipiv.data());
+    info |= LAPACKE_dgetrs_work(LAPACK_COL_MAJOR, 'N', n, n, U11t.data(), n, ipiv.data(),
+                                P.data(), n);
+    benchmark::DoNotOptimize(P.data());
+  }
+  if (info != 0 || sdim != n) state.SkipWithError("dgees/dgetrs failed");
+}
+BENCHMARK(BM_LapackeOrderedSchur);
+
+void BM_CareColdLargest(benchmark::State& state) {
+  // n = 16, m = 4 (the bound): a random system, for scale.
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  Eigen::Matrix<double, 16, 16> A, Q;
+  Eigen::Matrix<double, 16, 4> B;
+  Eigen::Matrix<double, 4, 4> R;
+  for (int i = 0; i < A.size(); ++i) A.data()[i] = normal(rng);
+  for (int i = 0; i < B.size(); ++i) B.data()[i] = normal(rng);
+  Q.setIdentity();
+  R.setIdentity();
+  CareSolver solver;
+  for (auto _ : state) {
+    const CareResult& r = solver.Solve(A, B, Q, R);
+    benchmark::DoNotOptimize(r.P.data());
+  }
+  if (!solver.Solve(A, B, Q, R).ok()) state.SkipWithError("not solved");
+}
+BENCHMARK(BM_CareColdLargest);
+
+}  // namespace
+}  // namespace icestab
+
+BENCHMARK_MAIN();
