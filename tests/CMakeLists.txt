@@ -32,3 +32,4 @@ if(ICESTAB_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
 endif()
+

@@ -1,3 +1,4 @@
 icestab_library(icestab_campaign
-  SOURCES scenario.cpp scenario_run.cpp
-  PUBLIC icestab_sim icestab_model icestab_common)
+  SOURCES campaign.cpp scenario.cpp scenario_run.cpp results_store.cpp engine.cpp
+  PUBLIC icestab_sim icestab_model icestab_common
+  PRIVATE OpenMP::OpenMP_CXX)

@@ -20,6 +20,15 @@ ScenarioOutcome RunScenario(const Scenario& scenario) {
   FullState x0;
   x0.head<kNumStates>() = out.trim.x;
   x0[kGroundDistance] = 0.0;
+  if (scenario.controller == "ars_lqr") {
+    Linearization clean;
+    Linearize(ac, ac.aero, out.trim.x, out.trim.u, &clean);
+    ArsLqrController controller(scenario.ars_lqr, clean.A, clean.B);
+    out.closed = SimulateArsLqr(ac, icing, x0, out.trim.u, &controller, scenario.closed_loop);
+    out.status = std::string(ToString(out.closed.summary.status));
+    out.message = out.closed.summary.message;
+    return out;
+  }
   out.run = SimulateOpenLoop(ac, icing, x0, out.trim.u, scenario.simulation);
   out.status = std::string(ToString(out.run.status));
   out.message = out.run.message;
@@ -41,6 +50,113 @@ std::string TimeSeriesCsv(const std::vector<TimeSample>& samples) {
   return csv;
 }
 
+std::string ClosedLoopTimeSeriesCsv(const std::vector<ClosedLoopSample>& samples) {
+  std::string csv =
+      "t,h,w,q,theta,u,alpha,V,delta_e,delta_t,x,ice,mu_e,mu_t,Lambda,sat_e,sat_t,w_cmd,q_cmd\n";
+  csv.reserve(csv.size() + samples.size() * 320);
+  for (const ClosedLoopSample& c : samples) {
+    const TimeSample& s = c.base;
+    const double row[] = {s.t,       s.h,     s.w,       s.q,       s.theta,  s.u,
+                          s.alpha,   s.V,     s.delta_e, s.delta_t, s.x,      s.ice,
+                          c.mu_e,    c.mu_t,  c.lambda,  c.sat_e ? 1.0 : 0.0,
+                          c.sat_t ? 1.0 : 0.0, c.w_cmd, c.q_cmd};
+    for (std::size_t i = 0; i < std::size(row); ++i) {
+      if (i > 0) csv += ',';
+      AppendExact(row[i], &csv);
+    }
+    csv += '\n';
+  }
+  return csv;
+}
+
+namespace {
+
+constexpr int kMaxCsvEig = 7;
+
+void AppendEigenvalues(const LoopEigenvalues& e, std::string* out) {
+  for (int i = 0; i < kMaxCsvEig; ++i) {
+    *out += ',';
+    if (i < e.size()) AppendExact(e[i].real(), out);
+    *out += ',';
+    if (i < e.size()) AppendExact(e[i].imag(), out);
+  }
+}
+
+template <typename M>
+std::string JsonMatrix(const M& m) {
+  std::string s = "[";
+  for (int i = 0; i < m.rows(); ++i) {
+    s += i > 0 ? ",[" : "[";
+    for (int j = 0; j < m.cols(); ++j) {
+      if (j > 0) s += ',';
+      s += JsonNumber(m(i, j));
+    }
+    s += ']';
+  }
+  return s + "]";
+}
+
+}  // namespace
+
+std::string FrozenCsv(const Scenario& scenario, const std::vector<FrozenRecord>& frozen) {
+  std::string csv =
+      "t,loop,Lambda,lambda_bar,mode_shift_1,mode_shift_2,mode_shift_3,mode_shift_4,"
+      "cl_abscissa,certificate_margin,riccati_status,riccati_path,riccati_rel_residual,"
+      "riccati_condition";
+  for (const char* group : {"eig_A", "eig_Abar", "eig_cl"}) {
+    for (int i = 1; i <= kMaxCsvEig; ++i) {
+      csv += std::string(",") + group + "_re_" + std::to_string(i) + "," + group + "_im_" +
+             std::to_string(i);
+    }
+  }
+  csv += '\n';
+  for (const FrozenRecord& r : frozen) {
+    const LoopDesign& d = r.design;
+    AppendExact(r.t, &csv);
+    csv += ',';
+    csv += LoopName(scenario.ars_lqr.structure, r.loop);
+    csv += ',';
+    AppendExact(d.lambda, &csv);
+    csv += ',';
+    AppendExact(d.lambda_bar, &csv);
+    for (int j = 0; j < 4; ++j) {
+      csv += ',';
+      if (j < d.n_modes) AppendExact(d.mode_shift[j], &csv);
+    }
+    csv += ',';
+    AppendExact(d.closed_abscissa, &csv);
+    csv += ',';
+    AppendExact(d.certificate_margin, &csv);
+    csv += ',';
+    csv += ToString(d.care_status);
+    csv += ',';
+    csv += ToString(d.care_path);
+    csv += ',';
+    AppendExact(d.care_residual, &csv);
+    csv += ',';
+    AppendExact(d.care_condition, &csv);
+    AppendEigenvalues(d.eig_plant, &csv);
+    AppendEigenvalues(d.eig_abar, &csv);
+    AppendEigenvalues(d.eig_closed, &csv);
+    csv += '\n';
+  }
+  return csv;
+}
+
+std::string FrozenJsonLines(const Scenario& scenario, const std::vector<FrozenRecord>& frozen) {
+  std::string out;
+  for (const FrozenRecord& r : frozen) {
+    const LoopDesign& d = r.design;
+    out += "{\"scenario\": " + JsonQuote(scenario.name) + ", \"t\": " + JsonNumber(r.t) +
+           ", \"loop\": " + JsonQuote(LoopName(scenario.ars_lqr.structure, r.loop)) +
+           ", \"Abar\": " + JsonMatrix(d.Abar) + ", \"Bbar\": " + JsonMatrix(d.Bbar) +
+           ", \"Q\": " + JsonMatrix(d.Q) + ", \"R\": " + JsonMatrix(d.R) +
+           ", \"Lambda\": " + JsonNumber(d.lambda) + ", \"K\": " + JsonMatrix(d.K) +
+           ", \"P\": " + JsonMatrix(d.P) + "}\n";
+  }
+  return out;
+}
+
 EndChanges ComputeEndChanges(const std::vector<TimeSample>& samples) {
   EndChanges c;
   if (samples.size() < 2) return c;
@@ -55,9 +171,19 @@ EndChanges ComputeEndChanges(const std::vector<TimeSample>& samples) {
 void WriteScenarioOutputs(const std::filesystem::path& dir, const Scenario& scenario,
                           const ScenarioOutcome& outcome) {
   const std::filesystem::path folder = dir / scenario.name;
-  WriteFileAtomic(folder / "timeseries.csv", TimeSeriesCsv(outcome.run.samples));
-  const EndChanges c = ComputeEndChanges(outcome.run.samples);
-  const double t_end = outcome.run.samples.empty() ? 0.0 : outcome.run.samples.back().t;
+  const bool closed = scenario.controller == "ars_lqr";
+  std::vector<TimeSample> base;
+  if (closed) {
+    WriteFileAtomic(folder / "timeseries.csv", ClosedLoopTimeSeriesCsv(outcome.closed.samples));
+    WriteFileAtomic(folder / "frozen.csv", FrozenCsv(scenario, outcome.closed.frozen));
+    base.reserve(outcome.closed.samples.size());
+    for (const ClosedLoopSample& s : outcome.closed.samples) base.push_back(s.base);
+  } else {
+    WriteFileAtomic(folder / "timeseries.csv", TimeSeriesCsv(outcome.run.samples));
+  }
+  const std::vector<TimeSample>& samples = closed ? base : outcome.run.samples;
+  const EndChanges c = ComputeEndChanges(samples);
+  const double t_end = samples.empty() ? 0.0 : samples.back().t;
   std::string json = "{\n";
   auto field = [&json](const char* key, const std::string& value, bool last = false) {
     json += "  ";
@@ -68,6 +194,7 @@ void WriteScenarioOutputs(const std::filesystem::path& dir, const Scenario& scen
   };
   field("scenario", JsonQuote(scenario.name));
   field("controller", JsonQuote(scenario.controller));
+  if (closed) field("structure", JsonQuote(ToString(scenario.ars_lqr.structure)));
   field("status", JsonQuote(outcome.status));
   field("message", JsonQuote(outcome.message));
   field("aircraft", JsonQuote(scenario.aircraft_path.string()));
@@ -81,6 +208,30 @@ void WriteScenarioOutputs(const std::filesystem::path& dir, const Scenario& scen
   field("t_end_s", JsonNumber(t_end));
   field("delta_h_m", JsonNumber(c.delta_h_m));
   field("delta_V_mps", JsonNumber(c.delta_v_mps));
+  if (closed) {
+    const ClosedLoopSummary& m = outcome.closed.summary;
+    field("weights", JsonQuote(scenario.weights_preset));
+    field("lambda_mode", JsonQuote(ToString(scenario.ars_lqr.lambda.mode)));
+    field("control_update", JsonQuote(ToString(scenario.closed_loop.update)));
+    field("steps", JsonNumber(scenario.closed_loop.steps));
+    field("h_ref_m", JsonNumber(scenario.closed_loop.h_ref_m));
+    field("u_ref_mps", JsonNumber(scenario.closed_loop.u_ref_mps));
+    field("cost_J", JsonNumber(m.cost_J));
+    field("cost_lqr", JsonNumber(m.cost_lqr));
+    field("max_abs_h_err_m", JsonNumber(m.max_abs_h_err_m));
+    field("max_abs_u_err_mps", JsonNumber(m.max_abs_u_err_mps));
+    field("final_h_err_m", JsonNumber(m.final_h_err_m));
+    field("final_u_err_mps", JsonNumber(m.final_u_err_mps));
+    field("max_climb_rate_mps", JsonNumber(m.max_climb_rate_mps));
+    field("max_cl_abscissa", JsonNumber(m.max_cl_abscissa));
+    field("min_certificate_margin", JsonNumber(m.min_certificate_margin));
+    field("lambda_min", JsonNumber(m.lambda_min));
+    field("lambda_max", JsonNumber(m.lambda_max));
+    field("n_redesigns", JsonNumber(m.n_redesigns));
+    field("max_riccati_rel_residual", JsonNumber(m.max_riccati_rel_residual));
+    field("saturated_steps", JsonNumber(m.saturated_steps));
+    field("max_substeps_used", JsonNumber(m.max_substeps_used));
+  }
   field("delta_alpha_deg", JsonNumber(c.delta_alpha_deg), true);
   json += "}\n";
   WriteFileAtomic(folder / "summary.json", json);

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // The icestab command line: a thin layer that parses flags, calls the library and prints.
 // Exit codes: 0 success; 1 bad input (file, flag); 2 the work could not be done (I/O, a trim
-// that does not exist).
+// that does not exist, a results folder that cannot be used); 3 a campaign interrupted
+// (Ctrl-C) with its results kept for --resume.
 
 #include <cmath>
 #include <cstdio>
@@ -10,7 +11,17 @@
 #include <numbers>
 #include <string>
 
+#include <atomic>
+#include <chrono>
+#include <csignal>
+
+#include <unistd.h>
+
 #include <CLI/CLI.hpp>
+
+#include "icestab/campaign/campaign.hpp"
+#include "icestab/campaign/engine.hpp"
+#include "icestab/campaign/results_store.hpp"
 
 #include "icestab/campaign/scenario.hpp"
 #include "icestab/campaign/scenario_run.hpp"
@@ -69,26 +80,140 @@ int RunTrim(const std::string& aircraft_file, double altitude_m, double airspeed
   return 0;
 }
 
-int RunSimulate(const std::string& file, std::string out_dir) {
+int RunSimulate(const std::string& file, std::string out_dir, const std::string& dump_frozen) {
   const icestab::ScenarioFile sf = icestab::LoadScenarioFile(file);
   if (out_dir.empty()) out_dir = (fs::path("results") / fs::path(file).stem()).string();
   std::printf("%-20s %-10s %12s %12s %12s\n", "scenario", "status", "dh [m]", "dV [m/s]",
               "dalpha [deg]");
   int failed = 0;
+  std::string frozen_lines;
   for (const icestab::Scenario& sc : sf.scenarios) {
     const icestab::ScenarioOutcome outcome = icestab::RunScenario(sc);
     icestab::WriteScenarioOutputs(out_dir, sc, outcome);
-    const icestab::EndChanges c = icestab::ComputeEndChanges(outcome.run.samples);
+    std::vector<icestab::TimeSample> samples = outcome.run.samples;
+    for (const icestab::ClosedLoopSample& s : outcome.closed.samples) samples.push_back(s.base);
+    if (!dump_frozen.empty()) frozen_lines += icestab::FrozenJsonLines(sc, outcome.closed.frozen);
+    const icestab::EndChanges c = icestab::ComputeEndChanges(samples);
     std::printf("%-20s %-10s %12.2f %12.3f %12.3f\n", sc.name.c_str(), outcome.status.c_str(),
                 c.delta_h_m, c.delta_v_mps, c.delta_alpha_deg);
+    if (sc.controller == "ars_lqr") {
+      const icestab::ClosedLoopSummary& m = outcome.closed.summary;
+      std::printf("  J = %.6g, max|h-h_ref| = %.3f m, max|u-u_ref| = %.3f m/s, final h err = "
+                  "%.3f m, max climb = %.2f m/s, Lambda in [%.4g, %.4g], min margin = %.3g, "
+                  "max residual = %.2g, saturated steps = %d\n",
+                  m.cost_J, m.max_abs_h_err_m, m.max_abs_u_err_mps, m.final_h_err_m,
+                  m.max_climb_rate_mps, m.lambda_min, m.lambda_max, m.min_certificate_margin,
+                  m.max_riccati_rel_residual, m.saturated_steps);
+    }
     if (outcome.status != "ok") {
       ++failed;
       std::printf("  %s\n", outcome.message.c_str());
     }
   }
+  if (!dump_frozen.empty()) {
+    icestab::WriteFileAtomic(dump_frozen, frozen_lines);
+    std::printf("Frozen-time designs: %s\n", dump_frozen.c_str());
+  }
   std::printf("%zu scenarios, %d not ok. Outputs: %s/<scenario>/{timeseries.csv,summary.json}\n",
               sf.scenarios.size(), failed, out_dir.c_str());
   return 0;
+}
+
+std::atomic<bool> g_stop{false};
+extern "C" void OnSignal(int) { g_stop.store(true); }
+
+std::string Duration(double s) {
+  char buf[64];
+  if (s < 120) {
+    std::snprintf(buf, sizeof buf, "%.1f s", s);
+  } else if (s < 7200) {
+    std::snprintf(buf, sizeof buf, "%.1f min", s / 60);
+  } else {
+    std::snprintf(buf, sizeof buf, "%.1f h", s / 3600);
+  }
+  return buf;
+}
+
+std::string DescribeSpec(const icestab::Campaign& c, const icestab::RunSpec& r) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf,
+                "run %lld: variant %s, kappa %.4g, N %d, IC %d (dh %.3g m, du %.3g m/s, "
+                "d%s %.3g, dq %.3g rad/s, dtheta %.3g rad)",
+                static_cast<long long>(r.id), c.variants[r.variant].scenario.name.c_str(),
+                r.kappa, r.steps, r.ic_index, r.delta[0], r.delta[1],
+                c.initial_conditions.third_is_w ? "w" : "alpha", r.delta[2], r.delta[3],
+                r.delta[4]);
+  return buf;
+}
+
+int RunPlan(const std::string& file, int threads) {
+  const icestab::Campaign c = icestab::LoadCampaign(file);
+  std::printf("Campaign %s (%s)\n", c.name.c_str(), file.c_str());
+  if (!c.description.empty()) std::printf("  %s\n", c.description.c_str());
+  std::printf("  %lld runs = ", static_cast<long long>(c.run_count));
+  for (std::size_t v = 0; v < c.variants.size(); ++v) {
+    const icestab::CampaignVariant& cv = c.variants[v];
+    std::printf("%s[%s: %zu kappa x %zu N x %d IC]", v ? " + " : "", cv.scenario.name.c_str(),
+                cv.kappas.size(), cv.steps.size(), c.initial_conditions.count);
+  }
+  std::printf("\n  seed %llu, output %s\n", static_cast<unsigned long long>(c.seed),
+              c.output.string().c_str());
+  const std::int64_t examples[] = {0, 1, c.run_count / 2, c.run_count - 1};
+  std::int64_t last = -1;
+  for (std::int64_t id : examples) {
+    if (id <= last || id >= c.run_count) continue;
+    std::printf("  %s\n", DescribeSpec(c, icestab::DescribeRun(c, id)).c_str());
+    last = id;
+  }
+  // Estimate from timing the first and the last run here.
+  double sum = 0.0;
+  int timed = 0;
+  for (std::int64_t id : {std::int64_t{0}, c.run_count - 1}) {
+    if (id < 0 || (timed > 0 && id == 0)) continue;
+    sum += icestab::ExecuteRun(c, icestab::DescribeRun(c, id)).wall_s;
+    ++timed;
+  }
+  const int t = threads > 0 ? threads : static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN));
+  const double per_run = timed > 0 ? sum / timed : 0.0;
+  std::printf("  estimate: %.3g ms per run (timed %d runs), about %s on %d threads\n",
+              per_run * 1e3, timed, Duration(per_run * c.run_count / t).c_str(), t);
+  return 0;
+}
+
+int RunCampaignCommand(const std::string& file, std::string out, int threads, bool resume) {
+  const icestab::Campaign c = icestab::LoadCampaign(file);
+  if (out.empty()) out = c.output.string();
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  const bool tty = isatty(STDERR_FILENO) != 0;
+  icestab::EngineOptions o;
+  o.out = out;
+  o.threads = threads;
+  o.resume = resume;
+  o.stop = &g_stop;
+  o.progress_interval_s = tty ? 0.25 : 5.0;
+  o.progress = [tty](const icestab::CampaignProgress& p) {
+    std::fprintf(stderr, "%s%lld/%lld runs, %.1f runs/s, ETA %s, %lld failed%s", tty ? "\r" : "",
+                 static_cast<long long>(p.done), static_cast<long long>(p.total), p.rate_per_s,
+                 Duration(p.eta_s).c_str(), static_cast<long long>(p.failed), tty ? "   " : "\n");
+    std::fflush(stderr);
+  };
+  const icestab::CampaignOutcome r = icestab::RunCampaign(c, o);
+  if (tty) std::fprintf(stderr, "\n");
+  std::printf("Campaign %s: %lld of %lld runs done (%lld this session, %s)%s\n", c.name.c_str(),
+              static_cast<long long>(r.done), static_cast<long long>(r.total),
+              static_cast<long long>(r.run_this_session), Duration(r.wall_s).c_str(),
+              r.complete ? "" : " - INCOMPLETE: continue with --resume");
+  std::int64_t failed = 0;
+  for (const auto& [status, count] : r.status_counts) {
+    std::printf("  %-16s %lld\n", status.c_str(), static_cast<long long>(count));
+    if (status != "ok") failed += count;
+  }
+  std::printf("  %lld runs failed\n", static_cast<long long>(failed));
+  if (r.torn_tail_repaired) std::printf("  (a torn final journal record was discarded and redone)\n");
+  std::printf("Results: %s/{manifest.json,runs.csv,timings.csv,frozen.bin,frozen.idx}\n",
+              out.c_str());
+  return r.complete ? 0 : 3;
 }
 
 }  // namespace
@@ -118,11 +243,32 @@ int main(int argc, char** argv) {
   std::string out_dir;
   simulate->add_option("SCENARIO", scenario_file, "Scenario TOML file")->required();
   simulate->add_option("--out", out_dir, "Output folder (default results/<file stem>)");
+  std::string dump_frozen;
+  simulate->add_option("--dump-frozen", dump_frozen,
+                       "Write every frozen-time design as JSON lines to this file");
+
+  CLI::App* run = app.add_subcommand("run", "Run (or resume) a campaign");
+  std::string campaign_file;
+  std::string run_out;
+  int threads = 0;
+  bool resume = false;
+  run->add_option("CAMPAIGN", campaign_file, "Campaign TOML file")->required();
+  run->add_option("--out", run_out, "Results folder (default: the campaign's output)");
+  run->add_option("--threads", threads, "Threads (default: all cores)")->check(CLI::Range(1, 1024));
+  run->add_flag("--resume", resume, "Continue an interrupted campaign in --out");
+
+  CLI::App* plan = app.add_subcommand("plan", "Print a campaign's expansion and a time estimate");
+  std::string plan_file;
+  int plan_threads = 0;
+  plan->add_option("CAMPAIGN", plan_file, "Campaign TOML file")->required();
+  plan->add_option("--threads", plan_threads, "Threads to estimate for")->check(CLI::Range(1, 1024));
 
   CLI11_PARSE(app, argc, argv);
   try {
     if (trim->parsed()) return RunTrim(aircraft, altitude_m, airspeed_mps, json);
-    if (simulate->parsed()) return RunSimulate(scenario_file, out_dir);
+    if (simulate->parsed()) return RunSimulate(scenario_file, out_dir, dump_frozen);
+    if (run->parsed()) return RunCampaignCommand(campaign_file, run_out, threads, resume);
+    if (plan->parsed()) return RunPlan(plan_file, plan_threads);
   } catch (const icestab::InputError& e) {
     std::cerr << "icestab: bad input:\n" << e.what() << "\n";
     return kExitBadInput;

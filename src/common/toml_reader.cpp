@@ -249,6 +249,11 @@ bool TomlSection::Has(std::string_view key) const {
 
 void TomlSection::Missing(std::string_view key, const std::string& allowed) const {
   if (missing_reported_) return;  // the whole table was reported missing already
+  // A table given only in the fallback: the key is missing there, where the user wrote it.
+  if (table_ == nullptr && !fallback_.empty() && fallback_.front().exists()) {
+    fallback_.front().Missing(key, allowed);
+    return;
+  }
   doc_->AddProblem(where_, Dotted(key), "missing required key", "", allowed);
 }
 
@@ -262,9 +267,28 @@ void TomlSection::Problem(std::string_view key, std::string problem, std::string
     n = f.node;
     if (f.owner) owner = f.owner;
   }
+  // A key a reader examined and rejected is known: do not also call it "unknown".
+  doc_->MarkKnown(owner->path_, key);
+  doc_->MarkUsed(owner->Dotted(key));
   doc_->AddProblem(n != nullptr ? n : where_, owner->Dotted(key), std::move(problem),
                    std::move(given), std::move(allowed));
 }
+
+const toml::node* TomlSection::Raw(std::string_view key) { return Find(key).node; }
+
+void TomlSection::ProblemAt(const toml::node* node, std::string_view key, std::string problem,
+                            std::string given, std::string allowed) const {
+  // Name the key where it is written: here, or in the fallback that supplied it.
+  if ((table_ == nullptr || table_->get(key) == nullptr) && !fallback_.empty()) {
+    fallback_.front().ProblemAt(node, key, std::move(problem), std::move(given),
+                                std::move(allowed));
+    return;
+  }
+  doc_->AddProblem(node != nullptr ? node : where_, Dotted(key), std::move(problem),
+                   std::move(given), std::move(allowed));
+}
+
+std::string TomlSection::Text(const toml::node& node) { return NodeText(node); }
 
 std::string TomlSection::Given(std::string_view key) const {
   const toml::node* n = table_ != nullptr ? table_->get(key) : nullptr;

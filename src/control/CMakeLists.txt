@@ -1,9 +1,7 @@
-# Control layer: Riccati solver, servo augmentation, ARS-LQR (issue 3).
-# SuiteSparse (KLU, UMFPACK) and LAPACKE are linked here, privately: the linear-algebra
-# kernels of the controllers live in this layer.
-if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/riccati.cpp")
-  icestab_library(icestab_control
-    SOURCES riccati.cpp
-    PUBLIC icestab_model
-    PRIVATE LAPACKE::LAPACKE SuiteSparse::KLU SuiteSparse::UMFPACK)
-endif()
+# Control layer: Riccati solver (riccati, dense_kernels) and the ARS-LQR design (ars_lqr).
+# SuiteSparse (KLU, UMFPACK) and LAPACKE are found by the top level and linked here, privately:
+# the linear-algebra kernels of the controllers live in this layer.
+icestab_library(icestab_control
+  SOURCES riccati.cpp dense_kernels.cpp ars_lqr.cpp
+  PUBLIC icestab_model
+  PRIVATE LAPACKE::LAPACKE SuiteSparse::KLU SuiteSparse::UMFPACK)

@@ -140,11 +140,19 @@ TEST(ScenarioFile, DuplicateAndInvalidNamesAreRejected) {
   EXPECT_EQ(problems[1].problem, "not usable as a folder name");
 }
 
-TEST(ScenarioFile, NoScenarioTableIsAnError) {
-  const auto problems = Problems(Write("empty", kAircraftLine));
+TEST(ScenarioFile, WithoutScenarioTablesTheFileIsOneScenarioNamedAfterIt) {
+  const ScenarioFile f = LoadScenarioFile(Write("lonely", kAircraftLine));
+  ASSERT_EQ(f.scenarios.size(), 1u);
+  EXPECT_EQ(f.scenarios[0].name, "lonely");
+}
+
+TEST(ScenarioFile, ListsOfKappaAreForCampaignsNotScenarioFiles) {
+  const fs::path p = Write("kappalist", kAircraftLine + "[icing]\nkappa = [1.0, 2.0]\n"
+                                                        "[[scenario]]\nname = \"a\"\n");
+  const auto problems = Problems(p);
   ASSERT_EQ(problems.size(), 1u);
-  EXPECT_EQ(problems[0].key, "scenario");
-  EXPECT_EQ(problems[0].problem, "missing required key");
+  EXPECT_NE(problems[0].problem.find("expands to 2 runs"), std::string::npos);
+  EXPECT_NE(problems[0].allowed.find("icestab run"), std::string::npos);
 }
 
 TEST(ScenarioFile, NonPositiveStepIsRejected) {

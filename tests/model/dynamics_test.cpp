@@ -11,6 +11,7 @@
 
 #include "icestab/model/icing.hpp"
 #include "icestab/model/trim.hpp"
+#include "support/alloc_counter.hpp"
 #include "support/test_aircraft.hpp"
 
 namespace icestab {
@@ -140,6 +141,22 @@ TEST(Dynamics, CleanTrimHasTextbookShortPeriodAndPhugoid) {
   EXPECT_NEAR(modes[1].zeta, 0.67, 0.02);
   EXPECT_NEAR(modes[0].wn, 0.19, 0.01);   // phugoid
   EXPECT_NEAR(modes[0].zeta, 0.05, 0.01);
+}
+
+}  // namespace
+}  // namespace icestab
+
+namespace icestab {
+namespace {
+
+TEST(Dynamics, LinearizeDoesNotAllocate) {
+  // Eigen's atan2 for AutoDiffScalar returns a dynamic-size derivative (a heap allocation);
+  // the dynamics use a fixed-size one.
+  const TrimResult t = Trim(TwinOtter(), TwinOtter().aero, TrimOptions{});
+  Linearization lin;
+  const testing::AllocationScope scope;
+  for (int i = 0; i < 10; ++i) Linearize(TwinOtter(), TwinOtter().aero, t.x, t.u, &lin);
+  EXPECT_EQ(scope.count(), 0u);
 }
 
 }  // namespace

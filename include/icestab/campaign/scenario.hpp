@@ -12,6 +12,8 @@
 #include "icestab/model/aircraft.hpp"
 #include "icestab/model/icing.hpp"
 #include "icestab/model/trim.hpp"
+#include "icestab/control/ars_lqr.hpp"
+#include "icestab/sim/closed_loop.hpp"
 #include "icestab/sim/open_loop.hpp"
 
 namespace icestab {
@@ -19,12 +21,17 @@ namespace icestab {
 /// One fully resolved run description.
 struct Scenario {
   std::string name;                         ///< unique in its file; a folder name
-  std::string controller = "open_loop";     ///< "open_loop": trim controls held
+  std::string controller = "open_loop";     ///< "open_loop" (trim controls held) or "ars_lqr"
   std::filesystem::path aircraft_path;      ///< resolved path of the aircraft file
   std::shared_ptr<const Aircraft> aircraft;
   TrimOptions trim;
   IcingSchedule icing;
   SimulationOptions simulation;
+  /// ars_lqr only: the design options, and the closed-loop options (references, N, control
+  /// update; its `simulation` equals the field above).
+  ArsLqrOptions ars_lqr;
+  ClosedLoopOptions closed_loop;
+  std::string weights_preset;  ///< "paper_cruise", "paper_climb" or "custom"
 };
 
 struct ScenarioFile {

@@ -15,8 +15,10 @@ namespace icestab {
 
 struct ScenarioOutcome {
   TrimResult trim;
-  OpenLoopResult run;      ///< empty when the trim failed
-  std::string status;      ///< "ok", "diverged", "stalled" or "trim_failed"
+  OpenLoopResult run;        ///< open_loop scenarios; empty when the trim failed
+  ClosedLoopResult closed;   ///< ars_lqr scenarios
+  /// "ok", "diverged", "stalled", "riccati_failed", "saturated" or "trim_failed"
+  std::string status;
   std::string message;
 };
 
@@ -35,7 +37,18 @@ struct EndChanges {
 };
 EndChanges ComputeEndChanges(const std::vector<TimeSample>& samples);
 
-/// Writes dir/<name>/timeseries.csv and dir/<name>/summary.json, each atomically.
+/// Closed-loop CSV: the open-loop columns plus `mu_e,mu_t,Lambda,sat_e,sat_t,w_cmd,q_cmd`.
+std::string ClosedLoopTimeSeriesCsv(const std::vector<ClosedLoopSample>& samples);
+
+/// One row per frozen time and loop (docs/results-format.md, frozen.csv).
+std::string FrozenCsv(const Scenario& scenario, const std::vector<FrozenRecord>& frozen);
+
+/// One JSON line per frozen time and loop with scenario, t, loop, Abar (unshifted), Bbar, Q,
+/// R, Lambda, K, P (row-major nested arrays), for outside recomputation (--dump-frozen).
+std::string FrozenJsonLines(const Scenario& scenario, const std::vector<FrozenRecord>& frozen);
+
+/// Writes dir/<name>/timeseries.csv and dir/<name>/summary.json (and frozen.csv for
+/// ars_lqr), each atomically.
 /// Throws std::runtime_error (with the path and reason) when the folder is not writable.
 void WriteScenarioOutputs(const std::filesystem::path& dir, const Scenario& scenario,
                           const ScenarioOutcome& outcome);

@@ -120,6 +120,15 @@ class TomlSection {
   /// Array of tables ([[key]]); empty when absent (a problem only if `required`).
   std::vector<TomlSection> TableArray(std::string_view key, bool required = false);
 
+  /// The raw node of `key` (here or in the fallback), marked as read; null when absent. For
+  /// values of several accepted shapes (a number, a list or a table), parsed by the caller.
+  const toml::node* Raw(std::string_view key);
+  /// Records a problem at `node` for `key` of this section.
+  void ProblemAt(const toml::node* node, std::string_view key, std::string problem,
+                 std::string given, std::string allowed) const;
+  /// The value of a node as written (for messages).
+  static std::string Text(const toml::node& node);
+
   /// Records a problem for `key` of this section (custom cross-field checks).
   void Problem(std::string_view key, std::string problem, std::string given,
                std::string allowed) const;
@@ -134,6 +143,7 @@ class TomlSection {
   Found Find(std::string_view key) const;
   std::string Dotted(std::string_view key) const;
   void Missing(std::string_view key, const std::string& allowed) const;
+  friend class TomlDocument;
 
   TomlDocument* doc_;
   const toml::table* table_;

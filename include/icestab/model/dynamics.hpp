@@ -8,6 +8,7 @@
 #include <cmath>
 
 #include <Eigen/Core>
+#include <unsupported/Eigen/AutoDiff>
 
 #include "icestab/model/aircraft.hpp"
 #include "icestab/model/atmosphere.hpp"
@@ -27,6 +28,22 @@ using ControlVector = Eigen::Matrix<double, kNumControls, 1>;
 using StateMatrix = Eigen::Matrix<double, kNumStates, kNumStates>;
 using InputMatrix = Eigen::Matrix<double, kNumStates, kNumControls>;
 
+namespace detail {
+inline double Atan2(double y, double x) { return std::atan2(y, x); }
+/// atan2 for forward-mode AD with the derivative type kept fixed-size: Eigen's own atan2
+/// for AutoDiffScalar returns a Dynamic-size derivative vector, which allocates.
+/// d atan2(y, x) = (x·dy − y·dx) / (x² + y²).
+template <typename Der>
+Eigen::AutoDiffScalar<typename Eigen::internal::remove_all<Der>::type::PlainObject> Atan2(
+    const Eigen::AutoDiffScalar<Der>& y, const Eigen::AutoDiffScalar<Der>& x) {
+  using Plain = typename Eigen::internal::remove_all<Der>::type::PlainObject;
+  const double xv = x.value(), yv = y.value();
+  const double inv_r2 = 1.0 / (xv * xv + yv * yv);
+  return Eigen::AutoDiffScalar<Plain>(
+      std::atan2(yv, xv), Plain((xv * inv_r2) * y.derivatives() - (yv * inv_r2) * x.derivatives()));
+}
+}  // namespace detail
+
 /// ẋ = f(x, u; C) for the coefficients C in force (clean, or iced at time t: IcingModel::At):
 ///   V = √(u² + w²), α = atan2(w, u), q̄S = ½ρ(h)V²S, q̂ = q·c̄/(2V)
 ///   X = q̄S·CX + δt·n·T_max,  Z = q̄S·CZ,  M = q̄S·c̄·Cm        (Eqs. 15–17, body axes)
@@ -41,7 +58,6 @@ Eigen::Matrix<T, kNumStates, 1> LongitudinalDerivative(const Aircraft& ac,
                                                         const AeroCoefficients& c,
                                                         const Eigen::Matrix<T, kNumStates, 1>& x,
                                                         const Eigen::Matrix<T, kNumControls, 1>& u) {
-  using std::atan2;
   using std::cos;
   using std::sin;
   using std::sqrt;
@@ -55,7 +71,7 @@ Eigen::Matrix<T, kNumStates, 1> LongitudinalDerivative(const Aircraft& ac,
 
   const T v2 = ub * ub + w * w;
   const T v = sqrt(v2);
-  const T alpha = atan2(w, ub);
+  const T alpha = detail::Atan2(w, ub);
   const T qbar_s = (0.5 * ac.wing_area_m2) * IsaDensity(h) * v2;
   const T qhat = (0.5 * ac.mean_chord_m) * q / v;
 

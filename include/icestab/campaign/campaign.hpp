@@ -1,0 +1,107 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#pragma once
+/// @file Campaign files (docs/campaign-format.md) and their expansion into runs.
+///
+/// A campaign is the product initial conditions × κ values × relinearization steps N for each
+/// variant (a variant is one fully described scenario; a file with [[scenario]] tables has one
+/// variant per table, otherwise one). Every run has a stable id; its parameters follow from
+/// (campaign, id) alone, and each initial condition's random draws come from its own stream
+/// seeded from (campaign seed, IC index), so the same initial condition is paired across κ and
+/// N and nothing depends on thread count, scheduling or resumption.
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "icestab/campaign/scenario.hpp"
+
+namespace icestab {
+
+/// One perturbed initial-condition dimension, drawn around the trim.
+struct Perturbation {
+  enum class Kind { kNone, kFixed, kUniform, kNormal, kTruncatedNormal };
+  Kind kind = Kind::kNone;
+  double value = 0.0;  ///< kFixed
+  double min = 0.0;    ///< kUniform, kTruncatedNormal bounds
+  double max = 0.0;
+  double mean = 0.0;   ///< kNormal, kTruncatedNormal
+  double sigma = 0.0;
+};
+
+/// Perturbation dimensions, in this order: Δh (m), Δu (m/s), Δα (rad) or Δw (m/s), Δq (rad/s),
+/// Δθ (rad).
+inline constexpr int kNumIcDims = 5;
+using IcDelta = std::array<double, kNumIcDims>;
+
+struct InitialConditionSpec {
+  int count = 1;
+  std::array<Perturbation, kNumIcDims> dims{};
+  bool third_is_w = false;           ///< the third dimension perturbs w (m/s) instead of α
+  std::vector<IcDelta> explicit_list;  ///< when not empty: the ICs, count = its size
+};
+
+enum class FrozenRecording { kAll, kAbscissa, kNone };
+
+struct RecordSpec {
+  FrozenRecording frozen = FrozenRecording::kAll;
+  /// Time series of the runs with id < timeseries_runs (-1: all runs).
+  std::int64_t timeseries_runs = 0;
+};
+
+struct CampaignVariant {
+  Scenario scenario;          ///< κ and N in it are those of the first run; runs override them
+  std::vector<double> kappas;
+  std::vector<int> steps;
+};
+
+struct Campaign {
+  std::filesystem::path path;
+  std::string text;            ///< the file as read (copied into the manifest)
+  std::uint64_t hash = 0;      ///< FNV-1a 64 of `text` (resume refuses a changed file)
+  std::string name;
+  std::string description;
+  std::uint64_t seed = 1;
+  std::vector<CampaignVariant> variants;
+  InitialConditionSpec initial_conditions;
+  RecordSpec record;
+  std::filesystem::path output;  ///< default output folder
+  std::vector<std::int64_t> variant_offsets;  ///< first run id of each variant
+  std::int64_t run_count = 0;
+
+  std::int64_t RunsOfVariant(int v) const;
+};
+
+/// Parameters of one run, derived from (campaign, id).
+struct RunSpec {
+  std::int64_t id = 0;
+  int variant = 0;
+  int kappa_index = 0;
+  int steps_index = 0;
+  int ic_index = 0;
+  double kappa = 0.0;
+  int steps = 0;
+  IcDelta delta{};  ///< the IC perturbation (SI units, radians)
+};
+
+/// Loads and validates a campaign (or scenario) file: every problem is reported at once with
+/// file:line:column, the key, the value and what is allowed (InputError), before any run.
+Campaign LoadCampaign(const std::filesystem::path& path);
+
+/// The run with this id. @pre 0 ≤ id < run_count.
+RunSpec DescribeRun(const Campaign& c, std::int64_t id);
+
+/// The perturbation of initial condition `ic` (its own random streams).
+IcDelta DrawInitialCondition(const Campaign& c, int ic);
+
+/// The scenario of one run: the variant's, with the run's κ and N.
+Scenario ScenarioForRun(const Campaign& c, const RunSpec& run);
+
+/// Applies an IC perturbation to a trim state [h, w, q, θ, u].
+StateVector PerturbedState(const StateVector& trim, const IcDelta& d, bool third_is_w);
+
+/// FNV-1a 64-bit hash (change detection, not cryptographic).
+std::uint64_t Fnv1a64(std::string_view text);
+
+}  // namespace icestab

@@ -1,0 +1,209 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#pragma once
+/// @file ARS-LQR: the paper's adaptive robust servo LQR (§3.2, Eqs. 39–60, Figs. 7–8).
+///
+/// At each frozen time the nonlinear model is linearized (A_i, B_i: model/dynamics.hpp), each
+/// loop's plant is servo-augmented (Eqs. 41–43: Ā = [[0, C], [0, A]], B̄ = [[D], [B]],
+/// z̄ = [ỹ; ẋ]), a degree of stability Λ_i is chosen (Eq. 53, docs/controller.md), and
+/// K̄ = R⁻¹B̄'P′ is found from the CARE for (Ā + ΛI, B̄, Q, R) (Eq. 54). Between designs the
+/// controls are integrators driven by μ = u̇ = −K̄·z̄ (Eq. 55).
+///
+/// Structures: `full` (Eq. 56: one loop, 5 states, δe and δt, outputs h and u) and
+/// `sequential` (Eqs. 57–60, Fig. 8: velocity loop u ← δt; outer loop h, θ ← virtual inputs
+/// w, q; inner loop w, q ← δe tracking the outer loop's commands).
+/// The design object is a per-thread workspace: Redesign and Rate allocate nothing.
+
+#include <array>
+#include <complex>
+#include <string>
+#include <optional>
+#include <string_view>
+
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+
+#include "icestab/control/riccati.hpp"
+#include "icestab/model/dynamics.hpp"
+
+namespace icestab {
+
+/// How Λ_i is chosen (Eq. 53; the readings are compared in docs/controller.md).
+enum class LambdaMode {
+  /// Λ = c·max(0, max_j [Re λ_j(A_i) − Re λ_j(A_0)]) over the loop plant's aircraft modes
+  /// (h excluded), modes paired with the clean trim's by natural frequency. Default.
+  kModeShift,
+  /// Eq. 53 as printed: Λ = c·(λ̄(Ā_i) − λ̄(Ā_0)), λ̄ the real part of the eigenvalue of Ā
+  /// nearest the imaginary axis — always a servo integrator's structural zero, so Λ ≡ 0.
+  kLiteral,
+  /// Λ = c·max(0, α(A_i) − α(A_0)), α the spectral abscissa of the aircraft modes.
+  kAbscissa,
+  /// Λ = value.
+  kFixed,
+};
+std::string_view ToString(LambdaMode m);
+std::optional<LambdaMode> ParseLambdaMode(std::string_view s);
+
+struct LambdaOptions {
+  LambdaMode mode = LambdaMode::kModeShift;
+  double gain = 1.1;   ///< c of Eq. 53
+  double value = 0.0;  ///< Λ for kFixed (1/s)
+  double floor = 0.0;  ///< Λ = max(Λ, floor) in every mode (1/s)
+  std::string Validate() const;
+};
+
+enum class ServoStructure { kFull, kSequential };
+std::string_view ToString(ServoStructure s);
+
+/// Weights over the augmented state of the full structure, z̄ = [h̃, ũ, ḣ, ẇ, q̇, θ̇, u̇]
+/// (paper Table 8), and R over μ = [δė, δṫ].
+struct ServoWeights {
+  std::array<double, 7> q{};
+  std::array<double, 2> r{};
+  /// Sequential structure only (not in Table 8): weight of the inner-loop integral error
+  /// q − q_cmd, docs/controller.md.
+  double inner_integral = 1.0;
+  /// Sequential structure only: R of the outer loop (its μ is q̇_cmd, or [ẇ_cmd, q̇_cmd]).
+  /// 0 means "from Table 8": the q̇ (and ẇ) weights of Q. docs/controller.md.
+  double outer_r = 0.0;
+};
+/// Table 8, cruise: Q = diag(1e-11, 5e-13, 0.2, 40, 0.2, 0.2, 1e-6), R = diag(40, 4000).
+ServoWeights PaperCruiseWeights();
+/// Table 8, climb: Q = diag(5e-7, 5e-8, 0.2, 6.5, 0.2, 0.2, 5e-7), R = diag(1, 80).
+ServoWeights PaperClimbWeights();
+
+struct ArsLqrOptions {
+  ServoStructure structure = ServoStructure::kFull;
+  ServoWeights weights = PaperCruiseWeights();
+  LambdaOptions lambda;
+  /// Sequential structure: the outer loop's virtual inputs are [w, q] as in Eq. 60 (true) or
+  /// q alone (false, default). The inner loop has one input (δe) and so can integrate one
+  /// error, q − q_cmd; with [w, q] the outer design counts on a w it cannot command
+  /// (measured: the climb stalls, docs/controller.md).
+  bool outer_uses_w = false;
+  CareOptions care;
+  /// Solve each redesign warm from the previous gain (falls back to cold).
+  bool warm_start = true;
+  std::string Validate() const;
+};
+
+/// Loops of a design: kFull has one (kLoopFull); kSequential has three.
+enum LoopId : int { kLoopFull = 0, kLoopVelocity = 0, kLoopOuter = 1, kLoopInner = 2 };
+inline constexpr int kMaxLoops = 3;
+inline constexpr int kMaxLoopStates = 7;   ///< augmented states of one loop
+inline constexpr int kMaxLoopInputs = 2;
+std::string_view LoopName(ServoStructure s, int loop);
+
+using LoopMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxLoopStates,
+                                 kMaxLoopStates>;
+using LoopInputMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0,
+                                      kMaxLoopStates, kMaxLoopInputs>;
+using LoopGainMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxLoopInputs,
+                                     kMaxLoopStates>;
+using LoopVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxLoopStates, 1>;
+using LoopEigenvalues =
+    Eigen::Matrix<std::complex<double>, Eigen::Dynamic, 1, 0, kMaxLoopStates, 1>;
+
+/// What one loop's design at one frozen time was (the frozen-time record, docs/controller.md).
+struct LoopDesign {
+  int n_plant = 0;   ///< plant states of the loop
+  int n_out = 0;     ///< tracked outputs (integrators)
+  int n_in = 0;      ///< loop inputs
+  LoopMatrix Abar;        ///< Ā (unshifted), (n_out + n_plant)²
+  LoopInputMatrix Bbar;   ///< B̄
+  LoopMatrix Q;           ///< diagonal weights
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxLoopInputs, kMaxLoopInputs> R;
+  LoopGainMatrix K;       ///< K̄ = R⁻¹B̄'P′
+  LoopMatrix P;           ///< P′ of Eq. 54
+  double lambda = 0.0;          ///< Λ_i
+  double lambda_bar = 0.0;      ///< λ̄(Ā_i): real part of the eigenvalue nearest the axis
+  std::array<double, 4> mode_shift{};  ///< Re λ_j(A_i) − Re λ_j(A_0), modes by |λ|
+  int n_modes = 0;
+  LoopEigenvalues eig_plant;    ///< λ(A_i) of the loop plant
+  LoopEigenvalues eig_abar;     ///< λ(Ā_i) = λ(A_i) ∪ {0 × n_out}
+  LoopEigenvalues eig_closed;   ///< λ(Ā_i − B̄_i K̄_i)
+  double closed_abscissa = 0.0; ///< max Re λ(Ā_i − B̄_i K̄_i)
+  double certificate_margin = 0.0;  ///< −Λ_i − closed_abscissa (> 0: certified)
+  CareStatus care_status = CareStatus::kNotRun;
+  CarePath care_path = CarePath::kNone;
+  double care_residual = 0.0;
+  double care_condition = 0.0;
+};
+
+/// Signals the controller needs at one instant (a RK4 stage).
+struct ServoSignals {
+  StateVector x;      ///< aircraft state
+  StateVector xdot;   ///< f(x, u, t), the current state derivative (Eq. 43)
+  double h_ref = 0.0;
+  double u_ref = 0.0;
+  double w_cmd = 0.0;  ///< sequential: the outer loop's commands (integrator states)
+  double q_cmd = 0.0;
+};
+
+/// Rates produced by the controller: μ for the physical controls and, for the sequential
+/// structure, the rates of the outer loop's commands.
+struct ServoRates {
+  ControlVector control_rate = ControlVector::Zero();  ///< [δė, δṫ]
+  double w_cmd_rate = 0.0;
+  double q_cmd_rate = 0.0;
+};
+
+/// The ARS-LQR design workspace (one per thread).
+class ArsLqrController {
+ public:
+  /// @param clean_A the clean trim linearization A_0 (reference of Eq. 53).
+  /// @pre options.Validate() is empty (asserted).
+  ArsLqrController(const ArsLqrOptions& options, const StateMatrix& clean_A,
+                   const InputMatrix& clean_B);
+
+  /// Redesigns every loop at the linearization (A, B). Returns false when a CARE failed (the
+  /// previous gains are kept; the failing loop's record says why). No allocation.
+  bool Redesign(const StateMatrix& A, const InputMatrix& B);
+  /// μ = −K̄·z̄ for every loop (Eq. 55). No allocation.
+  ServoRates Rate(const ServoSignals& s) const;
+  /// The augmented state z̄ of a loop at these signals (for costs and records).
+  LoopVector AugmentedState(int loop, const ServoSignals& s) const;
+  /// Running LQR cost Σ_loops (z̄'Qz̄ + μ'Rμ) at these signals.
+  double LqrRunningCost(const ServoSignals& s, const ServoRates& r) const;
+
+  int loops() const { return n_loops_; }
+  const LoopDesign& design(int loop) const { return designs_[loop]; }
+  const ArsLqrOptions& options() const { return options_; }
+  /// The message of the last failed CARE (empty if none failed).
+  const std::string& failure() const { return failure_; }
+
+ private:
+  void Configure();
+  bool DesignLoop(int loop, const StateMatrix& A, const InputMatrix& B);
+  void ExtractPlant(int loop, const StateMatrix& A, const InputMatrix& B, LoopMatrix* Ap,
+                    LoopInputMatrix* Bp) const;
+  double ComputeLambda(int loop, LoopDesign* d);
+
+  struct LoopSpec {
+    std::array<int, 5> states{};   ///< plant state indices into x
+    int n_states = 0;
+    std::array<int, 2> outputs{};  ///< tracked state indices (into x)
+    int n_outputs = 0;
+    std::array<int, 2> inputs{};   ///< control indices, or state indices when virtual
+    int n_inputs = 0;
+    bool virtual_inputs = false;   ///< inputs are states (outer loop: w, q)
+    std::array<int, 4> mode_states{};  ///< states whose block gives the aircraft modes
+    int n_mode_states = 0;
+    std::array<double, kMaxLoopStates> q{};
+    std::array<double, kMaxLoopInputs> r{};
+  };
+
+  ArsLqrOptions options_;
+  int n_loops_ = 0;
+  std::array<LoopSpec, kMaxLoops> specs_;
+  std::array<LoopDesign, kMaxLoops> designs_;
+  std::array<bool, kMaxLoops> has_gain_{};
+  std::array<LoopEigenvalues, kMaxLoops> clean_modes_;  // sorted by |λ|
+  StateMatrix clean_A_;
+  InputMatrix clean_B_;
+  CareSolver care_;
+  LoopMatrix shifted_;
+  Eigen::EigenSolver<LoopMatrix> eig_;
+  std::string failure_;
+};
+
+}  // namespace icestab

@@ -1,0 +1,111 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#pragma once
+/// @file Closing the ARS-LQR loop on the nonlinear aircraft (paper §3.2.1): every N steps the
+/// model is linearized at the current state, controls and icing state and every loop is
+/// redesigned; in between K̄ is held. The controls are the servo's integrator states,
+/// integrated with the aircraft inside each RK4 step (μ = −K̄z̄ at every stage), clamped to
+/// their limits with the outward rate zeroed (anti-windup). A run never throws for numerical
+/// trouble: it ends with a status and keeps everything recorded up to that point.
+
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "icestab/control/ars_lqr.hpp"
+#include "icestab/model/aircraft.hpp"
+#include "icestab/model/icing.hpp"
+#include "icestab/sim/open_loop.hpp"
+
+namespace icestab {
+
+/// How the controls follow μ (docs/controller.md, "Control update").
+enum class ControlUpdate {
+  kContinuous,  ///< integrated with the aircraft in each RK4 stage (the design's servo law)
+  kDiscrete,    ///< held over a step, then u += dt·μ(t_k) — unstable with the paper's weights
+};
+std::string_view ToString(ControlUpdate u);
+
+struct ClosedLoopOptions {
+  SimulationOptions simulation;
+  double h_ref_m = 1713.0;  ///< altitude reference (m)
+  double u_ref_mps = 57.25; ///< body-x velocity reference (m/s), paper §4
+  int steps = 3;            ///< N: redesign every N simulation steps (paper: 3)
+  ControlUpdate update = ControlUpdate::kContinuous;
+  /// Each simulation step is integrated with the fewest equal RK4 sub-steps h such that
+  /// |λ|·h ≤ this for every closed-loop eigenvalue of the current design (RK4 is stable to
+  /// |λh| ≈ 2.8; the servo poles of the paper's weights reach |λ| ≈ 28 rad/s, so one 0.1 s
+  /// step would be unstable). 0 disables sub-stepping. docs/controller.md.
+  double rk4_max_eig_step = 1.0;
+  int max_substeps = 64;  ///< upper bound on the sub-steps of one simulation step
+  /// A run ends `saturated` when a control stays at a limit longer than this (s).
+  double saturation_limit_s = 5.0;
+  /// Settling: the run is settled once |h − h_ref| ≤ settle_h_m and |u − u_ref| ≤ settle_u_mps
+  /// for good; settling_time_s is the last time either band was left (0 if never).
+  double settle_h_m = 1.0;
+  double settle_u_mps = 0.5;
+  bool record_time_series = true;
+  bool record_frozen = true;
+  std::string Validate() const;
+};
+
+enum class ClosedLoopStatus { kOk, kDiverged, kStalled, kRiccatiFailed, kSaturated };
+std::string_view ToString(ClosedLoopStatus s);
+
+/// One time-series row: the open-loop columns plus μ, Λ (loop 0) and saturation flags.
+struct ClosedLoopSample {
+  TimeSample base;
+  double mu_e = 0.0;      ///< δė (rad/s)
+  double mu_t = 0.0;      ///< δṫ (1/s)
+  double lambda = 0.0;    ///< Λ of the first loop in force
+  bool sat_e = false;     ///< elevator at a limit
+  bool sat_t = false;     ///< throttle at a limit
+  double w_cmd = 0.0;     ///< sequential: the outer loop's commands
+  double q_cmd = 0.0;
+};
+
+/// One loop's design at one frozen time.
+struct FrozenRecord {
+  double t = 0.0;
+  int loop = 0;
+  LoopDesign design;
+};
+
+struct ClosedLoopSummary {
+  ClosedLoopStatus status = ClosedLoopStatus::kOk;
+  std::string message = "not run";
+  /// J = Σ dt·[(h − h_ref)² + (u − u_ref)² + (δe − δe₀)² + (δt − δt₀)²] over the steps
+  /// (values after each step; δe₀, δt₀ the trim controls). docs/controller.md.
+  double cost_J = 0.0;
+  double cost_lqr = 0.0;  ///< Σ dt·(z̄'Qz̄ + μ'Rμ) over loops and steps
+  double max_abs_h_err_m = 0.0;
+  double max_abs_u_err_mps = 0.0;
+  double final_h_err_m = 0.0;
+  double final_u_err_mps = 0.0;
+  double max_climb_rate_mps = 0.0;   ///< max ḣ
+  double max_cl_abscissa = 0.0;      ///< max over frozen times and loops
+  double min_certificate_margin = 0.0;  ///< min of −Λ_i − abscissa_i
+  double lambda_min = 0.0;
+  double lambda_max = 0.0;
+  int n_redesigns = 0;
+  double max_riccati_rel_residual = 0.0;
+  int saturated_steps = 0;           ///< steps ending with a control at a limit
+  int max_substeps_used = 1;         ///< largest RK4 sub-step count of any step
+  double settling_time_s = 0.0;      ///< see ClosedLoopOptions::settle_h_m
+  double t_end_s = 0.0;              ///< time reached
+};
+
+struct ClosedLoopResult {
+  ClosedLoopSummary summary;
+  std::vector<ClosedLoopSample> samples;
+  std::vector<FrozenRecord> frozen;
+};
+
+/// Runs the closed loop from x0 with initial controls u0 (normally the trim).
+/// @param controller built with the clean trim's A_0, B_0; redesigned during the run.
+/// @pre options.Validate() is empty (asserted). Allocates only the record buffers, before the
+/// loop; a step and a redesign allocate nothing.
+ClosedLoopResult SimulateArsLqr(const Aircraft& ac, const IcingModel& icing, const FullState& x0,
+                                const ControlVector& u0, ArsLqrController* controller,
+                                const ClosedLoopOptions& options);
+
+}  // namespace icestab

@@ -1,0 +1,560 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Campaign and scenario files (docs/campaign-format.md): one loader for both.
+#include "icestab/campaign/campaign.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <numbers>
+#include <regex>
+#include <set>
+#include <sstream>
+
+#include "icestab/campaign/random.hpp"
+#include "icestab/common/toml_reader.hpp"
+
+namespace icestab {
+namespace {
+
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+const std::vector<std::string> kConfigurations = {"none", "wing", "tail", "wing_and_tail",
+                                                  "wing_and_tail_uiuc"};
+const std::vector<std::string> kLaws = {"scaled", "literal"};
+const std::vector<std::string> kControllers = {"open_loop", "ars_lqr"};
+const std::vector<std::string> kStructures = {"full", "sequential"};
+const std::vector<std::string> kPresets = {"paper_cruise", "paper_climb"};
+const std::vector<std::string> kLambdaModes = {"mode_shift", "literal", "abscissa", "fixed"};
+const std::vector<std::string> kUpdates = {"continuous", "discrete"};
+
+// [controller] of an ars_lqr scenario (docs/campaign-format.md).
+void ReadController(TomlSection s, Scenario* sc) {
+  ArsLqrOptions& a = sc->ars_lqr;
+  ClosedLoopOptions& c = sc->closed_loop;
+  a.structure = s.String("structure", kStructures, "full") == "sequential"
+                    ? ServoStructure::kSequential
+                    : ServoStructure::kFull;
+  sc->weights_preset = s.String("weights", kPresets, "paper_cruise");
+  a.weights = sc->weights_preset == "paper_climb" ? PaperClimbWeights() : PaperCruiseWeights();
+  if (auto q = s.NumberList("q", NumberRule::NonNegative(), 7)) {
+    if (q->size() == 7) {
+      std::copy(q->begin(), q->end(), a.weights.q.begin());
+      sc->weights_preset = "custom";
+    } else if (!q->empty()) {
+      s.Problem("q", "wrong length", s.Given("q"),
+                "7 weights >= 0 over [h~, u~, h', w', q', theta', u'] (paper Table 8)");
+    }
+  }
+  if (auto r = s.NumberList("r", NumberRule::Positive(), 2)) {
+    if (r->size() == 2) {
+      std::copy(r->begin(), r->end(), a.weights.r.begin());
+      sc->weights_preset = "custom";
+    } else if (!r->empty()) {
+      s.Problem("r", "wrong length", s.Given("r"), "2 weights > 0 over [delta_e', delta_t']");
+    }
+  }
+  a.weights.inner_integral =
+      s.Number("inner_integral", NumberRule::NonNegative(), a.weights.inner_integral);
+  a.weights.outer_r = s.Number("outer_r", NumberRule::NonNegative(), a.weights.outer_r);
+  a.outer_uses_w = s.Bool("outer_uses_w", a.outer_uses_w);
+  a.warm_start = s.Bool("warm_start", a.warm_start);
+  c.update = s.String("control_update", kUpdates, "continuous") == "discrete"
+                 ? ControlUpdate::kDiscrete
+                 : ControlUpdate::kContinuous;
+  TomlSection l = s.Table("lambda");
+  a.lambda.mode = *ParseLambdaMode(l.String("mode", kLambdaModes, "mode_shift"));
+  a.lambda.gain = l.Number("gain", NumberRule::NonNegative(), a.lambda.gain);
+  a.lambda.value = l.Number("value", NumberRule::NonNegative("1/s"), a.lambda.value);
+  a.lambda.floor = l.Number("floor", NumberRule::NonNegative("1/s"), a.lambda.floor);
+}
+
+TrimOptions ReadTrim(TomlSection s) {
+  TrimOptions t;
+  t.altitude_m = s.Number("altitude_m", NumberRule::Closed(-500.0, kIsaTropopause, "m"),
+                          t.altitude_m);
+  t.airspeed_mps = s.Number("airspeed_mps", NumberRule::Closed(1.0, 300.0, "m/s"),
+                            t.airspeed_mps);
+  t.alpha_max_rad = s.Number("alpha_max_deg", NumberRule::Closed(0.0, 45.0, "deg"),
+                             t.alpha_max_rad / kDeg) * kDeg;
+  return t;
+}
+
+SimulationOptions ReadSimulation(TomlSection s) {
+  SimulationOptions o;
+  o.dt_s = s.Number("dt", NumberRule::Closed(1e-5, 10.0, "s"), o.dt_s);
+  o.t_end_s = s.Number("t_end", NumberRule::Closed(1e-5, 1e6, "s"), o.t_end_s);
+  o.stall_alpha_rad = s.Number("stall_alpha_deg", NumberRule::Closed(1.0, 60.0, "deg"),
+                               o.stall_alpha_rad / kDeg) * kDeg;
+  o.min_airspeed_mps = s.Number("min_airspeed_mps", NumberRule::Positive("m/s"),
+                                o.min_airspeed_mps);
+  o.max_airspeed_mps = s.Number("max_airspeed_mps", NumberRule::Positive("m/s"),
+                                o.max_airspeed_mps);
+  o.min_altitude_m = s.Number("min_altitude_m", NumberRule::Any("m"), o.min_altitude_m);
+  o.max_altitude_m = s.Number("max_altitude_m", NumberRule::Any("m"), o.max_altitude_m);
+  if (o.t_end_s < o.dt_s) {
+    s.Problem("t_end", "shorter than one step", s.Given("t_end"),
+              "t_end >= dt = " + s.Given("dt"));
+  } else if (std::string p = o.Validate(); !p.empty()) {
+    s.Problem("dt", p, s.Given("dt"), "see docs/campaign-format.md, [simulation]");
+  }
+  return o;
+}
+
+IcingSchedule ReadIcing(TomlSection s) {
+  IcingSchedule i;
+  i.configuration =
+      *ParseIcingConfiguration(s.String("configuration", kConfigurations, "wing_and_tail"));
+  i.law = *ParseIcingLaw(s.String("law", kLaws, "scaled"));
+  i.allow_extrapolation = s.Bool("allow_extrapolation", false);
+  i.start_s = s.Number("t1", NumberRule::Any("s"), i.start_s);
+  i.duration_s = s.Number("duration", NumberRule::NonNegative("s"), i.duration_s);
+  return i;
+}
+
+
+const std::vector<std::string> kDistributions = {"fixed", "uniform", "normal",
+                                                 "truncated_normal"};
+
+// κ: a number, a list, {from, to, count} (evenly spaced), or
+// {distribution = "uniform", min, max, count} (drawn from the campaign seed).
+std::vector<double> ReadKappa(TomlSection s, std::uint64_t seed, bool allow_extrapolation) {
+  const char* kAllowed =
+      "a number, a list of numbers, {from, to, count}, or {distribution = \"uniform\", min, "
+      "max, count}; each in [1, 3] unless allow_extrapolation = true";
+  const toml::node* n = s.Raw("kappa");
+  std::vector<double> out;
+  if (n == nullptr) return {1.0};
+  auto check = [&](double v, const toml::node* where) {
+    if (!std::isfinite(v) || v < 0.0 || (!allow_extrapolation && (v < 1.0 || v > 3.0))) {
+      s.ProblemAt(where, "kappa",
+                  v >= 0.0 && std::isfinite(v) ? "outside the paper's icing severity range"
+                                               : "value out of range",
+                  TomlSection::Text(*where),
+                  "kappa in [1, 3], or any kappa >= 0 with allow_extrapolation = true");
+      return false;
+    }
+    return true;
+  };
+  auto number = [](const toml::node& x, double* v) {
+    if (const auto* i = x.as_integer()) {
+      *v = static_cast<double>(i->get());
+      return true;
+    }
+    if (const auto* d = x.as_floating_point()) {
+      *v = d->get();
+      return true;
+    }
+    return false;
+  };
+  double v = 0.0;
+  if (number(*n, &v)) {
+    if (check(v, n)) out.push_back(v);
+  } else if (const toml::array* arr = n->as_array()) {
+    if (arr->empty()) s.ProblemAt(n, "kappa", "empty list", "[]", kAllowed);
+    for (const toml::node& x : *arr) {
+      if (!number(x, &v)) {
+        s.ProblemAt(&x, "kappa", "wrong type in list", TomlSection::Text(x), kAllowed);
+      } else if (check(v, &x)) {
+        out.push_back(v);
+      }
+    }
+  } else if (n->is_table()) {
+    TomlSection t = s.Table("kappa");
+    const int count = static_cast<int>(t.Integer("count", 1, 1000000));
+    if (t.Has("distribution")) {
+      t.String("distribution", {"uniform"});
+      const double lo = t.Number("min", NumberRule::NonNegative());
+      const double hi = t.Number("max", NumberRule::NonNegative());
+      if (!(lo <= hi)) {
+        t.Problem("max", "below min", t.Given("max"), "max >= min");
+        return out;
+      }
+      if (!check(lo, n) || !check(hi, n)) return out;
+      Rng rng = Rng::Stream(seed, 0x6B61707061ull /* "kappa" */, 0);
+      for (int k = 0; k < count; ++k) out.push_back(rng.Uniform(lo, hi));
+    } else {
+      const double from = t.Number("from", NumberRule::NonNegative());
+      const double to = t.Number("to", NumberRule::NonNegative());
+      if (!std::isfinite(from) || !std::isfinite(to) || !check(from, n) || !check(to, n)) {
+        return out;
+      }
+      for (int k = 0; k < count; ++k) {
+        out.push_back(count == 1 ? from : from + (to - from) * k / (count - 1.0));
+      }
+    }
+  } else {
+    s.ProblemAt(n, "kappa", "wrong type", TomlSection::Text(*n), kAllowed);
+  }
+  return out;
+}
+
+// N: an integer or a list of integers >= 1.
+std::vector<int> ReadSteps(TomlSection s) {
+  const char* kAllowed = "an integer >= 1 or a non-empty list of them (simulation steps)";
+  const toml::node* n = s.Raw("steps");
+  std::vector<int> out;
+  if (n == nullptr) return {3};
+  auto take = [&](const toml::node& x) {
+    const auto* i = x.as_integer();
+    if (i == nullptr || i->get() < 1 || i->get() > 1000000) {
+      s.ProblemAt(&x, "steps", i == nullptr ? "wrong type" : "value out of range",
+                  TomlSection::Text(x), kAllowed);
+      return;
+    }
+    out.push_back(static_cast<int>(i->get()));
+  };
+  if (const toml::array* arr = n->as_array()) {
+    if (arr->empty()) s.ProblemAt(n, "steps", "empty list", "[]", kAllowed);
+    for (const toml::node& x : *arr) take(x);
+  } else {
+    take(*n);
+  }
+  return out;
+}
+
+Perturbation ReadPerturbation(TomlSection s, const char* key, double scale, const char* unit) {
+  Perturbation p;
+  s.Raw(key);  // known even when absent (suggestions for typos)
+  if (!s.Has(key)) return p;
+  TomlSection t = s.Table(key);
+  if (!t.exists()) return p;
+  const std::string d = t.String("distribution", kDistributions);
+  const NumberRule any = NumberRule::Any(unit);
+  if (d == "fixed") {
+    p.kind = Perturbation::Kind::kFixed;
+    p.value = t.Number("value", any) * scale;
+  } else if (d == "uniform") {
+    p.kind = Perturbation::Kind::kUniform;
+    p.min = t.Number("min", any) * scale;
+    p.max = t.Number("max", any) * scale;
+    if (!(p.min <= p.max)) t.Problem("max", "below min", t.Given("max"), "max >= min");
+  } else if (d == "normal" || d == "truncated_normal") {
+    p.kind = d == "normal" ? Perturbation::Kind::kNormal : Perturbation::Kind::kTruncatedNormal;
+    p.mean = t.Number("mean", any, 0.0) * scale;
+    p.sigma = t.Number("sigma", NumberRule::Positive(unit)) * scale;
+    if (p.kind == Perturbation::Kind::kTruncatedNormal) {
+      p.min = t.Number("min", any) * scale;
+      p.max = t.Number("max", any) * scale;
+      if (!(p.min < p.max)) {
+        t.Problem("max", "not above min", t.Given("max"), "max > min");
+      } else if (p.mean < p.min || p.mean > p.max) {
+        t.Problem("mean", "outside [min, max]", t.Given("mean"), "min <= mean <= max");
+      }
+    }
+  }
+  return p;
+}
+
+// Explicit initial conditions: a CSV file with header dh,du,dalpha_deg,dq_deg_s,dtheta_deg
+// (or dw instead of dalpha_deg).
+std::vector<IcDelta> ReadIcCsv(TomlSection s, const std::filesystem::path& campaign_path,
+                               bool* third_is_w) {
+  std::vector<IcDelta> out;
+  const std::string named = s.String("file");
+  if (named.empty()) return out;
+  const auto resolved = ResolveInputPath(named, campaign_path);
+  const char* kHeader = "header dh,du,dalpha_deg,dq_deg_s,dtheta_deg (or dw for dalpha_deg), "
+                        "then one row of 5 numbers per initial condition";
+  if (!resolved) {
+    s.Problem("file", "initial-condition file not found", s.Given("file"), kHeader);
+    return out;
+  }
+  std::ifstream in(*resolved);
+  std::string line;
+  std::getline(in, line);
+  if (line == "dh,du,dw,dq_deg_s,dtheta_deg") {
+    *third_is_w = true;
+  } else if (line != "dh,du,dalpha_deg,dq_deg_s,dtheta_deg") {
+    s.Problem("file", resolved->string() + ":1: unexpected header", "\"" + line + "\"", kHeader);
+    return out;
+  }
+  constexpr double kDeg = std::numbers::pi / 180.0;
+  for (int row = 2; std::getline(in, line); ++row) {
+    if (line.empty()) continue;
+    std::stringstream ss(line);
+    IcDelta d{};
+    std::string cell;
+    int k = 0;
+    bool ok = true;
+    while (std::getline(ss, cell, ',')) {
+      char* end = nullptr;
+      const double v = std::strtod(cell.c_str(), &end);
+      if (k >= kNumIcDims || end == cell.c_str() || *end != '\0' || !std::isfinite(v)) {
+        ok = false;
+        break;
+      }
+      d[k++] = v;
+    }
+    if (!ok || k != kNumIcDims) {
+      s.Problem("file", resolved->string() + ":" + std::to_string(row) + ": bad row",
+                "\"" + line + "\"", kHeader);
+      return {};
+    }
+    if (!*third_is_w) d[2] *= kDeg;
+    d[3] *= kDeg;
+    d[4] *= kDeg;
+    out.push_back(d);
+  }
+  if (out.empty()) s.Problem("file", "no initial conditions in the file", s.Given("file"), kHeader);
+  return out;
+}
+
+double Draw(const Perturbation& p, Rng* rng) {
+  switch (p.kind) {
+    case Perturbation::Kind::kNone: return 0.0;
+    case Perturbation::Kind::kFixed: return p.value;
+    case Perturbation::Kind::kUniform: return rng->Uniform(p.min, p.max);
+    case Perturbation::Kind::kNormal: return p.mean + p.sigma * rng->Normal();
+    case Perturbation::Kind::kTruncatedNormal:
+      // Rejection: deterministic given the stream; bounded tries fall back to clamping.
+      for (int k = 0; k < 1000; ++k) {
+        const double v = p.mean + p.sigma * rng->Normal();
+        if (v >= p.min && v <= p.max) return v;
+      }
+      return std::clamp(p.mean, p.min, p.max);
+  }
+  return 0.0;
+}
+
+}  // namespace
+
+std::uint64_t Fnv1a64(std::string_view text) {
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  for (const char ch : text) {
+    h ^= static_cast<unsigned char>(ch);
+    h *= 0x100000001b3ull;
+  }
+  return h;
+}
+
+std::int64_t Campaign::RunsOfVariant(int v) const {
+  const CampaignVariant& cv = variants[v];
+  return static_cast<std::int64_t>(cv.kappas.size()) * cv.steps.size() *
+         initial_conditions.count;
+}
+
+Campaign LoadCampaign(const std::filesystem::path& path) {
+  TomlDocument doc(path);
+  TomlSection root = doc.Root();
+  Campaign c;
+  c.path = path;
+  {
+    std::ifstream in(path, std::ios::binary);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    c.text = ss.str();
+  }
+  c.hash = Fnv1a64(c.text);
+  c.name = root.String("name", {}, path.stem().string());
+  c.description = root.String("description", {}, "");
+  c.seed = static_cast<std::uint64_t>(root.Integer("seed", 0, INT64_MAX, 1));
+  c.output = root.String("output", {}, (std::filesystem::path("results") / c.name).string());
+
+  // Aircraft files are loaded once each; their own problems are reported with their own file.
+  std::map<std::filesystem::path, std::shared_ptr<const Aircraft>> aircraft_cache;
+  std::vector<InputProblem> aircraft_problems;
+  auto load_aircraft = [&](TomlSection section, Scenario* sc) {
+    const std::string named = section.String("aircraft");
+    if (named.empty()) return;
+    const auto resolved = ResolveInputPath(named, path);
+    if (!resolved) {
+      section.Problem("aircraft", "aircraft file not found", section.Given("aircraft"),
+                      "a path to an aircraft TOML file, absolute or relative to the working "
+                      "directory or to this file's folder or one of its parents");
+      return;
+    }
+    sc->aircraft_path = *resolved;
+    auto it = aircraft_cache.find(*resolved);
+    if (it == aircraft_cache.end()) {
+      std::shared_ptr<const Aircraft> ac;
+      try {
+        ac = std::make_shared<const Aircraft>(LoadAircraft(*resolved));
+      } catch (const InputError& e) {
+        aircraft_problems.insert(aircraft_problems.end(), e.problems().begin(),
+                                 e.problems().end());
+      }
+      it = aircraft_cache.emplace(*resolved, ac).first;
+    }
+    sc->aircraft = it->second;
+  };
+
+  TomlSection trim = root.Table("trim");
+  TomlSection simulation = root.Table("simulation");
+  TomlSection icing = root.Table("icing");
+  TomlSection controller = root.Table("controller");
+  TomlSection reference = root.Table("reference");
+  std::vector<TomlSection> tables = root.TableArray("scenario", false);
+  std::set<std::string> names;
+  static const std::regex kNamePattern("[A-Za-z0-9][A-Za-z0-9_.-]*");
+  // Without [[scenario]] tables, the file-level sections describe the one variant.
+  const bool single = tables.empty();
+  if (single) tables.emplace_back(&doc, nullptr, "scenario", nullptr);
+  for (TomlSection& st : tables) {
+    TomlSection s = st.WithFallback(root);
+    CampaignVariant v;
+    Scenario& sc = v.scenario;
+    sc.name = single ? c.name : st.String("name");
+    if (!single && !sc.name.empty() && !std::regex_match(sc.name, kNamePattern)) {
+      st.Problem("name", "not usable as a folder name", st.Given("name"),
+                 "letters, digits, '_', '.', '-', starting with a letter or digit");
+    } else if (!single && !sc.name.empty() && !names.insert(sc.name).second) {
+      st.Problem("name", "duplicate scenario name", st.Given("name"), "a name unique in the file");
+    }
+    // The controller's kind is `controller.type`: a top-level `controller = "..."` key could
+    // not coexist with the [controller] table in TOML (docs/campaign-format.md).
+    TomlSection ctl = st.Table("controller").WithFallback(controller);
+    sc.controller = ctl.String("type", kControllers, "open_loop");
+    load_aircraft(s, &sc);
+    sc.trim = ReadTrim(st.Table("trim").WithFallback(trim));
+    sc.simulation = ReadSimulation(st.Table("simulation").WithFallback(simulation));
+    TomlSection ice = st.Table("icing").WithFallback(icing);
+    sc.icing = ReadIcing(ice);
+    v.kappas = ReadKappa(ice, c.seed, sc.icing.allow_extrapolation);
+    if (!v.kappas.empty()) sc.icing.kappa = v.kappas.front();
+    if (sc.controller == "ars_lqr") {
+      ReadController(ctl, &sc);
+      v.steps = ReadSteps(ctl);
+      TomlSection ref = st.Table("reference").WithFallback(reference);
+      sc.closed_loop.h_ref_m = ref.Number("h_ref", NumberRule::Closed(0.0, kIsaTropopause, "m"),
+                                          sc.trim.altitude_m);
+      sc.closed_loop.u_ref_mps = ref.Number("u_ref", NumberRule::Closed(1.0, 300.0, "m/s"),
+                                            57.25);
+    } else {
+      v.steps = {1};  // open loop: no redesign
+    }
+    if (!v.steps.empty()) sc.closed_loop.steps = v.steps.front();
+    // Closed-loop integration keys (read for every scenario; open_loop ignores them).
+    TomlSection sim = st.Table("simulation").WithFallback(simulation);
+    sc.closed_loop.rk4_max_eig_step = sim.Number(
+        "rk4_max_eig_step", NumberRule::Closed(0.0, 2.5), sc.closed_loop.rk4_max_eig_step);
+    sc.closed_loop.max_substeps =
+        static_cast<int>(sim.Integer("max_substeps", 1, 1000, sc.closed_loop.max_substeps));
+    sc.closed_loop.saturation_limit_s = sim.Number(
+        "saturation_limit_s", NumberRule::Positive("s"), sc.closed_loop.saturation_limit_s);
+    sc.closed_loop.simulation = sc.simulation;
+    c.variants.push_back(std::move(v));
+  }
+
+  // [initial_conditions]
+  TomlSection ics = root.Table("initial_conditions");
+  InitialConditionSpec& spec = c.initial_conditions;
+  ics.Raw("file");  // known keys even when absent, for the unknown-key suggestions
+  ics.Raw("w");
+  if (ics.Has("file")) {
+    spec.explicit_list = ReadIcCsv(ics, path, &spec.third_is_w);
+    spec.count = static_cast<int>(std::max<std::size_t>(1, spec.explicit_list.size()));
+    if (ics.Has("count")) {
+      ics.Problem("count", "count and file are exclusive", ics.Given("count"),
+                  "the file's rows give the count");
+    }
+  } else {
+    spec.count = static_cast<int>(ics.Integer("count", 1, 10000000, 1));
+    constexpr double kDeg = std::numbers::pi / 180.0;
+    spec.dims[0] = ReadPerturbation(ics, "h", 1.0, "m");
+    spec.dims[1] = ReadPerturbation(ics, "u", 1.0, "m/s");
+    if (ics.Has("w")) {
+      spec.third_is_w = true;
+      spec.dims[2] = ReadPerturbation(ics, "w", 1.0, "m/s");
+      if (ics.Has("alpha_deg")) {
+        ics.Problem("alpha_deg", "alpha_deg and w are exclusive", ics.Given("alpha_deg"),
+                    "perturb either w (m/s) or alpha_deg");
+      }
+    } else {
+      spec.dims[2] = ReadPerturbation(ics, "alpha_deg", kDeg, "deg");
+    }
+    spec.dims[3] = ReadPerturbation(ics, "q_deg_s", kDeg, "deg/s");
+    spec.dims[4] = ReadPerturbation(ics, "theta_deg", kDeg, "deg");
+  }
+
+  // [record]
+  TomlSection rec = root.Table("record");
+  const std::string frozen =
+      rec.String("frozen", {"all", "abscissa", "none"}, "all");
+  c.record.frozen = frozen == "none"       ? FrozenRecording::kNone
+                    : frozen == "abscissa" ? FrozenRecording::kAbscissa
+                                           : FrozenRecording::kAll;
+  const std::string ts = rec.String("timeseries", {"none", "first", "all"}, "none");
+  if (ts == "all") {
+    c.record.timeseries_runs = -1;
+  } else if (ts == "first") {
+    c.record.timeseries_runs = rec.Integer("timeseries_count", 1, 100000000, 10);
+  } else if (rec.Has("timeseries_count")) {
+    rec.Problem("timeseries_count", "only with timeseries = \"first\"",
+                rec.Given("timeseries_count"), "timeseries = \"first\"");
+  }
+
+  try {
+    doc.Finish();
+  } catch (const InputError& e) {
+    std::vector<InputProblem> all = e.problems();
+    all.insert(all.end(), aircraft_problems.begin(), aircraft_problems.end());
+    throw InputError(std::move(all));
+  }
+  if (!aircraft_problems.empty()) throw InputError(std::move(aircraft_problems));
+
+  std::int64_t offset = 0;
+  for (int v = 0; v < static_cast<int>(c.variants.size()); ++v) {
+    c.variant_offsets.push_back(offset);
+    offset += c.RunsOfVariant(v);
+  }
+  c.run_count = offset;
+  return c;
+}
+
+RunSpec DescribeRun(const Campaign& c, std::int64_t id) {
+  RunSpec r;
+  r.id = id;
+  int v = static_cast<int>(c.variants.size()) - 1;
+  while (v > 0 && c.variant_offsets[v] > id) --v;
+  r.variant = v;
+  const CampaignVariant& cv = c.variants[v];
+  std::int64_t local = id - c.variant_offsets[v];
+  const int n_ic = c.initial_conditions.count;
+  const int n_steps = static_cast<int>(cv.steps.size());
+  // Order: κ (slowest), then N, then IC (fastest): the runs of one (κ, N) group are contiguous.
+  r.ic_index = static_cast<int>(local % n_ic);
+  local /= n_ic;
+  r.steps_index = static_cast<int>(local % n_steps);
+  r.kappa_index = static_cast<int>(local / n_steps);
+  r.kappa = cv.kappas[r.kappa_index];
+  r.steps = cv.steps[r.steps_index];
+  r.delta = DrawInitialCondition(c, r.ic_index);
+  return r;
+}
+
+IcDelta DrawInitialCondition(const Campaign& c, int ic) {
+  const InitialConditionSpec& s = c.initial_conditions;
+  if (!s.explicit_list.empty()) return s.explicit_list[ic];
+  IcDelta d{};
+  for (int k = 0; k < kNumIcDims; ++k) {
+    Rng rng = Rng::Stream(c.seed, static_cast<std::uint64_t>(ic), static_cast<std::uint64_t>(k));
+    d[k] = Draw(s.dims[k], &rng);
+  }
+  return d;
+}
+
+Scenario ScenarioForRun(const Campaign& c, const RunSpec& run) {
+  Scenario s = c.variants[run.variant].scenario;
+  s.icing.kappa = run.kappa;
+  s.closed_loop.steps = run.steps;
+  return s;
+}
+
+StateVector PerturbedState(const StateVector& trim, const IcDelta& d, bool third_is_w) {
+  StateVector x = trim;
+  const double alpha = std::atan2(trim[kW], trim[kU]);
+  x[kH] += d[0];
+  x[kU] += d[1];
+  if (third_is_w) {
+    x[kW] += d[2];
+  } else {
+    x[kW] = x[kU] * std::tan(alpha + d[2]);
+  }
+  x[kQ] += d[3];
+  x[kTheta] += d[4];
+  return x;
+}
+
+}  // namespace icestab

@@ -1,0 +1,373 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#include "icestab/control/ars_lqr.hpp"
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <limits>
+
+namespace icestab {
+namespace {
+
+// Sorts n eigenvalues by modulus (natural frequency), ties by imaginary part: insertion sort
+// on a bounded vector, no allocation.
+void SortByModulus(LoopEigenvalues* v) {
+  for (int i = 1; i < v->size(); ++i) {
+    const std::complex<double> key = (*v)[i];
+    int j = i - 1;
+    while (j >= 0 && (std::abs((*v)[j]) > std::abs(key) ||
+                      (std::abs((*v)[j]) == std::abs(key) && (*v)[j].imag() > key.imag()))) {
+      (*v)[j + 1] = (*v)[j];
+      --j;
+    }
+    (*v)[j + 1] = key;
+  }
+}
+
+double MaxReal(const LoopEigenvalues& v) {
+  double m = -std::numeric_limits<double>::infinity();
+  for (int i = 0; i < v.size(); ++i) m = std::max(m, v[i].real());
+  return m;
+}
+
+}  // namespace
+
+std::string_view ToString(LambdaMode m) {
+  switch (m) {
+    case LambdaMode::kModeShift: return "mode_shift";
+    case LambdaMode::kLiteral: return "literal";
+    case LambdaMode::kAbscissa: return "abscissa";
+    case LambdaMode::kFixed: return "fixed";
+  }
+  return "?";
+}
+
+std::optional<LambdaMode> ParseLambdaMode(std::string_view s) {
+  for (LambdaMode m : {LambdaMode::kModeShift, LambdaMode::kLiteral, LambdaMode::kAbscissa,
+                       LambdaMode::kFixed}) {
+    if (ToString(m) == s) return m;
+  }
+  return std::nullopt;
+}
+
+std::string LambdaOptions::Validate() const {
+  if (!std::isfinite(gain) || gain < 0.0) return "lambda.gain must be >= 0";
+  if (!std::isfinite(value) || value < 0.0) return "lambda.value must be >= 0";
+  if (!std::isfinite(floor) || floor < 0.0) return "lambda.floor must be >= 0";
+  return {};
+}
+
+std::string_view ToString(ServoStructure s) {
+  return s == ServoStructure::kFull ? "full" : "sequential";
+}
+
+std::string_view LoopName(ServoStructure s, int loop) {
+  if (s == ServoStructure::kFull) return "full";
+  switch (loop) {
+    case kLoopVelocity: return "velocity";
+    case kLoopOuter: return "outer";
+    default: return "inner";
+  }
+}
+
+ServoWeights PaperCruiseWeights() {
+  ServoWeights w;
+  w.q = {1e-11, 5e-13, 0.2, 40.0, 0.2, 0.2, 1e-6};
+  w.r = {40.0, 4000.0};
+  return w;
+}
+
+ServoWeights PaperClimbWeights() {
+  ServoWeights w;
+  w.q = {5e-7, 5e-8, 0.2, 6.5, 0.2, 0.2, 5e-7};
+  w.r = {1.0, 80.0};
+  return w;
+}
+
+std::string ArsLqrOptions::Validate() const {
+  for (double q : weights.q) {
+    if (!std::isfinite(q) || q < 0.0) return "every Q weight must be finite and >= 0";
+  }
+  for (double r : weights.r) {
+    if (!std::isfinite(r) || r <= 0.0) return "every R weight must be finite and > 0";
+  }
+  if (!std::isfinite(weights.outer_r) || weights.outer_r < 0.0) {
+    return "the outer-loop R weight must be >= 0 (0: from Table 8)";
+  }
+  if (!std::isfinite(weights.inner_integral) || weights.inner_integral < 0.0) {
+    return "the inner-loop integral weight must be >= 0";
+  }
+  if (std::string p = lambda.Validate(); !p.empty()) return p;
+  return care.Validate();
+}
+
+ArsLqrController::ArsLqrController(const ArsLqrOptions& options, const StateMatrix& clean_A,
+                                   const InputMatrix& clean_B)
+    : options_(options), clean_A_(clean_A), clean_B_(clean_B), care_(options.care) {
+  assert(options.Validate().empty());
+  failure_.reserve(512);
+  Configure();
+  // Clean reference modes of each loop (Eq. 53's subscript 0), sorted by natural frequency.
+  for (int l = 0; l < n_loops_; ++l) {
+    const LoopSpec& s = specs_[l];
+    LoopMatrix block(s.n_mode_states, s.n_mode_states);
+    for (int i = 0; i < s.n_mode_states; ++i) {
+      for (int j = 0; j < s.n_mode_states; ++j) {
+        block(i, j) = clean_A(s.mode_states[i], s.mode_states[j]);
+      }
+    }
+    eig_.compute(block, false);
+    clean_modes_[l] = eig_.eigenvalues();
+    SortByModulus(&clean_modes_[l]);
+  }
+}
+
+void ArsLqrController::Configure() {
+  const ServoWeights& w = options_.weights;
+  if (options_.structure == ServoStructure::kFull) {
+    // Eq. 56 with outputs h, u: z̄ = [h̃, ũ, ḣ, ẇ, q̇, θ̇, u̇] (Table 8 order).
+    n_loops_ = 1;
+    LoopSpec& s = specs_[kLoopFull];
+    s.states = {kH, kW, kQ, kTheta, kU};
+    s.n_states = 5;
+    s.outputs = {kH, kU};
+    s.n_outputs = 2;
+    s.inputs = {kElevator, kThrottle};
+    s.n_inputs = 2;
+    s.mode_states = {kW, kQ, kTheta, kU};
+    s.n_mode_states = 4;
+    std::copy(w.q.begin(), w.q.end(), s.q.begin());
+    s.r = {w.r[0], w.r[1]};
+    return;
+  }
+  // Sequential loop closure (Eqs. 57–60), Table 8 mapped as in docs/controller.md.
+  n_loops_ = 3;
+  LoopSpec& v = specs_[kLoopVelocity];  // Eq. 57: u̇ = a55 u + b52 δt; z̄ = [ũ, u̇]
+  v.states = {kU};
+  v.n_states = 1;
+  v.outputs = {kU};
+  v.n_outputs = 1;
+  v.inputs = {kThrottle};
+  v.n_inputs = 1;
+  v.mode_states = {kU};
+  v.n_mode_states = 1;
+  v.q = {w.q[1], w.q[6]};
+  v.r = {w.r[1]};
+  LoopSpec& o = specs_[kLoopOuter];  // Eq. 60: [h, θ] with virtual inputs; z̄ = [h̃, ḣ, θ̇]
+  o.states = {kH, kTheta};
+  o.n_states = 2;
+  o.outputs = {kH};
+  o.n_outputs = 1;
+  o.virtual_inputs = true;
+  o.mode_states = {kTheta};
+  o.n_mode_states = 1;
+  o.q = {w.q[0], w.q[2], w.q[5]};
+  if (options_.outer_uses_w) {
+    o.inputs = {kW, kQ};
+    o.n_inputs = 2;
+    o.r = {w.q[3], w.q[4]};  // the ẇ, q̇ weights: this loop's μ is [ẇ_cmd, q̇_cmd]
+    if (w.outer_r > 0.0) o.r = {w.outer_r, w.outer_r};
+  } else {
+    o.inputs = {kQ};
+    o.n_inputs = 1;
+    o.r = {w.outer_r > 0.0 ? w.outer_r : w.q[4]};  // the q̇ weight: this loop's μ is q̇_cmd
+  }
+  LoopSpec& in = specs_[kLoopInner];  // Eq. 59: [w, q] with δe; z̄ = [q̃, ẇ, q̇]
+  in.states = {kW, kQ};
+  in.n_states = 2;
+  in.outputs = {kQ};
+  in.n_outputs = 1;
+  in.q = {w.inner_integral, w.q[3], w.q[4]};
+  in.inputs = {kElevator};
+  in.n_inputs = 1;
+  in.mode_states = {kW, kQ};
+  in.n_mode_states = 2;
+  in.r = {w.r[0]};
+}
+
+void ArsLqrController::ExtractPlant(int loop, const StateMatrix& A, const InputMatrix& B,
+                                    LoopMatrix* Ap, LoopInputMatrix* Bp) const {
+  const LoopSpec& s = specs_[loop];
+  Ap->resize(s.n_states, s.n_states);
+  Bp->resize(s.n_states, s.n_inputs);
+  for (int i = 0; i < s.n_states; ++i) {
+    for (int j = 0; j < s.n_states; ++j) (*Ap)(i, j) = A(s.states[i], s.states[j]);
+    for (int j = 0; j < s.n_inputs; ++j) {
+      (*Bp)(i, j) = s.virtual_inputs ? A(s.states[i], s.inputs[j]) : B(s.states[i], s.inputs[j]);
+    }
+  }
+}
+
+double ArsLqrController::ComputeLambda(int loop, LoopDesign* d) {
+  const LoopSpec& s = specs_[loop];
+  const LambdaOptions& o = options_.lambda;
+  // Aircraft-mode block of the loop plant (h excluded: its structural near-zero mode).
+  LoopMatrix block(s.n_mode_states, s.n_mode_states);
+  for (int i = 0; i < s.n_mode_states; ++i) {
+    for (int j = 0; j < s.n_mode_states; ++j) {
+      int ri = 0, cj = 0;
+      for (int k = 0; k < s.n_states; ++k) {
+        if (s.states[k] == s.mode_states[i]) ri = k;
+        if (s.states[k] == s.mode_states[j]) cj = k;
+      }
+      block(i, j) = d->Abar(s.n_outputs + ri, s.n_outputs + cj);
+    }
+  }
+  eig_.compute(block, false);
+  LoopEigenvalues modes = eig_.eigenvalues();
+  SortByModulus(&modes);
+  d->n_modes = static_cast<int>(modes.size());
+  double max_shift = -std::numeric_limits<double>::infinity();
+  for (int j = 0; j < d->n_modes; ++j) {
+    d->mode_shift[j] = modes[j].real() - clean_modes_[loop][j].real();
+    max_shift = std::max(max_shift, d->mode_shift[j]);
+  }
+  // λ̄(Ā): the eigenvalue of Ā nearest the imaginary axis (Eq. 53 as printed).
+  double nearest = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < d->eig_abar.size(); ++i) {
+    if (std::abs(d->eig_abar[i].real()) < std::abs(nearest)) nearest = d->eig_abar[i].real();
+  }
+  d->lambda_bar = nearest;
+  double lambda = 0.0;
+  switch (o.mode) {
+    case LambdaMode::kModeShift:
+      lambda = o.gain * std::max(0.0, max_shift);
+      break;
+    case LambdaMode::kLiteral:
+      // λ̄(Ā_0) is the same structural zero (the integrators), so Λ = c·(λ̄_i − 0).
+      lambda = std::max(0.0, o.gain * d->lambda_bar);
+      break;
+    case LambdaMode::kAbscissa:
+      lambda = o.gain * std::max(0.0, MaxReal(modes) - MaxReal(clean_modes_[loop]));
+      break;
+    case LambdaMode::kFixed:
+      lambda = o.value;
+      break;
+  }
+  return std::max(lambda, o.floor);
+}
+
+bool ArsLqrController::DesignLoop(int loop, const StateMatrix& A, const InputMatrix& B) {
+  const LoopSpec& s = specs_[loop];
+  LoopDesign& d = designs_[loop];
+  d.n_plant = s.n_states;
+  d.n_out = s.n_outputs;
+  d.n_in = s.n_inputs;
+  const int n = s.n_outputs + s.n_states;
+  LoopMatrix Ap;
+  LoopInputMatrix Bp;
+  ExtractPlant(loop, A, B, &Ap, &Bp);
+  // Eq. 42: Ā = [[0, C], [0, A]], B̄ = [[D], [B]], C selects the tracked states, D = 0.
+  d.Abar.setZero(n, n);
+  d.Bbar.setZero(n, s.n_inputs);
+  for (int i = 0; i < s.n_outputs; ++i) {
+    for (int k = 0; k < s.n_states; ++k) {
+      if (s.states[k] == s.outputs[i]) d.Abar(i, s.n_outputs + k) = 1.0;
+    }
+  }
+  d.Abar.bottomRightCorner(s.n_states, s.n_states) = Ap;
+  d.Bbar.bottomRows(s.n_states) = Bp;
+  d.Q.setZero(n, n);
+  for (int i = 0; i < n; ++i) d.Q(i, i) = s.q[i];
+  d.R.setZero(s.n_inputs, s.n_inputs);
+  for (int i = 0; i < s.n_inputs; ++i) d.R(i, i) = s.r[i];
+
+  // λ(Ā) = λ(A) ∪ {0 × n_out}: Ā is block upper triangular.
+  eig_.compute(Ap, false);
+  d.eig_plant = eig_.eigenvalues();
+  d.eig_abar.resize(n);
+  for (int i = 0; i < s.n_outputs; ++i) d.eig_abar[i] = 0.0;
+  d.eig_abar.tail(s.n_states) = d.eig_plant;
+
+  d.lambda = ComputeLambda(loop, &d);
+  shifted_ = d.Abar;
+  shifted_.diagonal().array() += d.lambda;
+  const CareResult& r = (options_.warm_start && has_gain_[loop])
+                            ? care_.SolveWarm(shifted_, d.Bbar, d.Q, d.R, d.K)
+                            : care_.Solve(shifted_, d.Bbar, d.Q, d.R);
+  d.care_status = r.status;
+  d.care_path = r.path;
+  d.care_residual = r.relative_residual;
+  d.care_condition = r.condition_estimate;
+  // An ill-conditioned CARE still returns P and K; the design is used because its closed
+  // loop is certified below from the gain actually applied (docs/controller.md).
+  if (!(r.ok() || r.status == CareStatus::kIllConditioned)) {
+    failure_.assign(LoopName(options_.structure, loop));
+    failure_ += " loop: Riccati ";
+    failure_ += ToString(r.status);
+    failure_ += ": ";
+    failure_ += r.message;
+    return false;
+  }
+  d.K = r.K;
+  d.P = r.P;
+  has_gain_[loop] = true;
+  // λ(Ā − B̄K̄) = λ(Ā + ΛI − B̄K̄) − Λ.
+  d.eig_closed = r.closed_loop_eigenvalues;
+  d.eig_closed.array() -= d.lambda;
+  d.closed_abscissa = MaxReal(d.eig_closed);
+  d.certificate_margin = -d.lambda - d.closed_abscissa;
+  return true;
+}
+
+bool ArsLqrController::Redesign(const StateMatrix& A, const InputMatrix& B) {
+  bool ok = true;
+  failure_.clear();
+  for (int l = 0; l < n_loops_; ++l) ok = DesignLoop(l, A, B) && ok;
+  return ok;
+}
+
+LoopVector ArsLqrController::AugmentedState(int loop, const ServoSignals& s) const {
+  const LoopSpec& spec = specs_[loop];
+  LoopVector z(spec.n_outputs + spec.n_states);
+  for (int i = 0; i < spec.n_outputs; ++i) {
+    const int k = spec.outputs[i];
+    double ref = 0.0;
+    if (options_.structure == ServoStructure::kFull || loop != kLoopInner) {
+      ref = k == kH ? s.h_ref : s.u_ref;
+    } else {
+      ref = k == kW ? s.w_cmd : s.q_cmd;
+    }
+    z[i] = s.x[k] - ref;  // Eq. 40: ỹ = y − y_ref
+  }
+  for (int k = 0; k < spec.n_states; ++k) z[spec.n_outputs + k] = s.xdot[spec.states[k]];
+  return z;
+}
+
+ServoRates ArsLqrController::Rate(const ServoSignals& s) const {
+  ServoRates out;
+  for (int l = 0; l < n_loops_; ++l) {
+    const LoopSpec& spec = specs_[l];
+    const LoopVector z = AugmentedState(l, s);
+    const Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxLoopInputs, 1> mu =
+        -(designs_[l].K * z);
+    for (int j = 0; j < spec.n_inputs; ++j) {
+      if (!spec.virtual_inputs) {
+        out.control_rate[spec.inputs[j]] = mu[j];
+      } else if (spec.inputs[j] == kW) {
+        out.w_cmd_rate = mu[j];
+      } else {
+        out.q_cmd_rate = mu[j];
+      }
+    }
+  }
+  return out;
+}
+
+double ArsLqrController::LqrRunningCost(const ServoSignals& s, const ServoRates& r) const {
+  double cost = 0.0;
+  for (int l = 0; l < n_loops_; ++l) {
+    const LoopSpec& spec = specs_[l];
+    const LoopVector z = AugmentedState(l, s);
+    for (int i = 0; i < z.size(); ++i) cost += spec.q[i] * z[i] * z[i];
+    for (int j = 0; j < spec.n_inputs; ++j) {
+      const double mu = !spec.virtual_inputs ? r.control_rate[spec.inputs[j]]
+                        : spec.inputs[j] == kW ? r.w_cmd_rate
+                                               : r.q_cmd_rate;
+      cost += spec.r[j] * mu * mu;
+    }
+  }
+  return cost;
+}
+
+}  // namespace icestab

@@ -1,0 +1,269 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#include "icestab/sim/closed_loop.hpp"
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "icestab/sim/rk4.hpp"
+
+namespace icestab {
+namespace {
+
+// Closed-loop state: [h, w, q, θ, u, x_ground, δe, δt, w_cmd, q_cmd].
+constexpr int kNy = 10;
+constexpr int kDe = 6, kDt = 7, kWcmd = 8, kQcmd = 9;
+using Y = Eigen::Matrix<double, kNy, 1>;
+
+struct Limits {
+  double lo[2];
+  double hi[2];
+};
+
+ControlVector Clamp(const Y& y, const Limits& l) {
+  return ControlVector(std::clamp(y[kDe], l.lo[0], l.hi[0]), std::clamp(y[kDt], l.lo[1], l.hi[1]));
+}
+
+// Anti-windup: at or beyond a limit the outward rate is zero.
+void AntiWindup(const Y& y, const Limits& l, ControlVector* rate) {
+  for (int j = 0; j < 2; ++j) {
+    const double v = y[kDe + j];
+    if ((v >= l.hi[j] && (*rate)[j] > 0.0) || (v <= l.lo[j] && (*rate)[j] < 0.0)) (*rate)[j] = 0.0;
+  }
+}
+
+ServoSignals Signals(const Y& y, const StateVector& f, const ClosedLoopOptions& o) {
+  ServoSignals s;
+  s.x = y.head<kNumStates>();
+  s.xdot = f;
+  s.h_ref = o.h_ref_m;
+  s.u_ref = o.u_ref_mps;
+  s.w_cmd = y[kWcmd];
+  s.q_cmd = y[kQcmd];
+  return s;
+}
+
+}  // namespace
+
+std::string_view ToString(ControlUpdate u) {
+  return u == ControlUpdate::kContinuous ? "continuous" : "discrete";
+}
+
+std::string_view ToString(ClosedLoopStatus s) {
+  switch (s) {
+    case ClosedLoopStatus::kOk: return "ok";
+    case ClosedLoopStatus::kDiverged: return "diverged";
+    case ClosedLoopStatus::kStalled: return "stalled";
+    case ClosedLoopStatus::kRiccatiFailed: return "riccati_failed";
+    case ClosedLoopStatus::kSaturated: return "saturated";
+  }
+  return "?";
+}
+
+std::string ClosedLoopOptions::Validate() const {
+  if (std::string p = simulation.Validate(); !p.empty()) return p;
+  if (steps < 1) return "steps (N) must be >= 1";
+  if (!std::isfinite(h_ref_m) || !std::isfinite(u_ref_mps)) return "references must be finite";
+  if (!(saturation_limit_s > 0.0)) return "saturation limit must be > 0 s";
+  if (!(rk4_max_eig_step >= 0.0)) return "rk4_max_eig_step must be >= 0";
+  if (max_substeps < 1) return "max_substeps must be >= 1";
+  if (!(settle_h_m > 0.0) || !(settle_u_mps > 0.0)) return "settling bands must be > 0";
+  return {};
+}
+
+ClosedLoopResult SimulateArsLqr(const Aircraft& ac, const IcingModel& icing, const FullState& x0,
+                                const ControlVector& u0, ArsLqrController* controller,
+                                const ClosedLoopOptions& o) {
+  assert(o.Validate().empty());
+  ClosedLoopResult result;
+  ClosedLoopSummary& sum = result.summary;
+  const int n_steps = o.simulation.steps();
+  const double dt = o.simulation.dt_s;
+  const int loops = controller->loops();
+  if (o.record_time_series) result.samples.reserve(static_cast<std::size_t>(n_steps) + 1);
+  if (o.record_frozen) {
+    result.frozen.reserve(static_cast<std::size_t>((n_steps / o.steps + 1) * loops));
+  }
+  const Limits lim{{ac.limits.elevator_min_rad, ac.limits.throttle_min},
+                   {ac.limits.elevator_max_rad, ac.limits.throttle_max}};
+
+  Y y;
+  y.head<kNumStates + 1>() = x0;
+  y[kDe] = u0[kElevator];
+  y[kDt] = u0[kThrottle];
+  y[kWcmd] = x0[kW];
+  y[kQcmd] = x0[kQ];
+
+  auto derivative = [&](double tau, const Y& yy, ServoRates* rates_out) {
+    const ControlVector u = Clamp(yy, lim);
+    const StateVector x = yy.head<kNumStates>();
+    const StateVector f = LongitudinalDerivative<double>(ac, icing.At(tau), x, u);
+    ServoRates r = controller->Rate(Signals(yy, f, o));
+    AntiWindup(yy, lim, &r.control_rate);
+    if (rates_out != nullptr) *rates_out = r;
+    Y dy;
+    dy.head<kNumStates>() = f;
+    dy[kGroundDistance] = GroundSpeed(x);
+    if (o.update == ControlUpdate::kContinuous) {
+      dy[kDe] = r.control_rate[0];
+      dy[kDt] = r.control_rate[1];
+    } else {
+      dy[kDe] = 0.0;
+      dy[kDt] = 0.0;
+    }
+    dy[kWcmd] = r.w_cmd_rate;
+    dy[kQcmd] = r.q_cmd_rate;
+    return dy;
+  };
+
+  sum.lambda_min = std::numeric_limits<double>::infinity();
+  sum.lambda_max = -std::numeric_limits<double>::infinity();
+  sum.max_cl_abscissa = -std::numeric_limits<double>::infinity();
+  sum.min_certificate_margin = std::numeric_limits<double>::infinity();
+  sum.max_climb_rate_mps = -std::numeric_limits<double>::infinity();
+
+  auto record_sample = [&](double t, const ServoRates& r) {
+    if (!o.record_time_series) return;
+    const FullState xs = y.head<kNumStates + 1>();
+    ClosedLoopSample s;
+    s.base = MakeSample(t, xs, Clamp(y, lim), icing.Fraction(t));
+    s.mu_e = r.control_rate[0];
+    s.mu_t = r.control_rate[1];
+    s.lambda = controller->design(0).lambda;
+    s.sat_e = y[kDe] <= lim.lo[0] || y[kDe] >= lim.hi[0];
+    s.sat_t = y[kDt] <= lim.lo[1] || y[kDt] >= lim.hi[1];
+    s.w_cmd = y[kWcmd];
+    s.q_cmd = y[kQcmd];
+    result.samples.push_back(s);
+  };
+
+  int substeps = 1;
+  auto choose_substeps = [&]() {
+    substeps = 1;
+    if (o.rk4_max_eig_step <= 0.0) return;
+    double max_abs = 0.0;
+    for (int l = 0; l < loops; ++l) {
+      const LoopDesign& d = controller->design(l);
+      for (int i = 0; i < d.eig_closed.size(); ++i) max_abs = std::max(max_abs, std::abs(d.eig_closed[i]));
+    }
+    const double needed = std::ceil(max_abs * dt / o.rk4_max_eig_step);
+    substeps = static_cast<int>(std::clamp(needed, 1.0, static_cast<double>(o.max_substeps)));
+    sum.max_substeps_used = std::max(sum.max_substeps_used, substeps);
+  };
+
+  auto redesign = [&](double t) {
+    const ControlVector u = Clamp(y, lim);
+    Linearization lin;
+    Linearize(ac, icing.At(t), y.head<kNumStates>(), u, &lin);
+    const bool ok = controller->Redesign(lin.A, lin.B);
+    ++sum.n_redesigns;
+    for (int l = 0; l < loops; ++l) {
+      const LoopDesign& d = controller->design(l);
+      if (o.record_frozen) result.frozen.push_back(FrozenRecord{t, l, d});
+      // Ill-conditioned designs are used (their closed loop is certified from K): count them.
+      if (d.care_status != CareStatus::kOk && d.care_status != CareStatus::kIllConditioned) {
+        continue;
+      }
+      sum.lambda_min = std::min(sum.lambda_min, d.lambda);
+      sum.lambda_max = std::max(sum.lambda_max, d.lambda);
+      sum.max_cl_abscissa = std::max(sum.max_cl_abscissa, d.closed_abscissa);
+      sum.min_certificate_margin = std::min(sum.min_certificate_margin, d.certificate_margin);
+      sum.max_riccati_rel_residual = std::max(sum.max_riccati_rel_residual, d.care_residual);
+    }
+    choose_substeps();
+    return ok;
+  };
+
+  auto stop = [&](ClosedLoopStatus status, double t, const std::string& why) {
+    sum.status = status;
+    std::ostringstream msg;
+    msg << "at t = " << t << " s: " << why;
+    sum.message = msg.str();
+  };
+
+  if (!redesign(0.0)) {
+    stop(ClosedLoopStatus::kRiccatiFailed, 0.0, controller->failure());
+    sum.t_end_s = 0.0;
+    return result;
+  }
+  ServoRates rates;
+  derivative(0.0, y, &rates);
+  record_sample(0.0, rates);
+  double saturated_time[2] = {0.0, 0.0};
+  const double de0 = u0[kElevator], dt0 = u0[kThrottle];
+  sum.status = ClosedLoopStatus::kOk;
+  sum.message = "completed " + std::to_string(n_steps) + " steps";
+  double t = 0.0;
+  for (int k = 0; k < n_steps; ++k) {
+    t = k * dt;
+    if (k > 0 && k % o.steps == 0 && !redesign(t)) {
+      stop(ClosedLoopStatus::kRiccatiFailed, t, controller->failure());
+      break;
+    }
+    ServoRates r0;
+    auto f = [&](double tau, const Y& yy) { return derivative(tau, yy, nullptr); };
+    if (o.update == ControlUpdate::kDiscrete) derivative(t, y, &r0);
+    const double h = dt / substeps;
+    for (int j = 0; j < substeps; ++j) Rk4Step(f, t + j * h, h, &y);
+    if (o.update == ControlUpdate::kDiscrete) {
+      y[kDe] += dt * r0.control_rate[0];
+      y[kDt] += dt * r0.control_rate[1];
+    }
+    y[kDe] = std::clamp(y[kDe], lim.lo[0], lim.hi[0]);
+    y[kDt] = std::clamp(y[kDt], lim.lo[1], lim.hi[1]);
+    const double t_next = (k + 1) * dt;
+
+    std::string why;
+    const FullState xs = y.head<kNumStates + 1>();
+    const RunStatus env = CheckEnvelope(xs, o.simulation, &why);
+    if (env != RunStatus::kOk) {
+      stop(env == RunStatus::kStalled ? ClosedLoopStatus::kStalled : ClosedLoopStatus::kDiverged,
+           t_next, why);
+      t = t_next;
+      if (y.allFinite()) record_sample(t_next, rates);
+      break;
+    }
+    const Y dy = derivative(t_next, y, &rates);
+    record_sample(t_next, rates);
+
+    // Running costs and errors at the end of the step.
+    const double eh = y[kH] - o.h_ref_m;
+    const double eu = y[kU] - o.u_ref_mps;
+    sum.cost_J += dt * (eh * eh + eu * eu + (y[kDe] - de0) * (y[kDe] - de0) +
+                        (y[kDt] - dt0) * (y[kDt] - dt0));
+    sum.cost_lqr += dt * controller->LqrRunningCost(
+                             Signals(y, dy.head<kNumStates>(), o), rates);
+    sum.max_abs_h_err_m = std::max(sum.max_abs_h_err_m, std::abs(eh));
+    sum.max_abs_u_err_mps = std::max(sum.max_abs_u_err_mps, std::abs(eu));
+    sum.final_h_err_m = eh;
+    sum.final_u_err_mps = eu;
+    sum.max_climb_rate_mps = std::max(sum.max_climb_rate_mps, dy[kH]);
+    if (std::abs(eh) > o.settle_h_m || std::abs(eu) > o.settle_u_mps) {
+      sum.settling_time_s = t_next;
+    }
+    bool any_saturated = false;
+    for (int j = 0; j < 2; ++j) {
+      const bool at = y[kDe + j] <= lim.lo[j] || y[kDe + j] >= lim.hi[j];
+      saturated_time[j] = at ? saturated_time[j] + dt : 0.0;
+      any_saturated = any_saturated || at;
+    }
+    if (any_saturated) ++sum.saturated_steps;
+    t = t_next;
+    if (saturated_time[0] > o.saturation_limit_s || saturated_time[1] > o.saturation_limit_s) {
+      stop(ClosedLoopStatus::kSaturated, t_next,
+           saturated_time[0] > o.saturation_limit_s
+               ? "elevator held at its limit for longer than the saturation limit"
+               : "throttle held at its limit for longer than the saturation limit");
+      break;
+    }
+  }
+  sum.t_end_s = t;
+  if (sum.n_redesigns == 0 || !std::isfinite(sum.lambda_min)) {
+    sum.lambda_min = sum.lambda_max = 0.0;
+  }
+  return result;
+}
+
+}  // namespace icestab

@@ -1,0 +1,231 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Malformed campaign files: each must be rejected before any run with a message naming the
+// file, the line, the key and what is allowed.
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "icestab/campaign/campaign.hpp"
+#include "icestab/common/input_error.hpp"
+
+namespace icestab {
+namespace {
+
+namespace fs = std::filesystem;
+const fs::path kSource(ICESTAB_SOURCE_DIR);
+
+std::string Base() {
+  return "name = \"t\"\n"                                                               // 1
+         "aircraft = \"" + (kSource / "campaigns/aircraft/twin_otter.toml").string() + "\"\n"  // 2
+         "seed = 3\n"                                                                   // 3
+         "[simulation]\n"                                                               // 4
+         "t_end = 10.0\n"                                                               // 5
+         "[icing]\n"                                                                    // 6
+         "kappa = [1.0, 3.0]\n"                                                         // 7
+         "[controller]\n"                                                               // 8
+         "type = \"ars_lqr\"\n"                                                         // 9
+         "steps = [3, 10]\n"                                                            // 10
+         "[initial_conditions]\n"                                                       // 11
+         "count = 4\n"                                                                  // 12
+         "h = { distribution = \"uniform\", min = -5.0, max = 5.0 }\n"                  // 13
+         "[record]\n"                                                                   // 14
+         "frozen = \"all\"\n";                                                          // 15
+}
+
+struct BadCase {
+  const char* name;
+  std::string from;     ///< text of Base() to replace (empty: append `to`)
+  std::string to;
+  const char* key;      ///< the key the message must name
+  int line;             ///< the line it must name
+  const char* allowed;  ///< a piece of the "allowed" text
+};
+
+std::vector<BadCase> Cases() {
+  return {
+      {"unknown_top_key", "seed = 3\n", "seed = 3\nsed = 4\n", "sed", 4, "did you mean \"seed\""},
+      {"unknown_table", "[record]\n", "[recrd]\nx = 1\n[record]\n", "recrd", 14, "keys here are"},
+      {"unknown_icing_key", "kappa = [1.0, 3.0]\n", "kappa = [1.0, 3.0]\nkapa = 2\n",
+       "icing.kapa", 8, "did you mean \"kappa\""},
+      {"seed_string", "seed = 3\n", "seed = \"three\"\n", "seed", 3, "an integer in [0,"},
+      {"seed_negative", "seed = 3\n", "seed = -3\n", "seed", 3, "an integer in [0,"},
+      {"kappa_above_3", "kappa = [1.0, 3.0]", "kappa = [1.0, 3.5]", "icing.kappa", 7,
+       "allow_extrapolation = true"},
+      {"kappa_below_1", "kappa = [1.0, 3.0]", "kappa = 0.5", "icing.kappa", 7, "[1, 3]"},
+      {"kappa_negative_extrapolated", "kappa = [1.0, 3.0]",
+       "kappa = -1.0\nallow_extrapolation = true", "icing.kappa", 7, "kappa >= 0"},
+      {"kappa_empty", "kappa = [1.0, 3.0]", "kappa = []", "icing.kappa", 7, "a list of numbers"},
+      {"kappa_string", "kappa = [1.0, 3.0]", "kappa = \"severe\"", "icing.kappa", 7,
+       "{from, to, count}"},
+      {"kappa_list_string", "kappa = [1.0, 3.0]", "kappa = [1.0, \"x\"]", "icing.kappa", 7,
+       "a list of numbers"},
+      {"kappa_range_no_count", "kappa = [1.0, 3.0]", "kappa = { from = 1.0, to = 3.0 }",
+       "icing.kappa.count", 7, "an integer in [1,"},
+      {"kappa_range_above", "kappa = [1.0, 3.0]", "kappa = { from = 1.0, to = 4.0, count = 3 }",
+       "icing.kappa", 7, "allow_extrapolation"},
+      {"kappa_distribution_unknown", "kappa = [1.0, 3.0]",
+       "kappa = { distribution = \"beta\", min = 1.0, max = 2.0, count = 3 }",
+       "icing.kappa.distribution", 7, "\"uniform\""},
+      {"steps_empty", "steps = [3, 10]", "steps = []", "controller.steps", 10, "non-empty list"},
+      {"steps_zero", "steps = [3, 10]", "steps = [0, 3]", "controller.steps", 10, "integer >= 1"},
+      {"steps_float", "steps = [3, 10]", "steps = 2.5", "controller.steps", 10, "integer >= 1"},
+      {"controller_type", "type = \"ars_lqr\"", "type = \"pid\"", "controller.type", 9,
+       "\"ars_lqr\""},
+      {"structure", "steps = [3, 10]\n", "steps = [3, 10]\nstructure = \"cascade\"\n",
+       "controller.structure", 11, "\"sequential\""},
+      {"lambda_mode", "steps = [3, 10]\n", "steps = [3, 10]\nlambda.mode = \"max\"\n",
+       "controller.lambda.mode", 11, "\"mode_shift\""},
+      {"lambda_gain_negative", "steps = [3, 10]\n", "steps = [3, 10]\nlambda.gain = -1.1\n",
+       "controller.lambda.gain", 11, ">= 0"},
+      {"q_wrong_length", "steps = [3, 10]\n", "steps = [3, 10]\nq = [1.0, 2.0]\n",
+       "controller.q", 11, "at least 7 numbers"},
+      {"r_zero", "steps = [3, 10]\n", "steps = [3, 10]\nr = [0.0, 1.0]\n", "controller.r", 11,
+       "> 0"},
+      {"ic_count_zero", "count = 4", "count = 0", "initial_conditions.count", 12,
+       "an integer in [1,"},
+      {"ic_distribution", "distribution = \"uniform\"", "distribution = \"gauss\"",
+       "initial_conditions.h.distribution", 13, "\"truncated_normal\""},
+      {"ic_min_above_max", "min = -5.0, max = 5.0", "min = 5.0, max = -5.0",
+       "initial_conditions.h.max", 13, "max >= min"},
+      {"ic_normal_no_sigma", "h = { distribution = \"uniform\", min = -5.0, max = 5.0 }",
+       "h = { distribution = \"normal\" }", "initial_conditions.h.sigma", 13, "> 0"},
+      {"ic_unknown_dimension", "count = 4\n", "count = 4\nvelocity = { distribution = \"fixed\", value = 1.0 }\n",
+       "initial_conditions.velocity", 13, "\"theta_deg\", \"u\" or \"w\""},
+      {"ic_missing_file", "count = 4\n", "file = \"nowhere.csv\"\n", "initial_conditions.file", 12,
+       "dh,du,dalpha_deg"},
+      {"ic_w_and_alpha", "count = 4\n",
+       "count = 4\nw = { distribution = \"fixed\", value = 0.1 }\n"
+       "alpha_deg = { distribution = \"fixed\", value = 0.1 }\n",
+       "initial_conditions.alpha_deg", 14, "either w"},
+      {"record_frozen", "frozen = \"all\"", "frozen = \"some\"", "record.frozen", 15,
+       "\"abscissa\""},
+      {"record_count_without_first", "frozen = \"all\"",
+       "frozen = \"all\"\ntimeseries_count = 3", "record.timeseries_count", 16,
+       "timeseries = \"first\""},
+      {"dt_zero", "t_end = 10.0", "t_end = 10.0\ndt = 0.0", "simulation.dt", 6, "(s)"},
+      {"t_end_string", "t_end = 10.0", "t_end = \"long\"", "simulation.t_end", 5, "(s)"},
+      {"missing_aircraft", "aircraft = \"", "aircraft = \"missing/", "aircraft", 2,
+       "a path to an aircraft TOML file"},
+      {"name_wrong_type", "name = \"t\"", "name = 5", "name", 1, "a string"},
+      {"reference_out_of_range", "[record]\n", "[reference]\nh_ref = -50.0\n[record]\n",
+       "reference.h_ref", 15, "[0, 11000]"},
+  };
+}
+
+TEST(CampaignFile, BaseFileIsValid) {
+  const fs::path p = fs::temp_directory_path() / "icestab_campaign_file_test" / "base.toml";
+  fs::create_directories(p.parent_path());
+  std::ofstream(p) << Base();
+  const Campaign c = LoadCampaign(p);
+  EXPECT_EQ(c.run_count, 2 * 2 * 4);
+}
+
+TEST(CampaignFile, EveryMalformedFileNamesFileLineKeyAndWhatIsAllowed) {
+  const std::vector<BadCase> cases = Cases();
+  ASSERT_GE(cases.size(), 30u);
+  for (const BadCase& bc : cases) {
+    std::string text = Base();
+    const std::size_t pos = text.find(bc.from);
+    ASSERT_NE(pos, std::string::npos) << bc.name;
+    text.replace(pos, bc.from.size(), bc.to);
+    const fs::path p =
+        fs::temp_directory_path() / "icestab_campaign_file_test" / (std::string(bc.name) + ".toml");
+    std::ofstream(p) << text;
+    try {
+      LoadCampaign(p);
+      ADD_FAILURE() << bc.name << ": accepted";
+    } catch (const InputError& e) {
+      bool found = false;
+      for (const InputProblem& q : e.problems()) {
+        if (q.key != bc.key) continue;
+        found = true;
+        EXPECT_EQ(q.file, p.string()) << bc.name;
+        EXPECT_EQ(q.line, bc.line) << bc.name << "\n" << e.what();
+        EXPECT_NE(q.allowed.find(bc.allowed), std::string::npos) << bc.name << "\n" << e.what();
+        EXPECT_NE(std::string(e.what()).find(p.string() + ":" + std::to_string(bc.line) + ":"),
+                  std::string::npos)
+            << bc.name;
+      }
+      EXPECT_TRUE(found) << bc.name << ": no problem for key " << bc.key << "\n" << e.what();
+    }
+  }
+}
+
+TEST(CampaignFile, ProblemsAreReportedAllAtOnce) {
+  std::string text = Base();
+  text.replace(text.find("seed = 3"), 8, "seed = \"x\"");
+  text.replace(text.find("count = 4"), 9, "count = 0");
+  text.replace(text.find("frozen = \"all\""), 14, "frozen = 1");
+  const fs::path p = fs::temp_directory_path() / "icestab_campaign_file_test" / "many.toml";
+  std::ofstream(p) << text;
+  try {
+    LoadCampaign(p);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.problems().size(), 3u) << e.what();
+  }
+}
+
+TEST(CampaignFile, KappaRangeAndDistributionExpand) {
+  const fs::path p = fs::temp_directory_path() / "icestab_campaign_file_test" / "kappas.toml";
+  std::string text = Base();
+  text.replace(text.find("kappa = [1.0, 3.0]"), 18, "kappa = { from = 1.0, to = 3.0, count = 9 }");
+  std::ofstream(p) << text;
+  const Campaign c = LoadCampaign(p);
+  ASSERT_EQ(c.variants[0].kappas.size(), 9u);
+  EXPECT_EQ(c.variants[0].kappas[0], 1.0);
+  EXPECT_DOUBLE_EQ(c.variants[0].kappas[4], 2.0);
+  EXPECT_EQ(c.variants[0].kappas[8], 3.0);
+  text = Base();
+  text.replace(text.find("kappa = [1.0, 3.0]"), 18,
+               "kappa = { distribution = \"uniform\", min = 1.5, max = 2.5, count = 50 }");
+  std::ofstream(p) << text;
+  const Campaign d = LoadCampaign(p);
+  ASSERT_EQ(d.variants[0].kappas.size(), 50u);
+  for (double k : d.variants[0].kappas) {
+    EXPECT_GE(k, 1.5);
+    EXPECT_LT(k, 2.5);
+  }
+  EXPECT_EQ(LoadCampaign(p).variants[0].kappas, d.variants[0].kappas);  // seeded: reproducible
+}
+
+TEST(CampaignFile, ExplicitInitialConditionsFromCsv) {
+  const fs::path dir = fs::temp_directory_path() / "icestab_campaign_file_test";
+  std::ofstream(dir / "ics.csv") << "dh,du,dalpha_deg,dq_deg_s,dtheta_deg\n1,0,0.5,0,0\n-2,0.5,0,1,0\n";
+  std::string text = Base();
+  text.replace(text.find("count = 4\n"), 10, "file = \"" + (dir / "ics.csv").string() + "\"\n");
+  text.replace(text.find("h = { distribution = \"uniform\", min = -5.0, max = 5.0 }\n"), 56, "");
+  std::ofstream(dir / "csv.toml") << text;
+  const Campaign c = LoadCampaign(dir / "csv.toml");
+  EXPECT_EQ(c.initial_conditions.count, 2);
+  EXPECT_EQ(DescribeRun(c, 1).delta[0], -2.0);
+  EXPECT_NEAR(DescribeRun(c, 0).delta[2], 0.5 * 3.14159265358979 / 180.0, 1e-12);
+}
+
+TEST(CampaignFile, PerturbationDistributionsRespectTheirBounds) {
+  std::string text = Base();
+  text.replace(text.find("count = 4"), 9, "count = 2000");
+  text.replace(text.find("h = { distribution = \"uniform\", min = -5.0, max = 5.0 }"), 55,
+               "h = { distribution = \"truncated_normal\", sigma = 3.0, min = -2.0, max = 1.0 }\n"
+               "u = { distribution = \"normal\", mean = 1.0, sigma = 0.5 }");
+  const fs::path p = fs::temp_directory_path() / "icestab_campaign_file_test" / "dist.toml";
+  std::ofstream(p) << text;
+  const Campaign c = LoadCampaign(p);
+  double mean_u = 0.0, var_u = 0.0;
+  for (int i = 0; i < 2000; ++i) {
+    const IcDelta d = DrawInitialCondition(c, i);
+    EXPECT_GE(d[0], -2.0);
+    EXPECT_LE(d[0], 1.0);
+    mean_u += d[1] / 2000;
+    var_u += (d[1] - 1.0) * (d[1] - 1.0) / 2000;
+  }
+  // Sample mean within 4 standard errors (0.5/√2000 = 0.011); variance within 10%.
+  EXPECT_NEAR(mean_u, 1.0, 0.045);
+  EXPECT_NEAR(var_u, 0.25, 0.025);
+}
+
+}  // namespace
+}  // namespace icestab

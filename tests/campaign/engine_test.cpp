@@ -1,0 +1,271 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// The campaign engine and results store: determinism across thread counts, replay of a run
+// from its id, SIGKILL at several points then resume, a torn final record, a changed campaign,
+// failure isolation, partial stores.
+#include "icestab/campaign/engine.hpp"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "icestab/campaign/results_store.hpp"
+
+namespace icestab {
+namespace {
+
+namespace fs = std::filesystem;
+const fs::path kSource(ICESTAB_SOURCE_DIR);
+
+std::string Slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+fs::path Fresh(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() / "icestab_engine_test" / name;
+  fs::remove_all(p);
+  fs::create_directories(p.parent_path());
+  return p;
+}
+
+// A campaign of 160 full 100 s runs (~10 ms each, ~1 s on 2 threads): long enough to be
+// killed mid-way.
+fs::path KillableCampaign() {
+  const fs::path p = fs::temp_directory_path() / "icestab_engine_test" / "killable.toml";
+  fs::create_directories(p.parent_path());
+  std::ofstream(p) << "name = \"killable\"\n"
+                      "aircraft = \"" << (kSource / "campaigns/aircraft/twin_otter.toml").string()
+                   << "\"\nseed = 5\n[reference]\nh_ref = 1800.0\n"
+                      "[icing]\nkappa = [1.0, 3.0]\n"
+                      "[controller]\ntype = \"ars_lqr\"\nsteps = [3, 20]\n"
+                      "[initial_conditions]\ncount = 40\n"
+                      "h = { distribution = \"uniform\", min = -5.0, max = 5.0 }\n"
+                      "alpha_deg = { distribution = \"normal\", sigma = 0.2 }\n"
+                      "[record]\nfrozen = \"all\"\ntimeseries = \"first\"\ntimeseries_count = 3\n";
+  return p;
+}
+
+CampaignOutcome RunInto(const Campaign& c, const fs::path& out, int threads, bool resume = false) {
+  EngineOptions o;
+  o.out = out;
+  o.threads = threads;
+  o.resume = resume;
+  return RunCampaign(c, o);
+}
+
+TEST(Engine, OneAndTwoThreadsGiveIdenticalBytes) {
+  const Campaign c = LoadCampaign(kSource / "campaigns/smoke.toml");
+  const fs::path a = Fresh("t1"), b = Fresh("t2");
+  const CampaignOutcome ra = RunInto(c, a, 1);
+  const CampaignOutcome rb = RunInto(c, b, 2);
+  ASSERT_TRUE(ra.complete && rb.complete);
+  EXPECT_EQ(ra.done, 16);
+  EXPECT_EQ(Slurp(a / "runs.csv"), Slurp(b / "runs.csv"));
+  EXPECT_EQ(Slurp(a / "frozen.bin"), Slurp(b / "frozen.bin"));
+  EXPECT_EQ(Slurp(a / "frozen.idx"), Slurp(b / "frozen.idx"));
+  EXPECT_EQ(Slurp(a / "timeseries/run_00000001.csv"), Slurp(b / "timeseries/run_00000001.csv"));
+  EXPECT_FALSE(Slurp(a / "frozen.bin").empty());
+}
+
+TEST(Engine, ARunReplayedAloneReproducesItsRow) {
+  const Campaign c = LoadCampaign(kSource / "campaigns/smoke.toml");
+  const fs::path a = Fresh("replay");
+  RunInto(c, a, 2);
+  std::istringstream rows(Slurp(a / "runs.csv"));
+  std::string line;
+  std::getline(rows, line);
+  for (std::int64_t id = 0; std::getline(rows, line); ++id) {
+    const RunOutput out = ExecuteRun(c, DescribeRun(c, id));
+    EXPECT_EQ(FormatRunRow(out.row), line + "\n") << "run " << id;
+  }
+}
+
+TEST(Engine, InitialConditionsArePairedAcrossKappaAndSteps) {
+  const Campaign c = LoadCampaign(kSource / "campaigns/smoke.toml");
+  for (std::int64_t id = 0; id < c.run_count; ++id) {
+    const RunSpec r = DescribeRun(c, id);
+    const RunSpec first = DescribeRun(c, r.ic_index);  // κ index 0, N index 0
+    EXPECT_EQ(r.delta, first.delta) << id;
+  }
+  EXPECT_NE(DescribeRun(c, 0).delta, DescribeRun(c, 1).delta);
+}
+
+TEST(Engine, KilledCampaignResumesToTheUninterruptedBytes) {
+  // `icestab run` in a child process (fork + exec: no OpenMP state crosses the fork), killed
+  // with SIGKILL at several moments, then resumed here; the result must equal, byte for byte,
+  // an uninterrupted run.
+  const fs::path file = KillableCampaign();
+  const Campaign c = LoadCampaign(file);
+  const fs::path reference = Fresh("uninterrupted");
+  ASSERT_TRUE(RunInto(c, reference, 2).complete);
+  int killed_midway = 0;
+  for (int delay_ms : {60, 200, 400, 700}) {
+    const fs::path dir = Fresh("killed_" + std::to_string(delay_ms));
+    const pid_t pid = fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+      const int devnull = ::open("/dev/null", O_WRONLY);
+      ::dup2(devnull, 1);
+      ::dup2(devnull, 2);
+      ::execl(ICESTAB_EXE, ICESTAB_EXE, "run", file.c_str(), "--out", dir.c_str(), "--threads",
+              "2", static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    ::usleep(delay_ms * 1000);
+    ::kill(pid, SIGKILL);
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    if (!fs::exists(dir / "campaign.toml")) continue;  // killed before it started writing
+    const JournalScan before = ScanJournal(dir, false);
+    if (static_cast<std::int64_t>(before.entries.size()) < c.run_count) ++killed_midway;
+    const CampaignOutcome r = RunInto(c, dir, 2, /*resume=*/true);
+    ASSERT_TRUE(r.complete);
+    EXPECT_EQ(Slurp(dir / "runs.csv"), Slurp(reference / "runs.csv")) << delay_ms;
+    EXPECT_EQ(Slurp(dir / "frozen.bin"), Slurp(reference / "frozen.bin")) << delay_ms;
+  }
+  EXPECT_GE(killed_midway, 2) << "the kills did not interrupt the campaign";
+}
+
+TEST(Engine, TornFinalRecordIsDetectedAndRedone) {
+  const Campaign c = LoadCampaign(kSource / "campaigns/smoke.toml");
+  const fs::path reference = Fresh("torn_ref"), dir = Fresh("torn");
+  RunInto(c, reference, 1);
+  RunInto(c, dir, 1);
+  // Cut the journal in the middle of its last record, as a kill during write() would.
+  const std::uintmax_t size = fs::file_size(dir / "journal.bin");
+  fs::resize_file(dir / "journal.bin", size - 1000);
+  const JournalScan before = ScanJournal(dir, false);
+  EXPECT_TRUE(before.torn_tail);
+  EXPECT_EQ(before.entries.size(), 15u);
+  const CampaignOutcome r = RunInto(c, dir, 2, /*resume=*/true);
+  EXPECT_TRUE(r.torn_tail_repaired);
+  EXPECT_EQ(r.run_this_session, 1);
+  EXPECT_EQ(Slurp(dir / "runs.csv"), Slurp(reference / "runs.csv"));
+  EXPECT_EQ(Slurp(dir / "frozen.bin"), Slurp(reference / "frozen.bin"));
+}
+
+TEST(Engine, CorruptedRecordIsCaughtByItsChecksum) {
+  const Campaign c = LoadCampaign(kSource / "campaigns/smoke.toml");
+  const fs::path dir = Fresh("crc");
+  RunInto(c, dir, 1);
+  std::string journal = Slurp(dir / "journal.bin");
+  journal[journal.size() - 10] ^= 0x40;  // one flipped bit in the last record's payload
+  std::ofstream(dir / "journal.bin", std::ios::binary) << journal;
+  const JournalScan scan = ScanJournal(dir, false);
+  EXPECT_TRUE(scan.torn_tail);
+  EXPECT_EQ(scan.entries.size(), 15u);
+}
+
+TEST(Engine, ResumingAChangedCampaignIsRefused) {
+  const fs::path file = fs::temp_directory_path() / "icestab_engine_test" / "changing.toml";
+  std::string text = Slurp(kSource / "campaigns/smoke.toml");
+  const std::string from = "aircraft = \"campaigns/";
+  text.replace(text.find(from), from.size(),
+               "aircraft = \"" + (kSource / "campaigns").string() + "/");
+  std::ofstream(file) << text;
+  const fs::path dir = Fresh("changed");
+  EngineOptions o;
+  o.out = dir;
+  o.stop_after = 3;
+  const CampaignOutcome partial = RunCampaign(LoadCampaign(file), o);
+  EXPECT_FALSE(partial.complete);
+  std::ofstream(file, std::ios::app) << "# edited\n";
+  try {
+    RunInto(LoadCampaign(file), dir, 1, true);
+    FAIL() << "resume of a changed campaign was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("campaign file changed"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Engine, ResumingResultsOfAnotherVersionIsRefused) {
+  const Campaign c = LoadCampaign(kSource / "campaigns/smoke.toml");
+  const fs::path dir = Fresh("other_version");
+  EngineOptions o;
+  o.out = dir;
+  o.stop_after = 2;
+  RunCampaign(c, o);
+  std::string m = Slurp(dir / "manifest.json");
+  const std::size_t p = m.find("\"git_commit\": \"") + 15;
+  m.replace(p, m.find('"', p) - p, "0123456789ab");
+  std::ofstream(dir / "manifest.json") << m;
+  try {
+    RunInto(c, dir, 1, true);
+    FAIL() << "resume across versions was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("0123456789ab"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Engine, ExistingResultsWithoutResumeAreRefused) {
+  const Campaign c = LoadCampaign(kSource / "campaigns/smoke.toml");
+  const fs::path dir = Fresh("twice");
+  RunInto(c, dir, 1);
+  EXPECT_THROW(RunInto(c, dir, 1), std::runtime_error);
+}
+
+TEST(Engine, UnwritableOutputIsAnErrorNotACrash) {
+  const Campaign c = LoadCampaign(kSource / "campaigns/smoke.toml");
+  try {
+    RunInto(c, "/proc/icestab_cannot_write_here", 1);
+    FAIL() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("/proc/icestab_cannot_write_here"), std::string::npos);
+  }
+}
+
+TEST(Engine, FailedRunsAreRowsAndRunsInEqualRunsOut) {
+  // κ far beyond 3 (extrapolated) makes the aircraft leave its envelope: failures, recorded.
+  const fs::path file = fs::temp_directory_path() / "icestab_engine_test" / "failing.toml";
+  std::ofstream(file) << "aircraft = \"" << (kSource / "campaigns/aircraft/twin_otter.toml").string()
+                      << "\"\n[icing]\nkappa = [1.0, 12.0, 25.0]\nallow_extrapolation = true\n"
+                         "t1 = 0.0\nduration = 5.0\n"
+                         "[controller]\ntype = \"ars_lqr\"\n[initial_conditions]\ncount = 3\n"
+                         "h = { distribution = \"uniform\", min = -5.0, max = 5.0 }\n";
+  const Campaign c = LoadCampaign(file);
+  const fs::path dir = Fresh("failing");
+  const CampaignOutcome r = RunInto(c, dir, 2);
+  EXPECT_TRUE(r.complete);
+  EXPECT_EQ(r.done, 9);
+  const ResultsReader reader(dir);
+  ASSERT_EQ(reader.runs().size(), 9u);
+  std::int64_t not_ok = 0;
+  for (const RunRow& row : reader.runs()) not_ok += row.status != "ok";
+  EXPECT_GE(not_ok, 3);
+  EXPECT_LT(not_ok, 9);
+  for (const auto& [status, n] : r.status_counts) EXPECT_GT(n, 0) << status;
+}
+
+TEST(Engine, PartialStoreIsReadableAndMarkedPartial) {
+  const Campaign c = LoadCampaign(kSource / "campaigns/smoke.toml");
+  const fs::path dir = Fresh("partial");
+  EngineOptions o;
+  o.out = dir;
+  o.threads = 1;
+  o.stop_after = 5;
+  const CampaignOutcome r = RunCampaign(c, o);
+  EXPECT_FALSE(r.complete);
+  EXPECT_TRUE(r.interrupted);
+  const ResultsReader reader(dir);
+  EXPECT_FALSE(reader.complete());
+  EXPECT_EQ(reader.total_runs(), 16);
+  EXPECT_EQ(reader.runs().size(), 5u);
+  EXPECT_EQ(reader.campaign_hash(), c.hash);
+  const std::vector<FrozenEntry> f = reader.Frozen(reader.runs()[0].run_id);
+  ASSERT_EQ(f.size(), 100u);  // 30 s at N = 3
+  EXPECT_EQ(f[0].eig_closed.size(), 7u);
+  EXPECT_LT(f[0].closed_abscissa, -f[0].lambda);
+}
+
+}  // namespace
+}  // namespace icestab

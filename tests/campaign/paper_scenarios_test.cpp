@@ -1,0 +1,97 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// The paper's closed-loop scenarios (campaigns/paper/fig11_climb.toml, fig12_cruise.toml,
+// table9_steps.toml) against the acceptance numbers, and the certificate of every
+// frozen-time design (Fig. 13's claim).
+#include <cmath>
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+#include "icestab/campaign/scenario.hpp"
+#include "icestab/campaign/scenario_run.hpp"
+
+namespace icestab {
+namespace {
+
+namespace fs = std::filesystem;
+const fs::path kPaper = fs::path(ICESTAB_SOURCE_DIR) / "campaigns" / "paper";
+
+// Every CARE of a run: relative residual ≤ 1e-12, and Re λ(Ā − B̄K̄) < −Λ ≤ 0.
+void ExpectEveryDesignCertified(const ClosedLoopResult& r) {
+  ASSERT_FALSE(r.frozen.empty());
+  for (const FrozenRecord& f : r.frozen) {
+    const LoopDesign& d = f.design;
+    ASSERT_LE(d.care_residual, 1e-12) << "t = " << f.t;
+    ASSERT_GE(d.lambda, 0.0);
+    for (int i = 0; i < d.eig_closed.size(); ++i) {
+      ASSERT_LT(d.eig_closed[i].real(), -d.lambda) << "t = " << f.t << " loop " << f.loop;
+    }
+  }
+}
+
+const Scenario& Find(const ScenarioFile& f, const std::string& name) {
+  for (const Scenario& s : f.scenarios) {
+    if (s.name == name) return s;
+  }
+  throw std::runtime_error("no scenario " + name);
+}
+
+TEST(PaperScenarios, Fig12CruiseHoldsAltitudeAndSpeedUnderSevereIce) {
+  const ScenarioFile f = LoadScenarioFile(kPaper / "fig12_cruise.toml");
+  const ScenarioOutcome o = RunScenario(Find(f, "full"));
+  ASSERT_EQ(o.status, "ok") << o.message;
+  const ClosedLoopSummary& m = o.closed.summary;
+  EXPECT_LE(m.max_abs_h_err_m, 2.0);
+  EXPECT_LE(m.max_abs_u_err_mps, 0.3);
+  EXPECT_EQ(m.saturated_steps, 0);
+  EXPECT_GT(m.lambda_max, 0.3);  // Λ grows with the ice (κ = 3 at 100 s)
+  ExpectEveryDesignCertified(o.closed);
+}
+
+TEST(PaperScenarios, Fig11FullStructureClimbsWithinTheLimits) {
+  const ScenarioFile f = LoadScenarioFile(kPaper / "fig11_climb.toml");
+  const ScenarioOutcome o = RunScenario(Find(f, "full"));
+  ASSERT_EQ(o.status, "ok") << o.message;
+  const ClosedLoopSummary& m = o.closed.summary;
+  double h_at_30 = 0.0;
+  for (const ClosedLoopSample& s : o.closed.samples) {
+    if (std::abs(s.base.t - 30.0) < 1e-9) h_at_30 = s.base.h;
+  }
+  EXPECT_GE(h_at_30, 1790.0);
+  EXPECT_LE(m.max_climb_rate_mps, 8.0);  // the Twin Otter's limit (paper §4)
+  EXPECT_LE(std::abs(m.final_h_err_m), 0.5);
+  EXPECT_LE(m.max_abs_u_err_mps, 2.5);
+  EXPECT_EQ(m.saturated_steps, 0);
+  ExpectEveryDesignCertified(o.closed);
+}
+
+TEST(PaperScenarios, Table9RunsAllThirteenStepsAndCostGrowsWithLargeSteps) {
+  const ScenarioFile f = LoadScenarioFile(kPaper / "table9_nominal.toml");
+  ASSERT_EQ(f.scenarios.size(), 13u);
+  const int expected_steps[] = {1, 2, 3, 5, 8, 10, 15, 20, 30, 40, 50, 70, 100};
+  double j3 = 0.0, j100 = 0.0;
+  for (std::size_t i = 0; i < f.scenarios.size(); ++i) {
+    EXPECT_EQ(f.scenarios[i].closed_loop.steps, expected_steps[i]);
+    const ScenarioOutcome o = RunScenario(f.scenarios[i]);
+    ASSERT_EQ(o.status, "ok") << f.scenarios[i].name << ": " << o.message;
+    EXPECT_EQ(o.closed.summary.n_redesigns, (1000 + expected_steps[i] - 1) / expected_steps[i]);
+    if (expected_steps[i] == 3) j3 = o.closed.summary.cost_J;
+    if (expected_steps[i] == 100) j100 = o.closed.summary.cost_J;
+  }
+  // The paper's Table 9 has J(100)/J(3) = 1.198; a coarser redesign must cost more.
+  EXPECT_GT(j100 / j3, 1.05);
+}
+
+TEST(PaperScenarios, DiscreteControlUpdateLimitCyclesWithPaperWeights) {
+  // docs/controller.md: controls held over 0.1 s and updated by dt·μ put the elevator into a
+  // limit cycle (the servo poles near −15 ± 14j rad/s are too fast for the sample).
+  ScenarioFile f = LoadScenarioFile(kPaper / "fig12_cruise.toml");
+  Scenario s = Find(f, "full");
+  s.closed_loop.update = ControlUpdate::kDiscrete;
+  s.closed_loop.simulation.t_end_s = 30.0;
+  const ScenarioOutcome o = RunScenario(s);
+  EXPECT_GT(o.closed.summary.saturated_steps, 50);
+}
+
+}  // namespace
+}  // namespace icestab

@@ -1,0 +1,21 @@
+# Control-layer tests.
+find_package(SLICOT REQUIRED)
+
+# The Riccati sources again, compiled with EIGEN_RUNTIME_NO_MALLOC so that the no-allocation
+# test can also forbid Eigen's allocator inside the library (the macro must be seen by the
+# translation units that allocate). riccati_test links this copy instead of icestab_control.
+add_library(icestab_control_nomalloc STATIC
+  "${PROJECT_SOURCE_DIR}/src/control/riccati.cpp"
+  "${PROJECT_SOURCE_DIR}/src/control/dense_kernels.cpp")
+target_include_directories(icestab_control_nomalloc PUBLIC "${PROJECT_SOURCE_DIR}/include")
+target_compile_definitions(icestab_control_nomalloc PUBLIC EIGEN_RUNTIME_NO_MALLOC)
+target_link_libraries(icestab_control_nomalloc PUBLIC Eigen3::Eigen PRIVATE icestab_warnings)
+
+icestab_add_test(NAME riccati_test
+  SOURCES riccati_test.cpp
+  LIBS icestab_control_nomalloc icestab_alloc_counter SLICOT::SLICOT LAPACKE::LAPACKE)
+
+# ARS-LQR design (servo augmentation, Λ, gains, certificates), against independent computations.
+icestab_add_test(NAME ars_lqr_test
+  SOURCES ars_lqr_test.cpp
+  LIBS icestab_control icestab_test_support icestab_alloc_counter)
