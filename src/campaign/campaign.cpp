@@ -442,7 +442,48 @@ Campaign LoadCampaign(const std::filesystem::path& path) {
   InitialConditionSpec& spec = c.initial_conditions;
   ics.Raw("file");  // known keys even when absent, for the unknown-key suggestions
   ics.Raw("w");
-  if (ics.Has("file")) {
+  if (const toml::node* list = ics.Raw("list")) {
+    // Explicit initial conditions: [[dh, du, dalpha_deg, dq_deg_s, dtheta_deg], ...].
+    const char* kAllowed = "a non-empty list of [dh (m), du (m/s), dalpha_deg, dq_deg_s, "
+                           "dtheta_deg] lists of 5 numbers";
+    constexpr double kDegToRad = std::numbers::pi / 180.0;
+    const toml::array* rows = list->as_array();
+    if (rows == nullptr || rows->empty()) {
+      ics.ProblemAt(list, "list", rows == nullptr ? "wrong type" : "empty list",
+                    TomlSection::Text(*list), kAllowed);
+    } else {
+      for (const toml::node& row : *rows) {
+        const toml::array* r = row.as_array();
+        IcDelta d{};
+        bool ok = r != nullptr && r->size() == kNumIcDims;
+        for (int k = 0; ok && k < kNumIcDims; ++k) {
+          const toml::node* x = r->get(static_cast<std::size_t>(k));
+          if (const auto* i = x->as_integer()) {
+            d[k] = static_cast<double>(i->get());
+          } else if (const auto* f = x->as_floating_point(); f && std::isfinite(f->get())) {
+            d[k] = f->get();
+          } else {
+            ok = false;
+          }
+        }
+        if (!ok) {
+          ics.ProblemAt(&row, "list", "bad initial condition", TomlSection::Text(row), kAllowed);
+          continue;
+        }
+        d[2] *= kDegToRad;
+        d[3] *= kDegToRad;
+        d[4] *= kDegToRad;
+        spec.explicit_list.push_back(d);
+      }
+    }
+    spec.count = static_cast<int>(std::max<std::size_t>(1, spec.explicit_list.size()));
+    for (const char* k : {"count", "file", "h", "u", "w", "alpha_deg", "q_deg_s", "theta_deg"}) {
+      if (ics.Has(k)) {
+        ics.Problem(k, "exclusive with list", ics.Given(k),
+                    "either list, or file, or count with perturbations");
+      }
+    }
+  } else if (ics.Has("file")) {
     spec.explicit_list = ReadIcCsv(ics, path, &spec.third_is_w);
     spec.count = static_cast<int>(std::max<std::size_t>(1, spec.explicit_list.size()));
     if (ics.Has("count")) {

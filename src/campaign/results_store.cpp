@@ -495,8 +495,37 @@ void WriteManifest(const fs::path& dir, const Campaign& c, const StoreCounts& co
     std::string kappas = "[", steps = "[";
     for (std::size_t k = 0; k < cv.kappas.size(); ++k) kappas += (k ? ", " : "") + JsonNumber(cv.kappas[k]);
     for (std::size_t k = 0; k < cv.steps.size(); ++k) steps += (k ? ", " : "") + std::to_string(cv.steps[k]);
+    const Scenario& sc = cv.scenario;
+    std::string resolved =
+        ", \"aircraft\": " + JsonQuote(sc.aircraft_path.string()) +
+        ", \"trim_altitude_m\": " + JsonNumber(sc.trim.altitude_m) +
+        ", \"trim_airspeed_mps\": " + JsonNumber(sc.trim.airspeed_mps) +
+        ", \"dt_s\": " + JsonNumber(sc.simulation.dt_s) +
+        ", \"t_end_s\": " + JsonNumber(sc.simulation.t_end_s) +
+        ", \"icing_configuration\": " + JsonQuote(ToString(sc.icing.configuration)) +
+        ", \"icing_law\": " + JsonQuote(ToString(sc.icing.law)) +
+        ", \"icing_t1_s\": " + JsonNumber(sc.icing.start_s) +
+        ", \"icing_duration_s\": " + JsonNumber(sc.icing.duration_s);
+    if (sc.controller == "ars_lqr") {
+      std::string q = "[", r = "[";
+      for (std::size_t k = 0; k < sc.ars_lqr.weights.q.size(); ++k) {
+        q += (k ? ", " : "") + JsonNumber(sc.ars_lqr.weights.q[k]);
+      }
+      for (std::size_t k = 0; k < sc.ars_lqr.weights.r.size(); ++k) {
+        r += (k ? ", " : "") + JsonNumber(sc.ars_lqr.weights.r[k]);
+      }
+      resolved += ", \"structure\": " + JsonQuote(ToString(sc.ars_lqr.structure)) +
+                  ", \"weights\": " + JsonQuote(sc.weights_preset) + ", \"Q\": " + q +
+                  "], \"R\": " + r + "], \"lambda_mode\": " +
+                  JsonQuote(ToString(sc.ars_lqr.lambda.mode)) +
+                  ", \"lambda_gain\": " + JsonNumber(sc.ars_lqr.lambda.gain) +
+                  ", \"lambda_floor\": " + JsonNumber(sc.ars_lqr.lambda.floor) +
+                  ", \"control_update\": " + JsonQuote(ToString(sc.closed_loop.update)) +
+                  ", \"h_ref_m\": " + JsonNumber(sc.closed_loop.h_ref_m) +
+                  ", \"u_ref_mps\": " + JsonNumber(sc.closed_loop.u_ref_mps);
+    }
     variants += std::string(v ? ", " : "") + "{\"name\": " + JsonQuote(cv.scenario.name) +
-                ", \"controller\": " + JsonQuote(cv.scenario.controller) +
+                ", \"controller\": " + JsonQuote(cv.scenario.controller) + resolved +
                 ", \"first_run_id\": " + std::to_string(c.variant_offsets[v]) +
                 ", \"kappas\": " + kappas + "], \"steps\": " + steps + "]}";
   }

@@ -235,6 +235,12 @@ TomlSection::Found TomlSection::Find(std::string_view key) const {
   if (table_ != nullptr) {
     if (const toml::node* n = table_->get(key)) {
       doc_->MarkUsed(Dotted(key));
+      // A file-level value overridden here is still a known, meaningful key there.
+      for (const TomlSection* f = fallback_.empty() ? nullptr : &fallback_.front(); f != nullptr;
+           f = f->fallback_.empty() ? nullptr : &f->fallback_.front()) {
+        doc_->MarkKnown(f->path_, key);
+        if (f->table_ != nullptr && f->table_->contains(key)) doc_->MarkUsed(f->Dotted(key));
+      }
       return {n, this};
     }
   }

@@ -298,6 +298,25 @@ void CareSolver::ComputeScaling() {
   }
 }
 
+void CareSolver::ApplyPreviousScaling() {
+  // The previous solve's σ and D, applied as they are (exact: powers of two):
+  // As = D⁻¹AD, Gs = σ·D⁻¹GD⁻¹, Qs = DQD/σ, Ws = √σ·D⁻¹W.
+  const int n = n_;
+  Gs_.noalias() = W_ * W_.transpose();
+  As_ = A_;
+  Qs_ = Q_;
+  Ws_ = W_;
+  const double root_sigma = std::sqrt(sigma_);
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < n; ++i) {
+      As_(i, j) *= d_[j] / d_[i];
+      Gs_(i, j) *= sigma_ / (d_[i] * d_[j]);
+      Qs_(i, j) *= d_[i] * d_[j] / sigma_;
+    }
+  }
+  for (int i = 0; i < n; ++i) Ws_.row(i) *= root_sigma / d_[i];
+}
+
 double CareSolver::BalancedResidual(const CareStateMatrix& P, CareStateMatrix& residual) {
   work1_.noalias() = As_.transpose() * P;
   work_nm_.noalias() = P * Ws_;
@@ -606,6 +625,8 @@ const CareResult& CareSolver::Solve(const Eigen::Ref<const Eigen::MatrixXd>& A,
   if (!Prepare(A, B, Q, R, nullptr)) return result_;
   ComputeScaling();
   SolveCold();
+  scaling_reusable_ = options_.balance && result_.ok();
+  scaled_n_ = n_;
   return result_;
 }
 
@@ -615,7 +636,15 @@ const CareResult& CareSolver::SolveWarm(const Eigen::Ref<const Eigen::MatrixXd>&
                                         const Eigen::Ref<const Eigen::MatrixXd>& R,
                                         const Eigen::Ref<const Eigen::MatrixXd>& K0) {
   if (!Prepare(A, B, Q, R, &K0)) return result_;
-  ComputeScaling();
+  // The warm path follows a sequence of slowly varying problems (the frozen times of a run):
+  // the previous solve's balancing serves again, which saves the balancing sweeps. The cold
+  // fallback balances afresh.
+  const bool reused = scaling_reusable_ && scaled_n_ == n_;
+  if (reused) {
+    ApplyPreviousScaling();
+  } else {
+    ComputeScaling();
+  }
   // V = L'·K0·D/√σ, so that Bs·K0s = Ws·V and K0s'·R·K0s/σ = V'V in balanced coordinates.
   V_.noalias() = llt_.matrixU() * K0_;
   const double root_sigma = std::sqrt(sigma_);
@@ -624,6 +653,8 @@ const CareResult& CareSolver::SolveWarm(const Eigen::Ref<const Eigen::MatrixXd>&
   if (outcome == NewtonOutcome::kConverged || outcome == NewtonOutcome::kStagnated) {
     result_.path = CarePath::kWarm;
     Finish();
+    scaling_reusable_ = options_.balance && result_.ok();
+    scaled_n_ = n_;
     return result_;
   }
   if (!options_.warm_fallback_to_cold) {
@@ -641,7 +672,10 @@ const CareResult& CareSolver::SolveWarm(const Eigen::Ref<const Eigen::MatrixXd>&
     return result_;
   }
   result_.warm_start_rejected = true;
+  if (reused) ComputeScaling();
   SolveCold();
+  scaling_reusable_ = options_.balance && result_.ok();
+  scaled_n_ = n_;
   return result_;
 }
 

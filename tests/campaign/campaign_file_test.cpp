@@ -110,6 +110,10 @@ std::vector<BadCase> Cases() {
       {"missing_aircraft", "aircraft = \"", "aircraft = \"missing/", "aircraft", 2,
        "a path to an aircraft TOML file"},
       {"name_wrong_type", "name = \"t\"", "name = 5", "name", 1, "a string"},
+      {"ic_list_short_row", "count = 4\n", "list = [[1.0, 2.0]]\n",
+       "initial_conditions.list", 12, "lists of 5 numbers"},
+      {"ic_list_and_count", "count = 4\n", "count = 4\nlist = [[0, 0, 0, 0, 0]]\n",
+       "initial_conditions.count", 12, "either list"},
       {"reference_out_of_range", "[record]\n", "[reference]\nh_ref = -50.0\n[record]\n",
        "reference.h_ref", 15, "[0, 11000]"},
   };
@@ -205,6 +209,19 @@ TEST(CampaignFile, ExplicitInitialConditionsFromCsv) {
   EXPECT_NEAR(DescribeRun(c, 0).delta[2], 0.5 * 3.14159265358979 / 180.0, 1e-12);
 }
 
+TEST(CampaignFile, ExplicitInitialConditionsAsAList) {
+  std::string text = Base();
+  text.replace(text.find("count = 4\n"), 10, "list = [[1.0, 0.0, 0.5, 0.0, 0.0], [-2, 0.5, 0, 1, 0]]\n");
+  text.replace(text.find("h = { distribution = \"uniform\", min = -5.0, max = 5.0 }\n"), 56, "");
+  const fs::path p = fs::temp_directory_path() / "icestab_campaign_file_test" / "list.toml";
+  std::ofstream(p) << text;
+  const Campaign c = LoadCampaign(p);
+  EXPECT_EQ(c.initial_conditions.count, 2);
+  EXPECT_EQ(c.run_count, 2 * 2 * 2);
+  EXPECT_EQ(DescribeRun(c, 1).delta[1], 0.5);
+  EXPECT_NEAR(DescribeRun(c, 1).delta[3], 3.14159265358979 / 180.0, 1e-12);
+}
+
 TEST(CampaignFile, PerturbationDistributionsRespectTheirBounds) {
   std::string text = Base();
   text.replace(text.find("count = 4"), 9, "count = 2000");
@@ -225,6 +242,40 @@ TEST(CampaignFile, PerturbationDistributionsRespectTheirBounds) {
   // Sample mean within 4 standard errors (0.5/√2000 = 0.011); variance within 10%.
   EXPECT_NEAR(mean_u, 1.0, 0.045);
   EXPECT_NEAR(var_u, 0.25, 0.025);
+}
+
+}  // namespace
+}  // namespace icestab
+
+namespace icestab {
+namespace {
+
+TEST(CampaignFile, TheWorkedExamplesOfTheDocsLoad) {
+  // docs/campaign-format.md, "Worked examples, section by section": the full example and the
+  // same with the two [[scenario]] variants must be valid campaigns.
+  std::ifstream in(kSource / "docs/campaign-format.md");
+  const std::string doc((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::size_t section = doc.find("## Worked examples, section by section");
+  ASSERT_NE(section, std::string::npos);
+  std::vector<std::string> blocks;
+  for (std::size_t p = doc.find("```toml\n", section); p != std::string::npos;
+       p = doc.find("```toml\n", p)) {
+    const std::size_t b = p + 8, e = doc.find("```", b);
+    blocks.push_back(doc.substr(b, e - b));
+    p = e + 3;
+  }
+  ASSERT_EQ(blocks.size(), 2u);
+  const fs::path dir = fs::temp_directory_path() / "icestab_campaign_file_test";
+  const fs::path cwd = fs::current_path();
+  fs::current_path(kSource);  // the example names campaigns/aircraft/... relative to the root
+  std::ofstream(dir / "worked.toml") << blocks[0];
+  std::ofstream(dir / "worked2.toml") << blocks[0] + blocks[1];
+  const Campaign one = LoadCampaign(dir / "worked.toml");
+  const Campaign two = LoadCampaign(dir / "worked2.toml");
+  fs::current_path(cwd);
+  EXPECT_EQ(one.run_count, 5 * 3 * 50);
+  EXPECT_EQ(two.run_count, 2 * 5 * 3 * 50);
+  EXPECT_EQ(two.variants[1].scenario.weights_preset, "paper_climb");
 }
 
 }  // namespace

@@ -136,6 +136,37 @@ TEST(Engine, KilledCampaignResumesToTheUninterruptedBytes) {
   EXPECT_GE(killed_midway, 2) << "the kills did not interrupt the campaign";
 }
 
+TEST(Engine, InterruptStopsCleanlyWithAResumableStore) {
+  // SIGINT (Ctrl-C): runs in flight finish, the store is finalized as partial, exit code 3.
+  const fs::path file = KillableCampaign();
+  const Campaign c = LoadCampaign(file);
+  const fs::path reference = Fresh("sigint_reference"), dir = Fresh("sigint");
+  ASSERT_TRUE(RunInto(c, reference, 2).complete);
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    const int devnull = ::open("/dev/null", O_WRONLY);
+    ::dup2(devnull, 1);
+    ::dup2(devnull, 2);
+    ::execl(ICESTAB_EXE, ICESTAB_EXE, "run", file.c_str(), "--out", dir.c_str(), "--threads",
+            "2", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  ::usleep(300 * 1000);
+  ::kill(pid, SIGINT);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  ASSERT_EQ(WEXITSTATUS(status), 3) << "the campaign finished before the interrupt";
+  const ResultsReader partial(dir);
+  EXPECT_FALSE(partial.complete());
+  EXPECT_GT(partial.runs().size(), 0u);
+  EXPECT_LT(partial.runs().size(), static_cast<std::size_t>(c.run_count));
+  EXPECT_FALSE(ScanJournal(dir, false).torn_tail);  // a clean stop leaves no torn record
+  ASSERT_TRUE(RunInto(c, dir, 1, /*resume=*/true).complete);
+  EXPECT_EQ(Slurp(dir / "runs.csv"), Slurp(reference / "runs.csv"));
+}
+
 TEST(Engine, TornFinalRecordIsDetectedAndRedone) {
   const Campaign c = LoadCampaign(kSource / "campaigns/smoke.toml");
   const fs::path reference = Fresh("torn_ref"), dir = Fresh("torn");

@@ -166,6 +166,7 @@ class CareSolver {
                const Eigen::Ref<const Eigen::MatrixXd>& R,
                const Eigen::Ref<const Eigen::MatrixXd>* K0);
   void ComputeScaling();
+  void ApplyPreviousScaling();  // warm path: σ and D of the previous successful solve
   void SolveCold();
   enum class NewtonOutcome { kConverged, kStagnated, kMaxIterations, kUnstable, kSchurFailed };
   NewtonOutcome NewtonSteps(int max_steps, bool from_gain);
@@ -194,6 +195,8 @@ class CareSolver {
 
   // Balanced problem: As = D⁻¹AD, Ws = √σ·D⁻¹W, Gs = WsWs', Qs = DQD/σ; Ps = DPD/σ.
   double sigma_ = 1.0;
+  bool scaling_reusable_ = false;  // σ, D of the last solve succeeded and may serve again
+  int scaled_n_ = 0;
   Vec d_;
   CareStateMatrix As_, Gs_, Qs_, Ps_;
   CareInputMatrix Ws_;
