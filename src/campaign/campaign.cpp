@@ -25,7 +25,7 @@ const std::vector<std::string> kConfigurations = {"none", "wing", "tail", "wing_
 const std::vector<std::string> kLaws = {"scaled", "literal"};
 const std::vector<std::string> kControllers = {"open_loop", "ars_lqr"};
 const std::vector<std::string> kStructures = {"full", "sequential"};
-const std::vector<std::string> kPresets = {"paper_cruise", "paper_climb"};
+const std::vector<std::string> kPresets = {"paper_cruise", "paper_climb", "tuned_sequential"};
 const std::vector<std::string> kLambdaModes = {"mode_shift", "literal", "abscissa", "fixed"};
 const std::vector<std::string> kUpdates = {"continuous", "discrete"};
 
@@ -37,7 +37,9 @@ void ReadController(TomlSection s, Scenario* sc) {
                     ? ServoStructure::kSequential
                     : ServoStructure::kFull;
   sc->weights_preset = s.String("weights", kPresets, "paper_cruise");
-  a.weights = sc->weights_preset == "paper_climb" ? PaperClimbWeights() : PaperCruiseWeights();
+  a.weights = sc->weights_preset == "paper_climb"        ? PaperClimbWeights()
+              : sc->weights_preset == "tuned_sequential" ? TunedSequentialWeights()
+                                                         : PaperCruiseWeights();
   if (auto q = s.NumberList("q", NumberRule::NonNegative(), 7)) {
     if (q->size() == 7) {
       std::copy(q->begin(), q->end(), a.weights.q.begin());

@@ -84,6 +84,15 @@ ServoWeights PaperClimbWeights() {
   return w;
 }
 
+ServoWeights TunedSequentialWeights() {
+  ServoWeights w = PaperClimbWeights();
+  w.q[0] = 5e-4;   // h̃: the outer loop's integral, fast enough to climb 87 m within ~40 s
+  w.q[1] = 1e-2;   // ũ: the velocity loop must hold the speed as the ice adds drag
+  w.inner_integral = 1e4;  // q − q_cmd: the inner loop well faster than the outer loop
+  w.outer_r = 1.0;         // q̇_cmd: limits the climb rate below 8 m/s
+  return w;
+}
+
 std::string ArsLqrOptions::Validate() const {
   for (double q : weights.q) {
     if (!std::isfinite(q) || q < 0.0) return "every Q weight must be finite and >= 0";

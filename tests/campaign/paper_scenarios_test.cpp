@@ -65,6 +65,26 @@ TEST(PaperScenarios, Fig11FullStructureClimbsWithinTheLimits) {
   ExpectEveryDesignCertified(o.closed);
 }
 
+TEST(PaperScenarios, Fig11SequentialStructureWithTunedWeightsReachesAndHolds1800m) {
+  const ScenarioFile f = LoadScenarioFile(kPaper / "fig11_climb.toml");
+  const ScenarioOutcome o = RunScenario(Find(f, "sequential_tuned"));
+  ASSERT_EQ(o.status, "ok") << o.message;
+  const ClosedLoopSummary& m = o.closed.summary;
+  EXPECT_LE(std::abs(m.final_h_err_m), 1.0);
+  EXPECT_LE(m.max_climb_rate_mps, 8.0);
+  EXPECT_EQ(m.saturated_steps, 0);
+  ExpectEveryDesignCertified(o.closed);
+}
+
+TEST(PaperScenarios, Fig11SequentialStructureWithTable8ClimbWeightsStalls) {
+  // Documented finding (docs/controller.md): the loop-wise certified designs of Eqs. 57–60 with
+  // Table 8's climb weights do not climb on this model. If this starts passing, the docs
+  // must change with it.
+  const ScenarioFile f = LoadScenarioFile(kPaper / "fig11_climb.toml");
+  const ScenarioOutcome o = RunScenario(Find(f, "sequential"));
+  EXPECT_EQ(o.status, "stalled") << o.message;
+}
+
 TEST(PaperScenarios, Table9RunsAllThirteenStepsAndCostGrowsWithLargeSteps) {
   const ScenarioFile f = LoadScenarioFile(kPaper / "table9_nominal.toml");
   ASSERT_EQ(f.scenarios.size(), 13u);

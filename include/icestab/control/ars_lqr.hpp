@@ -70,6 +70,10 @@ struct ServoWeights {
 ServoWeights PaperCruiseWeights();
 /// Table 8, climb: Q = diag(5e-7, 5e-8, 0.2, 6.5, 0.2, 0.2, 5e-7), R = diag(1, 80).
 ServoWeights PaperClimbWeights();
+/// For the sequential structure, tuned here because the Table 8 climb weights do not climb
+/// with it (docs/controller.md): the climb weights with the h̃ weight 5e-4 (was 5e-7) and the ũ
+/// weight 1e-2 (was 5e-8), inner-loop integral weight 1e4 and outer-loop R = 1.
+ServoWeights TunedSequentialWeights();
 
 struct ArsLqrOptions {
   ServoStructure structure = ServoStructure::kFull;
