@@ -11,6 +11,7 @@
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -117,13 +118,11 @@ void EncodeFrozen(const std::vector<FrozenRecord>& frozen, FrozenRecording mode,
     Put<double>(out, d.certificate_margin);
     Put<double>(out, d.care_residual);
     if (!eig) continue;
-    for (int i = 0; i < d.eig_plant.size(); ++i) {
-      Put<float>(out, static_cast<float>(d.eig_plant[i].real()));
-      Put<float>(out, static_cast<float>(d.eig_plant[i].imag()));
-    }
-    for (int i = 0; i < d.eig_closed.size(); ++i) {
-      Put<float>(out, static_cast<float>(d.eig_closed[i].real()));
-      Put<float>(out, static_cast<float>(d.eig_closed[i].imag()));
+    for (const LoopEigenvalues* e : {&d.eig_plant, &d.eig_closed}) {
+      for (int i = 0; i < e->size(); ++i) {
+        Put<float>(out, static_cast<float>((*e)[i].real()));
+        Put<float>(out, static_cast<float>((*e)[i].imag()));
+      }
     }
   }
 }
@@ -223,11 +222,10 @@ std::vector<FrozenEntry> DecodeFrozen(const std::string& blob) {
     e.certificate_margin = Get<double>(b + 32);
     e.care_residual = Get<double>(b + 40);
     p += 48;
-    for (int i = 0; i < n_plant; ++i, p += 8) {
-      e.eig_plant.emplace_back(Get<float>(blob.data() + p), Get<float>(blob.data() + p + 4));
-    }
-    for (int i = 0; i < n_closed; ++i, p += 8) {
-      e.eig_closed.emplace_back(Get<float>(blob.data() + p), Get<float>(blob.data() + p + 4));
+    for (auto [n, v] : {std::pair{n_plant, &e.eig_plant}, std::pair{n_closed, &e.eig_closed}}) {
+      for (int i = 0; i < n; ++i, p += 8) {
+        v->emplace_back(Get<float>(blob.data() + p), Get<float>(blob.data() + p + 4));
+      }
     }
     out.push_back(std::move(e));
   }

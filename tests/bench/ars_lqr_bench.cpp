@@ -55,27 +55,12 @@ const Setup& Get() {
   return s;
 }
 
-// Jacobian + servo augmentation + Λ + warm CARE + closed-loop eigenvalues, cycling through
-// the 334 frozen times of a climb (each warm-started from the previous design, as in a run).
-void BM_FullRedesignAlongClimb(benchmark::State& state) {
-  const Setup& s = Get();
-  ArsLqrController c(ArsLqrOptions{}, s.clean.A, s.clean.B);
-  std::size_t i = 0;
-  Linearization lin;
-  for (auto _ : state) {
-    Linearize(s.ac, s.icing.At(s.times[i]), s.states[i], s.controls[i], &lin);
-    const bool ok = c.Redesign(lin.A, lin.B);
-    benchmark::DoNotOptimize(ok);
-    i = (i + 1) % s.states.size();
-  }
-}
-BENCHMARK(BM_FullRedesignAlongClimb);
-
-// The same with every solve cold.
-void BM_FullRedesignCold(benchmark::State& state) {
+// Jacobian + servo augmentation + Λ + CARE + closed-loop eigenvalues, cycling through the 334
+// frozen times of a climb; warm: each CARE warm-started from the previous design, as in a run.
+void RedesignAlongClimb(benchmark::State& state, bool warm) {
   const Setup& s = Get();
   ArsLqrOptions o;
-  o.warm_start = false;
+  o.warm_start = warm;
   ArsLqrController c(o, s.clean.A, s.clean.B);
   std::size_t i = 0;
   Linearization lin;
@@ -86,6 +71,9 @@ void BM_FullRedesignCold(benchmark::State& state) {
     i = (i + 1) % s.states.size();
   }
 }
+void BM_FullRedesignAlongClimb(benchmark::State& state) { RedesignAlongClimb(state, true); }
+BENCHMARK(BM_FullRedesignAlongClimb);
+void BM_FullRedesignCold(benchmark::State& state) { RedesignAlongClimb(state, false); }
 BENCHMARK(BM_FullRedesignCold);
 
 void RunClosedLoop(benchmark::State& state, double h_ref, bool record) {

@@ -55,6 +55,21 @@ fs::path KillableCampaign() {
   return p;
 }
 
+// Starts `icestab run FILE --out DIR --threads 2` in a child process (fork + exec: no OpenMP
+// state crosses the fork), its output discarded.
+pid_t SpawnRun(const fs::path& file, const fs::path& dir) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const int devnull = ::open("/dev/null", O_WRONLY);
+    ::dup2(devnull, 1);
+    ::dup2(devnull, 2);
+    ::execl(ICESTAB_EXE, ICESTAB_EXE, "run", file.c_str(), "--out", dir.c_str(), "--threads",
+            "2", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  return pid;
+}
+
 CampaignOutcome RunInto(const Campaign& c, const fs::path& out, int threads, bool resume = false) {
   EngineOptions o;
   o.out = out;
@@ -101,8 +116,7 @@ TEST(Engine, InitialConditionsArePairedAcrossKappaAndSteps) {
 }
 
 TEST(Engine, KilledCampaignResumesToTheUninterruptedBytes) {
-  // `icestab run` in a child process (fork + exec: no OpenMP state crosses the fork), killed
-  // with SIGKILL at several moments, then resumed here; the result must equal, byte for byte,
+  // `icestab run` in a child process, killed with SIGKILL at several moments, then resumed here; the result must equal, byte for byte,
   // an uninterrupted run.
   const fs::path file = KillableCampaign();
   const Campaign c = LoadCampaign(file);
@@ -111,16 +125,8 @@ TEST(Engine, KilledCampaignResumesToTheUninterruptedBytes) {
   int killed_midway = 0;
   for (int delay_ms : {60, 200, 400, 700}) {
     const fs::path dir = Fresh("killed_" + std::to_string(delay_ms));
-    const pid_t pid = fork();
+    const pid_t pid = SpawnRun(file, dir);
     ASSERT_GE(pid, 0);
-    if (pid == 0) {
-      const int devnull = ::open("/dev/null", O_WRONLY);
-      ::dup2(devnull, 1);
-      ::dup2(devnull, 2);
-      ::execl(ICESTAB_EXE, ICESTAB_EXE, "run", file.c_str(), "--out", dir.c_str(), "--threads",
-              "2", static_cast<char*>(nullptr));
-      _exit(127);
-    }
     ::usleep(delay_ms * 1000);
     ::kill(pid, SIGKILL);
     int status = 0;
@@ -142,16 +148,8 @@ TEST(Engine, InterruptStopsCleanlyWithAResumableStore) {
   const Campaign c = LoadCampaign(file);
   const fs::path reference = Fresh("sigint_reference"), dir = Fresh("sigint");
   ASSERT_TRUE(RunInto(c, reference, 2).complete);
-  const pid_t pid = fork();
+  const pid_t pid = SpawnRun(file, dir);
   ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    const int devnull = ::open("/dev/null", O_WRONLY);
-    ::dup2(devnull, 1);
-    ::dup2(devnull, 2);
-    ::execl(ICESTAB_EXE, ICESTAB_EXE, "run", file.c_str(), "--out", dir.c_str(), "--threads",
-            "2", static_cast<char*>(nullptr));
-    _exit(127);
-  }
   ::usleep(300 * 1000);
   ::kill(pid, SIGINT);
   int status = 0;
