@@ -22,6 +22,7 @@
 #include "icestab/campaign/campaign.hpp"
 #include "icestab/campaign/engine.hpp"
 #include "icestab/campaign/results_store.hpp"
+#include "icestab/report/report.hpp"
 
 #include "icestab/campaign/scenario.hpp"
 #include "icestab/campaign/scenario_run.hpp"
@@ -180,7 +181,20 @@ int RunPlan(const std::string& file, int threads) {
   return 0;
 }
 
-int RunCampaignCommand(const std::string& file, std::string out, int threads, bool resume) {
+void PrintReport(const icestab::ReportOutcome& r) {
+  std::printf("Report%s: %s/report.md (tables: envelopes.csv, groups.csv, step_table.csv, "
+              "recommendations.csv)\n",
+              r.partial ? " (PARTIAL)" : "", r.out.string().c_str());
+}
+
+int RunReport(const std::string& results, std::string out) {
+  if (out.empty()) out = (fs::path(results) / "report").string();
+  PrintReport(icestab::WriteReport(results, out));
+  return 0;
+}
+
+int RunCampaignCommand(const std::string& file, std::string out, int threads, bool resume,
+                       bool report) {
   const icestab::Campaign c = icestab::LoadCampaign(file);
   if (out.empty()) out = c.output.string();
   std::signal(SIGINT, OnSignal);
@@ -213,6 +227,7 @@ int RunCampaignCommand(const std::string& file, std::string out, int threads, bo
   if (r.torn_tail_repaired) std::printf("  (a torn final journal record was discarded and redone)\n");
   std::printf("Results: %s/{manifest.json,runs.csv,timings.csv,frozen.bin,frozen.idx}\n",
               out.c_str());
+  if (report) PrintReport(icestab::WriteReport(out, fs::path(out) / "report"));
   return r.complete ? 0 : 3;
 }
 
@@ -256,6 +271,14 @@ int main(int argc, char** argv) {
   run->add_option("--out", run_out, "Results folder (default: the campaign's output)");
   run->add_option("--threads", threads, "Threads (default: all cores)")->check(CLI::Range(1, 1024));
   run->add_flag("--resume", resume, "Continue an interrupted campaign in --out");
+  bool no_report = false;
+  run->add_flag("--no-report", no_report, "Do not write the report (DIR/report) at the end");
+
+  CLI::App* report = app.add_subcommand("report", "Write the report of a results directory");
+  std::string report_dir;
+  std::string report_out;
+  report->add_option("RESULTS_DIR", report_dir, "Results directory of icestab run")->required();
+  report->add_option("--out", report_out, "Report folder (default RESULTS_DIR/report)");
 
   CLI::App* plan = app.add_subcommand("plan", "Print a campaign's expansion and a time estimate");
   std::string plan_file;
@@ -267,7 +290,10 @@ int main(int argc, char** argv) {
   try {
     if (trim->parsed()) return RunTrim(aircraft, altitude_m, airspeed_mps, json);
     if (simulate->parsed()) return RunSimulate(scenario_file, out_dir, dump_frozen);
-    if (run->parsed()) return RunCampaignCommand(campaign_file, run_out, threads, resume);
+    if (run->parsed()) {
+      return RunCampaignCommand(campaign_file, run_out, threads, resume, !no_report);
+    }
+    if (report->parsed()) return RunReport(report_dir, report_out);
     if (plan->parsed()) return RunPlan(plan_file, plan_threads);
   } catch (const icestab::InputError& e) {
     std::cerr << "icestab: bad input:\n" << e.what() << "\n";

@@ -1,0 +1,60 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#pragma once
+/// @file The relinearization-step table (paper Table 9 generalised, docs/report.md): for each
+/// variant, κ and N, the cost J over initial conditions (mean, median, 95th percentile), J
+/// normalized to N = 3 and to the best N paired by initial condition, the paper's Table 9
+/// normalized to N = 3 beside it, the stable fraction, the worst certificate margin and
+/// tracking error, redesigns and compute time per run; and the recommended N.
+
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "icestab/campaign/results_store.hpp"
+
+namespace icestab {
+
+/// The paper's Table 9 costs (N → J), for N in {1, 2, 3, 5, 8, 10, 15, 20, 30, 40, 50, 70, 100}.
+const std::map<int, double>& PaperTable9();
+
+struct StepRow {
+  std::string variant;
+  double kappa = 0.0;
+  int steps = 0;
+  int runs = 0;
+  double j_mean = 0, j_median = 0, j_p95 = 0;
+  /// Mean over initial conditions of J(N, ic)/J(3, ic); NaN when N = 3 is not in the campaign.
+  double j_over_n3 = 0.0;
+  /// Mean over initial conditions of J(N, ic)/J(N*, ic), N* the N of least mean J.
+  double j_over_best = 0.0;
+  std::optional<double> paper_over_n3;  ///< Table 9's J(N)/J(3) when N is in the paper's list
+  double stable_fraction = 0.0;  ///< runs `ok` with every frozen-time margin > 0
+  double worst_margin = 0.0;
+  double worst_u_err_mps = 0.0;
+  double mean_settling_s = 0.0;
+  double redesigns_per_run = 0.0;
+  double wall_ms_per_run = 0.0;  ///< from timings.csv; NaN when absent
+};
+
+struct StepRecommendation {
+  std::string variant;
+  double kappa = 0.0;
+  int steps = 0;       ///< 0 when no N qualifies
+  std::string reason;
+};
+
+struct StepTable {
+  std::vector<StepRow> rows;
+  std::vector<StepRecommendation> recommendations;
+};
+
+/// Builds the table. `tolerance`: a step qualifies when its paired mean J/J(best) ≤ 1 + tolerance
+/// and all its runs are stable; the recommendation is the largest qualifying N (the cheapest).
+StepTable ComputeStepTable(const std::vector<RunRow>& runs, const std::map<std::int64_t, double>& wall_s,
+                           double tolerance = 0.02);
+
+/// timings.csv of a store (run id → wall seconds); empty when absent.
+std::map<std::int64_t, double> ReadTimings(const std::filesystem::path& dir);
+
+}  // namespace icestab

@@ -1,0 +1,25 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#pragma once
+/// @file The report of a results directory (docs/report.md): report.md and every table as CSV
+/// (envelopes.csv, groups.csv, step_table.csv, recommendations.csv). A partial store gives a
+/// report marked partial with its counts. Figures and the HTML page are not written yet.
+
+#include <filesystem>
+#include <string>
+
+namespace icestab {
+
+struct ReportOutcome {
+  std::filesystem::path out;
+  bool partial = false;
+  std::int64_t runs_done = 0;
+  std::int64_t runs_total = 0;
+  int groups = 0;
+};
+
+/// Reads `results` through ResultsReader and writes the report into `out` (created; files
+/// written atomically). Throws std::runtime_error when `results` is not a results directory or
+/// `out` is not writable.
+ReportOutcome WriteReport(const std::filesystem::path& results, const std::filesystem::path& out);
+
+}  // namespace icestab

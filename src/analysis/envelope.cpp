@@ -1,0 +1,96 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#include "icestab/analysis/envelope.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace icestab {
+namespace {
+
+struct Cell {
+  QuantileSketch cl, lambda, margin, ol;
+  std::int64_t stable = 0, total = 0;
+};
+
+Spread Summarize(const QuantileSketch& s) {
+  Spread p;
+  p.n = s.count();
+  p.exact = s.exact();
+  p.min = s.min();
+  p.p05 = s.Quantile(0.05);
+  p.median = s.Quantile(0.5);
+  p.p95 = s.Quantile(0.95);
+  p.max = s.max();
+  return p;
+}
+
+struct Accumulator {
+  GroupEnvelope env;
+  std::map<std::int64_t, Cell> cells;  // key: t in microseconds
+};
+
+}  // namespace
+
+std::vector<GroupEnvelope> ComputeEnvelopes(const ResultsReader& store) {
+  std::map<GroupKey, Accumulator> groups;
+  for (const RunRow& row : store.runs()) {
+    const std::vector<FrozenEntry> frozen = store.Frozen(row.run_id);
+    std::map<int, bool> counted;
+    for (const FrozenEntry& f : frozen) {
+      GroupKey key{row.variant, row.kappa, row.steps, f.loop};
+      Accumulator& acc = groups[key];
+      if (!counted[f.loop]) {
+        counted[f.loop] = true;
+        if (acc.env.runs == 0) {
+          acc.env.key = key;
+          acc.env.worst_margin = std::numeric_limits<double>::infinity();
+          acc.env.least_damping = std::numeric_limits<double>::infinity();
+        }
+        ++acc.env.runs;
+      }
+      Cell& c = acc.cells[std::llround(f.t * 1e6)];
+      c.cl.Add(f.closed_abscissa);
+      c.lambda.Add(f.lambda);
+      c.margin.Add(f.certificate_margin);
+      double ol = -std::numeric_limits<double>::infinity();
+      for (const auto& e : f.eig_plant) ol = std::max(ol, static_cast<double>(e.real()));
+      if (!f.eig_plant.empty()) c.ol.Add(ol);
+      ++c.total;
+      if (f.closed_abscissa < 0.0) ++c.stable;
+      if (f.certificate_margin < acc.env.worst_margin) {
+        acc.env.worst_margin = f.certificate_margin;
+        acc.env.worst_margin_run = row.run_id;
+        acc.env.worst_margin_t = f.t;
+      }
+      for (const auto& e : f.eig_closed) {
+        if (e.imag() <= 0.0f) continue;
+        const double mag = std::abs(std::complex<double>(e.real(), e.imag()));
+        const double zeta = -e.real() / mag;
+        if (zeta < acc.env.least_damping) {
+          acc.env.least_damping = zeta;
+          acc.env.least_damped_freq = mag;
+          acc.env.least_damped_run = row.run_id;
+          acc.env.least_damped_t = f.t;
+        }
+      }
+    }
+  }
+  std::vector<GroupEnvelope> out;
+  for (auto& [key, acc] : groups) {
+    for (const auto& [t_us, c] : acc.cells) {
+      EnvelopeRow r;
+      r.t = t_us * 1e-6;
+      r.cl_abscissa = Summarize(c.cl);
+      r.lambda = Summarize(c.lambda);
+      r.margin = Summarize(c.margin);
+      r.ol_abscissa = Summarize(c.ol);
+      r.fraction_stable = c.total > 0 ? static_cast<double>(c.stable) / c.total : 0.0;
+      acc.env.rows.push_back(r);
+    }
+    out.push_back(std::move(acc.env));
+  }
+  return out;
+}
+
+}  // namespace icestab

@@ -1,0 +1,141 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#include "icestab/analysis/step_table.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <sstream>
+#include <tuple>
+
+namespace icestab {
+namespace {
+
+// Nearest-rank quantile of a sorted vector.
+double Quantile(const std::vector<double>& sorted, double q) {
+  if (sorted.empty()) return std::numeric_limits<double>::quiet_NaN();
+  const std::size_t k =
+      static_cast<std::size_t>(std::max(1.0, std::ceil(q * static_cast<double>(sorted.size()))));
+  return sorted[std::min(k, sorted.size()) - 1];
+}
+
+double Mean(const std::vector<double>& v) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  double s = 0.0;
+  for (double x : v) s += x;
+  return s / static_cast<double>(v.size());
+}
+
+}  // namespace
+
+const std::map<int, double>& PaperTable9() {
+  static const std::map<int, double> t = {{1, 61742},  {2, 59904},  {3, 59900},  {5, 60218},
+                                          {8, 60811},  {10, 61436}, {15, 60510}, {20, 61249},
+                                          {30, 62377}, {40, 62843}, {50, 64145}, {70, 68051},
+                                          {100, 71772}};
+  return t;
+}
+
+std::map<std::int64_t, double> ReadTimings(const std::filesystem::path& dir) {
+  std::map<std::int64_t, double> out;
+  std::ifstream in(dir / "timings.csv");
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) {
+    const std::size_t c = line.find(',');
+    if (c == std::string::npos) continue;
+    out[std::stoll(line.substr(0, c))] = std::strtod(line.c_str() + c + 1, nullptr);
+  }
+  return out;
+}
+
+StepTable ComputeStepTable(const std::vector<RunRow>& runs,
+                           const std::map<std::int64_t, double>& wall_s, double tolerance) {
+  // (variant, κ) → N → IC → row
+  using GroupKey = std::tuple<std::string, double>;
+  std::map<GroupKey, std::map<int, std::map<int, const RunRow*>>> groups;
+  for (const RunRow& r : runs) groups[{r.variant, r.kappa}][r.steps][r.ic_index] = &r;
+  StepTable table;
+  for (const auto& [key, by_steps] : groups) {
+    // Best N: least mean J.
+    int best = 0;
+    double best_mean = std::numeric_limits<double>::infinity();
+    for (const auto& [n, by_ic] : by_steps) {
+      std::vector<double> j;
+      for (const auto& [ic, r] : by_ic) j.push_back(r->cost_J);
+      const double m = Mean(j);
+      if (m < best_mean) {
+        best_mean = m;
+        best = n;
+      }
+    }
+    const auto n3 = by_steps.find(3);
+    StepRecommendation rec{std::get<0>(key), std::get<1>(key), 0, ""};
+    for (const auto& [n, by_ic] : by_steps) {
+      StepRow row;
+      row.variant = std::get<0>(key);
+      row.kappa = std::get<1>(key);
+      row.steps = n;
+      std::vector<double> j, to3, tobest, settle;
+      int stable = 0;
+      row.worst_margin = std::numeric_limits<double>::infinity();
+      double wall = 0.0;
+      int timed = 0;
+      for (const auto& [ic, r] : by_ic) {
+        j.push_back(r->cost_J);
+        if (n3 != by_steps.end()) {
+          const auto p = n3->second.find(ic);
+          if (p != n3->second.end() && p->second->cost_J > 0) to3.push_back(r->cost_J / p->second->cost_J);
+        }
+        const auto b = by_steps.at(best).find(ic);
+        if (b != by_steps.at(best).end() && b->second->cost_J > 0) {
+          tobest.push_back(r->cost_J / b->second->cost_J);
+        }
+        if (r->status == "ok" && r->min_certificate_margin > 0.0) ++stable;
+        row.worst_margin = std::min(row.worst_margin, r->min_certificate_margin);
+        row.worst_u_err_mps = std::max(row.worst_u_err_mps, r->max_abs_u_err_mps);
+        settle.push_back(r->settling_time_s);
+        row.redesigns_per_run += r->n_redesigns;
+        if (const auto w = wall_s.find(r->run_id); w != wall_s.end()) {
+          wall += w->second;
+          ++timed;
+        }
+      }
+      row.runs = static_cast<int>(by_ic.size());
+      std::sort(j.begin(), j.end());
+      row.j_mean = Mean(j);
+      row.j_median = Quantile(j, 0.5);
+      row.j_p95 = Quantile(j, 0.95);
+      row.j_over_n3 = n3 != by_steps.end() ? Mean(to3) : std::numeric_limits<double>::quiet_NaN();
+      row.j_over_best = Mean(tobest);
+      if (const auto p = PaperTable9().find(n); p != PaperTable9().end()) {
+        row.paper_over_n3 = p->second / PaperTable9().at(3);
+      }
+      row.stable_fraction = static_cast<double>(stable) / row.runs;
+      row.mean_settling_s = Mean(settle);
+      row.redesigns_per_run /= row.runs;
+      row.wall_ms_per_run = timed > 0 ? 1e3 * wall / timed : std::numeric_limits<double>::quiet_NaN();
+      if (row.stable_fraction == 1.0 && row.j_over_best <= 1.0 + tolerance) rec.steps = n;
+      table.rows.push_back(row);
+    }
+    std::ostringstream why;
+    why.precision(4);
+    if (rec.steps > 0) {
+      double ratio = 0.0;
+      for (const StepRow& r : table.rows) {
+        if (r.variant == rec.variant && r.kappa == rec.kappa && r.steps == rec.steps) ratio = r.j_over_best;
+      }
+      why << "N = " << rec.steps << " is the largest step whose runs are all stable and whose cost is "
+          << "within " << 100 * tolerance << "% of the best (N = " << best << "), paired by "
+          << "initial condition: J/J(best) = " << ratio;
+    } else {
+      why << "no step has all runs stable with a cost within " << 100 * tolerance
+          << "% of the best (N = " << best << ")";
+    }
+    rec.reason = why.str();
+    table.recommendations.push_back(rec);
+  }
+  return table;
+}
+
+}  // namespace icestab

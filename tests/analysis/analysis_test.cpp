@@ -1,0 +1,192 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Quantile summaries, envelopes (against a brute-force computation over a small campaign),
+// the step table's normalization (on a hand-made store), and the partial report.
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <random>
+#include <sstream>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "icestab/analysis/envelope.hpp"
+#include "icestab/analysis/quantile_sketch.hpp"
+#include "icestab/analysis/step_table.hpp"
+#include "icestab/campaign/engine.hpp"
+#include "icestab/report/report.hpp"
+
+namespace icestab {
+namespace {
+
+namespace fs = std::filesystem;
+const fs::path kSource(ICESTAB_SOURCE_DIR);
+
+double NearestRank(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  if (q <= 0) return v.front();
+  const std::size_t k = static_cast<std::size_t>(std::ceil(q * v.size()));
+  return v[std::max<std::size_t>(k, 1) - 1];
+}
+
+TEST(QuantileSketch, ExactUpToCapacity) {
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> n;
+  std::vector<double> v;
+  QuantileSketch s(512);
+  for (int i = 0; i < 500; ++i) {
+    v.push_back(n(rng));
+    s.Add(v.back());
+  }
+  ASSERT_TRUE(s.exact());
+  for (double q : {0.0, 0.05, 0.5, 0.95, 1.0}) EXPECT_EQ(s.Quantile(q), NearestRank(v, q)) << q;
+}
+
+TEST(QuantileSketch, RankErrorWithinItsBoundBeyondCapacity) {
+  std::mt19937_64 rng(4);
+  std::uniform_real_distribution<double> u;
+  std::vector<double> v;
+  QuantileSketch s(512);
+  const int n = 200000;
+  for (int i = 0; i < n; ++i) {
+    v.push_back(u(rng));
+    s.Add(v.back());
+  }
+  EXPECT_FALSE(s.exact());
+  std::sort(v.begin(), v.end());
+  const double bound = std::ceil(std::log2(n / 512.0)) / 512.0;  // rank error / n
+  for (double q : {0.05, 0.25, 0.5, 0.75, 0.95}) {
+    const double x = s.Quantile(q);
+    const double rank = static_cast<double>(std::lower_bound(v.begin(), v.end(), x) - v.begin()) / n;
+    EXPECT_LE(std::abs(rank - q), bound) << q;
+  }
+  EXPECT_EQ(s.min(), v.front());
+  EXPECT_EQ(s.max(), v.back());
+  EXPECT_EQ(s.count(), static_cast<std::uint64_t>(n));
+}
+
+TEST(QuantileSketch, MergeInAFixedOrderIsDeterministic) {
+  QuantileSketch a, b, c, d;
+  for (int i = 0; i < 3000; ++i) {
+    (i % 2 ? a : b).Add(std::sin(i * 0.37));
+    (i % 2 ? c : d).Add(std::sin(i * 0.37));
+  }
+  a.Merge(b);
+  c.Merge(d);
+  for (double q : {0.05, 0.5, 0.95}) EXPECT_EQ(a.Quantile(q), c.Quantile(q));
+  EXPECT_EQ(a.count(), 3000u);
+}
+
+fs::path SmokeStore(const std::string& name, std::int64_t stop_after = -1) {
+  const fs::path dir = fs::temp_directory_path() / "icestab_analysis_test" / name;
+  fs::remove_all(dir);
+  EngineOptions o;
+  o.out = dir;
+  o.threads = 2;
+  o.stop_after = stop_after;
+  RunCampaign(LoadCampaign(kSource / "campaigns/smoke.toml"), o);
+  return dir;
+}
+
+TEST(Envelope, EqualsABruteForceComputationOverTheStore) {
+  const fs::path dir = SmokeStore("envelope");
+  const ResultsReader store(dir);
+  const std::vector<GroupEnvelope> env = ComputeEnvelopes(store);
+  // Brute force: every value of every (group, t), sorted.
+  std::map<std::tuple<double, int, std::int64_t>, std::vector<double>> abscissa, margin;
+  std::map<std::tuple<double, int>, double> worst;
+  for (const RunRow& r : store.runs()) {
+    for (const FrozenEntry& f : store.Frozen(r.run_id)) {
+      abscissa[{r.kappa, r.steps, std::llround(f.t * 1e6)}].push_back(f.closed_abscissa);
+      margin[{r.kappa, r.steps, std::llround(f.t * 1e6)}].push_back(f.certificate_margin);
+      auto [it, fresh] = worst.try_emplace({r.kappa, r.steps}, f.certificate_margin);
+      if (!fresh) it->second = std::min(it->second, f.certificate_margin);
+    }
+  }
+  ASSERT_EQ(env.size(), 4u);  // 2 κ × 2 N, one loop
+  std::size_t cells = 0;
+  for (const GroupEnvelope& g : env) {
+    EXPECT_EQ(g.runs, 4);
+    EXPECT_EQ(g.worst_margin, (worst[{g.key.kappa, g.key.steps}]));
+    for (const EnvelopeRow& row : g.rows) {
+      const auto key = std::make_tuple(g.key.kappa, g.key.steps, std::llround(row.t * 1e6));
+      const std::vector<double>& a = abscissa.at(key);
+      EXPECT_EQ(row.cl_abscissa.n, a.size());
+      EXPECT_EQ(row.cl_abscissa.min, *std::min_element(a.begin(), a.end()));
+      EXPECT_EQ(row.cl_abscissa.max, *std::max_element(a.begin(), a.end()));
+      EXPECT_EQ(row.cl_abscissa.median, NearestRank(a, 0.5));
+      EXPECT_EQ(row.cl_abscissa.p05, NearestRank(a, 0.05));
+      EXPECT_EQ(row.cl_abscissa.p95, NearestRank(a, 0.95));
+      EXPECT_EQ(row.margin.median, NearestRank(margin.at(key), 0.5));
+      EXPECT_EQ(row.fraction_stable,
+                static_cast<double>(std::count_if(a.begin(), a.end(), [](double x) { return x < 0; })) /
+                    a.size());
+      ++cells;
+    }
+  }
+  EXPECT_EQ(cells, abscissa.size());
+}
+
+RunRow Row(std::int64_t id, int ic, int steps, double j, double margin = 0.1) {
+  RunRow r;
+  r.run_id = id;
+  r.ic_index = ic;
+  r.variant = "v";
+  r.kappa = 3.0;
+  r.steps = steps;
+  r.status = "ok";
+  r.cost_J = j;
+  r.min_certificate_margin = margin;
+  r.n_redesigns = 1000 / steps;
+  return r;
+}
+
+TEST(StepTable, NormalizationIsPairedByInitialCondition) {
+  // Two ICs: IC 0 costs 100 at N = 3, IC 1 costs 1000; N = 10 costs 1.01× each IC, N = 30
+  // 1.10×, and N = 1 0.99× with one unstable run.
+  std::vector<RunRow> rows = {Row(0, 0, 3, 100), Row(1, 1, 3, 1000), Row(2, 0, 10, 101),
+                              Row(3, 1, 10, 1010), Row(4, 0, 30, 110), Row(5, 1, 30, 1100),
+                              Row(6, 0, 1, 99), Row(7, 1, 1, 990, -0.5)};
+  const std::map<std::int64_t, double> wall = {{0, 0.002}, {1, 0.004}};
+  const StepTable t = ComputeStepTable(rows, wall, 0.02);
+  std::map<int, StepRow> by;
+  for (const StepRow& r : t.rows) by[r.steps] = r;
+  EXPECT_DOUBLE_EQ(by[10].j_over_n3, 1.01);   // paired mean of 1.01 and 1.01
+  EXPECT_DOUBLE_EQ(by[30].j_over_n3, 1.10);
+  EXPECT_DOUBLE_EQ(by[1].j_over_n3, 0.99);
+  EXPECT_DOUBLE_EQ(by[3].j_mean, 550.0);
+  EXPECT_DOUBLE_EQ(by[10].j_over_best, 1.01 / 0.99);  // best N by mean J is N = 1
+  EXPECT_DOUBLE_EQ(by[1].stable_fraction, 0.5);
+  EXPECT_DOUBLE_EQ(by[1].worst_margin, -0.5);
+  ASSERT_TRUE(by[10].paper_over_n3.has_value());
+  EXPECT_DOUBLE_EQ(*by[10].paper_over_n3, 61436.0 / 59900.0);
+  EXPECT_DOUBLE_EQ(by[3].wall_ms_per_run, 3.0);
+  ASSERT_EQ(t.recommendations.size(), 1u);
+  // N = 1 is unstable; N = 3 is within 2% of the best (1/0.99 = 1.0101), N = 10 is not
+  // (1.0202), so the largest qualifying N is 3.
+  EXPECT_EQ(t.recommendations[0].steps, 3);
+  EXPECT_NE(t.recommendations[0].reason.find("N = 3"), std::string::npos);
+}
+
+TEST(Report, PartialStoreGivesAReportMarkedPartialWithItsCounts) {
+  const fs::path dir = SmokeStore("partial", 6);
+  const ReportOutcome r = WriteReport(dir, dir / "report");
+  EXPECT_TRUE(r.partial);
+  EXPECT_EQ(r.runs_done, 6);
+  EXPECT_EQ(r.runs_total, 16);
+  std::ifstream in(dir / "report" / "report.md");
+  std::stringstream md;
+  md << in.rdbuf();
+  EXPECT_NE(md.str().find("PARTIAL RESULTS: 6 of 16 runs done"), std::string::npos);
+  EXPECT_TRUE(fs::exists(dir / "report" / "envelopes.csv"));
+  EXPECT_TRUE(fs::exists(dir / "report" / "step_table.csv"));
+}
+
+TEST(Report, NotAResultsDirectoryIsAnError) {
+  EXPECT_THROW(WriteReport(fs::temp_directory_path() / "icestab_no_such_results", "/tmp/x"),
+               std::runtime_error);
+}
+
+}  // namespace
+}  // namespace icestab
