@@ -29,7 +29,10 @@ find_package(CLI11 REQUIRED)
 
 add_library(icestab_warnings INTERFACE)
 target_compile_options(icestab_warnings INTERFACE -Wall -Wextra -Wpedantic
-                       $<$<BOOL:${ICESTAB_WERROR}>:-Werror>)
+                       $<$<BOOL:${ICESTAB_WERROR}>:-Werror>
+                       # GCC 12 reports -Wrestrict on std::string concatenation at -O2/-O3 that
+                       # cannot happen (GCC bug 105329/105651): off for GCC only.
+                       $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
 if(ICESTAB_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)

@@ -1,16 +1,23 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
+// The one translation unit that includes CGAL (slow to compile; -frounding-math stays here).
 #include "icestab/analysis/hull.hpp"
 
 #include <cmath>
 
+#include <CGAL/Alpha_shape_2.h>
+#include <CGAL/Alpha_shape_face_base_2.h>
+#include <CGAL/Alpha_shape_vertex_base_2.h>
+#include <CGAL/Delaunay_triangulation_2.h>
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/convex_hull_2.h>
 
 namespace icestab {
+namespace {
+using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
+using Point = Kernel::Point_2;
+}  // namespace
 
 std::vector<std::complex<double>> ConvexHull(const std::vector<std::complex<double>>& points) {
-  using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
-  using Point = Kernel::Point_2;
   std::vector<Point> in;
   in.reserve(points.size());
   for (const std::complex<double>& z : points) {
@@ -21,6 +28,47 @@ std::vector<std::complex<double>> ConvexHull(const std::vector<std::complex<doub
   std::vector<std::complex<double>> out;
   out.reserve(hull.size());
   for (const Point& p : hull) out.emplace_back(p.x(), p.y());
+  return out;
+}
+
+double PolygonArea(const std::vector<std::complex<double>>& polygon) {
+  double a = 0.0;
+  for (std::size_t i = 0; i < polygon.size(); ++i) {
+    const std::complex<double>& p = polygon[i];
+    const std::complex<double>& q = polygon[(i + 1) % polygon.size()];
+    a += p.real() * q.imag() - q.real() * p.imag();
+  }
+  return 0.5 * a;
+}
+
+AlphaShape ComputeAlphaShape(const std::vector<std::complex<double>>& points) {
+  using Vb = CGAL::Alpha_shape_vertex_base_2<Kernel>;
+  using Fb = CGAL::Alpha_shape_face_base_2<Kernel>;
+  using Tds = CGAL::Triangulation_data_structure_2<Vb, Fb>;
+  using Triangulation = CGAL::Delaunay_triangulation_2<Kernel, Tds>;
+  using Shape = CGAL::Alpha_shape_2<Triangulation>;
+  AlphaShape out;
+  std::vector<Point> in;
+  for (const std::complex<double>& z : points) {
+    if (std::isfinite(z.real()) && std::isfinite(z.imag())) in.emplace_back(z.real(), z.imag());
+  }
+  if (in.size() < 3) return out;
+  Shape shape(in.begin(), in.end(), 0.0, Shape::REGULARIZED);
+  if (shape.number_of_alphas() == 0) return out;
+  const auto opt = shape.find_optimal_alpha(1);
+  if (opt == shape.alpha_end()) return out;
+  shape.set_alpha(*opt);
+  out.alpha = *opt;
+  for (auto e = shape.alpha_shape_edges_begin(); e != shape.alpha_shape_edges_end(); ++e) {
+    const auto seg = shape.segment(*e);
+    out.edges.emplace_back(std::complex<double>(seg.source().x(), seg.source().y()),
+                           std::complex<double>(seg.target().x(), seg.target().y()));
+  }
+  for (auto f = shape.finite_faces_begin(); f != shape.finite_faces_end(); ++f) {
+    if (shape.classify(f) != Shape::INTERIOR) continue;
+    const auto t = shape.triangle(f);
+    out.area += std::abs(t.area());
+  }
   return out;
 }
 

@@ -3,3 +3,4 @@
 icestab_library(icestab_report
   SOURCES report.cpp
   PUBLIC icestab_analysis)
+target_compile_definitions(icestab_report PRIVATE ICESTAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -5,10 +5,17 @@
 #include <cstdio>
 #include <sstream>
 
+#include <cstdlib>
+#include <fstream>
+#include <sys/wait.h>
+
+#include "icestab/analysis/clouds.hpp"
 #include "icestab/analysis/envelope.hpp"
 #include "icestab/analysis/step_table.hpp"
 #include "icestab/campaign/results_store.hpp"
+#include "icestab/analysis/step_table.hpp"
 #include "icestab/common/text.hpp"
+#include <unistd.h>
 
 namespace icestab {
 namespace {
@@ -31,6 +38,163 @@ void AppendSpread(const Spread& s, std::string* out) {
   }
 }
 
+
+// Runs /usr/bin/python3 tools/report_figures.py REPORT_DIR RESULTS_DIR; returns "" on success,
+// else why no figures were drawn.
+std::string DrawFigures(const std::filesystem::path& results, const std::filesystem::path& out) {
+  namespace fs = std::filesystem;
+  const char* env_python = std::getenv("ICESTAB_PYTHON");
+  const std::string python = env_python != nullptr ? env_python : "/usr/bin/python3";
+  fs::path script = fs::path(ICESTAB_SOURCE_DIR) / "tools" / "report_figures.py";
+  if (!fs::exists(script)) script = fs::path("tools") / "report_figures.py";
+  if (!fs::exists(script)) return "tools/report_figures.py not found";
+  const pid_t pid = fork();
+  if (pid < 0) return "cannot start the figure script";
+  if (pid == 0) {
+    execl(python.c_str(), python.c_str(), script.c_str(), out.c_str(), results.c_str(),
+          static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    return "the figure script failed (" + python + " " + script.string() + ", exit " +
+           std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1) +
+           "); is python3-matplotlib installed?";
+  }
+  return "";
+}
+
+std::string HtmlEscape(const std::string& s) {
+  std::string o;
+  for (const char c : s) {
+    switch (c) {
+      case '<': o += "&lt;"; break;
+      case '>': o += "&gt;"; break;
+      case '&': o += "&amp;"; break;
+      case '"': o += "&quot;"; break;
+      default: o += c;
+    }
+  }
+  return o;
+}
+
+std::string ReadAll(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// The figure list written by the script: [{"name": ..., "title": ..., "caption": ...}, ...].
+struct FigureEntry {
+  std::string name, title, caption;
+};
+std::vector<FigureEntry> ReadFigureList(const std::filesystem::path& file) {
+  const std::string j = ReadAll(file);
+  std::vector<FigureEntry> out;
+  auto field = [&j](std::size_t from, const std::string& key, std::size_t* end) {
+    const std::size_t k = j.find("\"" + key + "\"", from);
+    if (k == std::string::npos) return std::string();
+    std::size_t p = j.find('"', j.find(':', k) + 1) + 1;
+    std::string v;
+    for (; p < j.size() && j[p] != '"'; ++p) {
+      if (j[p] == '\\' && p + 1 < j.size()) {
+        ++p;
+        v += j[p] == 'n' ? '\n' : j[p];
+      } else {
+        v += j[p];
+      }
+    }
+    *end = p;
+    return v;
+  };
+  std::size_t pos = 0;
+  while ((pos = j.find('{', pos)) != std::string::npos) {
+    const std::size_t close = j.find('}', pos);
+    FigureEntry e;
+    std::size_t end = pos;
+    e.name = field(pos, "name", &end);
+    e.title = field(pos, "title", &end);
+    e.caption = field(pos, "caption", &end);
+    if (!e.name.empty()) out.push_back(e);
+    pos = close == std::string::npos ? j.size() : close + 1;
+  }
+  return out;
+}
+
+void WriteHtml(const std::filesystem::path& results, const std::filesystem::path& out,
+               const ReportOutcome& outcome, const StepTable& steps,
+               const std::vector<GroupEnvelope>& envelopes,
+               const std::map<std::string, int>& statuses) {
+  std::ostringstream h;
+  h << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+    << "<title>icestab report: " << HtmlEscape(results.filename().string()) << "</title>"
+    << "<style>body{font-family:sans-serif;max-width:62em;margin:1em auto;padding:0 1em;"
+       "line-height:1.4}table{border-collapse:collapse;font-size:90%}td,th{border:1px solid "
+       "#aaa;padding:2px 6px;text-align:right}th{background:#eee}figure{margin:1.5em 0;"
+       "break-inside:avoid}figure svg{max-width:100%;height:auto;display:block}"
+       "figcaption{font-size:90%;color:#333}.partial{color:#b00;font-weight:bold}"
+       "@media print{body{max-width:none}}</style></head><body>\n";
+  h << "<h1>icestab report: " << HtmlEscape(results.string()) << "</h1>\n";
+  if (outcome.partial) {
+    h << "<p class=\"partial\">PARTIAL RESULTS: " << outcome.runs_done << " of "
+      << outcome.runs_total << " runs done. Every number is over the finished runs only.</p>\n";
+  } else {
+    h << "<p>Complete: " << outcome.runs_done << " of " << outcome.runs_total << " runs.</p>\n";
+  }
+  h << "<p>Run statuses:";
+  for (const auto& [k, v] : statuses) h << " " << HtmlEscape(k) << " " << v << ";";
+  h << "</p>\n<h2>Beside the paper</h2>\n<p>Relinearization step N (paper Table 9: J normalized "
+       "to N = 3; icestab: mean over initial conditions of J(N)/J(3), paired).</p>\n<table><tr>"
+       "<th>variant</th><th>κ</th><th>N</th><th>runs</th><th>J mean</th><th>J/J(3)</th>"
+       "<th>paper J/J(3)</th><th>J/J(best)</th><th>stable</th><th>worst margin</th></tr>\n";
+  for (const StepRow& r : steps.rows) {
+    h << "<tr><td>" << HtmlEscape(r.variant) << "</td><td>" << Fixed(r.kappa, 4) << "</td><td>"
+      << r.steps << "</td><td>" << r.runs << "</td><td>" << Fixed(r.j_mean, 6) << "</td><td>"
+      << Fixed(r.j_over_n3, 5) << "</td><td>"
+      << (r.paper_over_n3 ? Fixed(*r.paper_over_n3, 5) : "—") << "</td><td>"
+      << Fixed(r.j_over_best, 5) << "</td><td>" << Fixed(100 * r.stable_fraction, 4)
+      << "%</td><td>" << Fixed(r.worst_margin, 3) << "</td></tr>\n";
+  }
+  h << "</table>\n<ul>";
+  for (const StepRecommendation& r : steps.recommendations) {
+    h << "<li>" << HtmlEscape(r.variant) << ", κ = " << Fixed(r.kappa, 4) << ": "
+      << HtmlEscape(r.reason) << "</li>";
+  }
+  h << "</ul>\n<p>Paper Fig. 13: the frozen-time closed-loop eigenvalue nearest the axis is in "
+       "the left half-plane at all times over 100 initial conditions. icestab, per group: the "
+       "largest closed-loop abscissa over all runs and times, and the worst certificate margin "
+       "−Λ − abscissa (positive: every eigenvalue lies left of −Λ).</p>\n<table><tr>"
+       "<th>variant</th><th>κ</th><th>N</th><th>loop</th><th>runs</th><th>max abscissa</th>"
+       "<th>worst margin</th><th>least damping ζ</th></tr>\n";
+  for (const GroupEnvelope& g : envelopes) {
+    double worst = -1e300;
+    for (const EnvelopeRow& r : g.rows) worst = std::max(worst, r.cl_abscissa.max);
+    h << "<tr><td>" << HtmlEscape(g.key.variant) << "</td><td>" << Fixed(g.key.kappa, 4)
+      << "</td><td>" << g.key.steps << "</td><td>" << g.key.loop << "</td><td>" << g.runs
+      << "</td><td>" << Fixed(worst, 4) << "</td><td>" << Fixed(g.worst_margin, 4) << "</td><td>"
+      << Fixed(g.least_damping, 4) << "</td></tr>\n";
+  }
+  h << "</table>\n<h2>Figures</h2>\n";
+  if (!outcome.figures_note.empty()) {
+    h << "<p class=\"partial\">No figures: " << HtmlEscape(outcome.figures_note) << "</p>\n";
+  } else {
+    for (const FigureEntry& f : ReadFigureList(out / "figures" / "figures.json")) {
+      std::string svg = ReadAll(out / "figures" / (f.name + ".svg"));
+      const std::size_t start = svg.find("<svg");
+      if (start == std::string::npos) continue;
+      svg = svg.substr(start);
+      h << "<figure id=\"fig-" << HtmlEscape(f.name) << "\">" << svg << "<figcaption><b>"
+        << HtmlEscape(f.title) << ".</b> " << HtmlEscape(f.caption) << " (<a href=\"figures/"
+        << HtmlEscape(f.name) << ".pdf\">PDF</a>)</figcaption></figure>\n";
+    }
+  }
+  h << "<h2>Tables</h2><p>Every table is beside this page as CSV: step_table.csv, "
+       "recommendations.csv, envelopes.csv, groups.csv, hulls.csv, hull_summary.csv, "
+       "clouds.csv, alpha_shapes.csv, ic_points.csv, stability_hulls.csv.</p>\n</body></html>\n";
+  WriteFileAtomic(out / "index.html", h.str());
+}
 }  // namespace
 
 ReportOutcome WriteReport(const std::filesystem::path& results, const std::filesystem::path& out) {
@@ -104,6 +268,7 @@ ReportOutcome WriteReport(const std::filesystem::path& results, const std::files
   }
   std::map<std::string, int> statuses;
   for (const RunRow& r : store.runs()) ++statuses[r.status];
+  outcome.figures_note.clear();
   md << "Run statuses:";
   for (const auto& [s, n] : statuses) md << " " << s << " " << n << ";";
   md << "\n\n## Relinearization step (paper Table 9 generalised)\n\n"
@@ -139,13 +304,84 @@ ReportOutcome WriteReport(const std::filesystem::path& results, const std::files
   }
   md << "\nQuantiles: exact (nearest rank) while a cell holds at most 512 runs, else a "
         "deterministic compactor summary with rank error below n·⌈log2(n/512)⌉/512 "
-        "(docs/report.md). Figures and the HTML page are not produced yet.\n";
+        "(docs/report.md). Figures: figures/*.svg and *.pdf, and index.html.\n";
 
+  // Clouds, hulls, the stability map.
+  // The run length, for the time windows: the last frozen time plus one redesign interval.
+  double t_end = 0.0;
+  for (const GroupEnvelope& g : envelopes) {
+    const std::size_t n = g.rows.size();
+    if (n >= 2) t_end = std::max(t_end, 2 * g.rows[n - 1].t - g.rows[n - 2].t);
+  }
+  const std::vector<GroupCloud> clouds = ComputeClouds(store, t_end > 0 ? t_end : 1.0);
+  std::string hulls = "variant,kappa,steps,loop,kind,window,vertex,re,im\n";
+  std::string cloud_pts = "variant,kappa,steps,loop,kind,re,im\n";
+  std::string hull_summary =
+      "variant,kappa,steps,loop,kind,window,points,vertices,rightmost_re,rightmost_im,"
+      "least_damped_re,least_damped_im,least_damping,hull_area,alpha_shape_area,far_from_convex\n";
+  std::string alpha_edges = "variant,kappa,steps,loop,kind,edge,re0,im0,re1,im1\n";
+  for (const GroupCloud& g : clouds) {
+    const std::string head = "\"" + g.key.variant + "\"," + Num(g.key.kappa) + "," +
+                             std::to_string(g.key.steps) + "," + std::to_string(g.key.loop) + "," +
+                             (g.closed ? "closed" : "open");
+    for (const CloudHull& h : g.hulls) {
+      for (std::size_t i = 0; i < h.vertices.size(); ++i) {
+        hulls += head + "," + h.window + "," + std::to_string(i) + "," + Num(h.vertices[i].real()) +
+                 "," + Num(h.vertices[i].imag()) + "\n";
+      }
+      hull_summary += head + "," + h.window + "," + std::to_string(h.points) + "," +
+                      std::to_string(h.vertices.size()) + "," + Num(h.rightmost.real()) + "," +
+                      Num(h.rightmost.imag()) + "," + Num(h.least_damped.real()) + "," +
+                      Num(h.least_damped.imag()) + "," + Num(h.least_damping) + "," +
+                      (h.window == "all" ? Num(g.hull_area) + "," + Num(g.alpha.area) + "," +
+                                               (g.far_from_convex ? "1" : "0")
+                                         : std::string(",,")) +
+                      "\n";
+    }
+    for (const std::complex<double>& z : g.sample) {
+      cloud_pts += head + "," + Num(z.real()) + "," + Num(z.imag()) + "\n";
+    }
+    if (g.far_from_convex) {
+      for (std::size_t i = 0; i < g.alpha.edges.size(); ++i) {
+        const auto& [a, b] = g.alpha.edges[i];
+        alpha_edges += head + "," + std::to_string(i) + "," + Num(a.real()) + "," + Num(a.imag()) +
+                       "," + Num(b.real()) + "," + Num(b.imag()) + "\n";
+      }
+    }
+  }
+  static const char* kDimNames[kNumIcDims] = {"dh_m", "du_mps", "dalpha_or_dw", "dq_rad_s",
+                                              "dtheta_rad"};
+  std::string ic_points =
+      "variant,kappa,steps,run_id,ic_index,dh_m,du_mps,dalpha_or_dw,dq_rad_s,dtheta_rad,stable\n";
+  for (const RunRow& r : store.runs()) {
+    ic_points += "\"" + r.variant + "\"," + Num(r.kappa) + "," + std::to_string(r.steps) + "," +
+                 std::to_string(r.run_id) + "," + std::to_string(r.ic_index);
+    for (double d : r.delta) ic_points += "," + Num(d);
+    ic_points += IsStableRun(r) ? ",1\n" : ",0\n";
+  }
+  std::string stability = "variant,kappa,steps,x_name,y_name,vertex,x,y\n";
+  for (const StabilityHull& h : ComputeStabilityMap(store.runs())) {
+    for (std::size_t i = 0; i < h.vertices.size(); ++i) {
+      stability += "\"" + h.variant + "\"," + Num(h.kappa) + "," + std::to_string(h.steps) + "," +
+                   kDimNames[h.x_dim] + "," + kDimNames[h.y_dim] + "," + std::to_string(i) + "," +
+                   Num(h.vertices[i].real()) + "," + Num(h.vertices[i].imag()) + "\n";
+    }
+  }
+  WriteFileAtomic(out / "hulls.csv", hulls);
+  WriteFileAtomic(out / "hull_summary.csv", hull_summary);
+  WriteFileAtomic(out / "clouds.csv", cloud_pts);
+  WriteFileAtomic(out / "alpha_shapes.csv", alpha_edges);
+  WriteFileAtomic(out / "ic_points.csv", ic_points);
+  WriteFileAtomic(out / "stability_hulls.csv", stability);
   WriteFileAtomic(out / "envelopes.csv", env);
   WriteFileAtomic(out / "groups.csv", groups);
   WriteFileAtomic(out / "step_table.csv", table);
   WriteFileAtomic(out / "recommendations.csv", recs);
   WriteFileAtomic(out / "report.md", md.str());
+
+  // Figures: drawn by tools/report_figures.py from the CSV tables above (it computes nothing).
+  outcome.figures_note = DrawFigures(results, out);
+  WriteHtml(results, out, outcome, steps, envelopes, statuses);
   return outcome;
 }
 

@@ -11,6 +11,7 @@
 
 #include <gtest/gtest.h>
 
+#include "icestab/analysis/clouds.hpp"
 #include "icestab/analysis/envelope.hpp"
 #include "icestab/analysis/quantile_sketch.hpp"
 #include "icestab/analysis/step_table.hpp"
@@ -126,6 +127,60 @@ TEST(Envelope, EqualsABruteForceComputationOverTheStore) {
     }
   }
   EXPECT_EQ(cells, abscissa.size());
+}
+
+TEST(Clouds, EveryEigenvalueInsideItsGroupsHullAndEveryVertexAnEigenvalue) {
+  const fs::path dir = SmokeStore("clouds");
+  const ResultsReader store(dir);
+  const std::vector<GroupCloud> clouds = ComputeClouds(store, 30.0);
+  ASSERT_EQ(clouds.size(), 8u);  // 2 κ × 2 N × (closed, open)
+  for (const GroupCloud& g : clouds) {
+    std::vector<std::complex<double>> all;
+    for (const RunRow& r : store.runs()) {
+      if (r.kappa != g.key.kappa || r.steps != g.key.steps) continue;
+      for (const FrozenEntry& f : store.Frozen(r.run_id)) {
+        for (const auto& e : g.closed ? f.eig_closed : f.eig_plant) all.emplace_back(e.real(), e.imag());
+      }
+    }
+    const CloudHull& h = g.hulls.front();
+    ASSERT_EQ(h.window, "all");
+    EXPECT_EQ(h.points, all.size());
+    ASSERT_GE(h.vertices.size(), 3u);
+    for (const std::complex<double>& v : h.vertices) {
+      EXPECT_NE(std::find(all.begin(), all.end(), v), all.end()) << "vertex " << v;
+    }
+    const std::size_t n = h.vertices.size();
+    for (const std::complex<double>& p : all) {
+      for (std::size_t i = 0; i < n; ++i) {
+        const std::complex<double> a = h.vertices[i], b = h.vertices[(i + 1) % n];
+        const double cross = (b.real() - a.real()) * (p.imag() - a.imag()) -
+                             (b.imag() - a.imag()) * (p.real() - a.real());
+        ASSERT_GE(cross, -1e-9 * (1 + std::abs(p))) << p << " outside edge " << i;
+      }
+    }
+    // The rightmost vertex is the cloud's spectral abscissa.
+    double right = -1e300;
+    for (const auto& p : all) right = std::max(right, p.real());
+    EXPECT_EQ(h.rightmost.real(), right);
+    // Window hulls partition the points.
+    std::uint64_t in_windows = 0;
+    for (std::size_t w = 1; w < g.hulls.size(); ++w) in_windows += g.hulls[w].points;
+    EXPECT_EQ(in_windows, h.points);
+  }
+}
+
+TEST(Clouds, StabilityMapHullsEncloseTheStableInitialConditions) {
+  const fs::path dir = SmokeStore("stability");
+  const ResultsReader store(dir);
+  const std::vector<StabilityHull> map = ComputeStabilityMap(store.runs());
+  // smoke perturbs dh, du, dα and dq (4 dims → 6 pairs) for each of its 4 (κ, N) groups.
+  EXPECT_EQ(map.size(), 24u);
+  for (const StabilityHull& h : map) {
+    EXPECT_EQ(h.total, 4);
+    EXPECT_EQ(h.stable, 4);  // the smoke runs are all stable
+    EXPECT_LE(h.vertices.size(), 4u);
+    EXPECT_GE(h.vertices.size(), 3u);
+  }
 }
 
 RunRow Row(std::int64_t id, int ic, int steps, double j, double margin = 0.1) {

@@ -17,3 +17,21 @@ namespace icestab {
 std::vector<std::complex<double>> ConvexHull(const std::vector<std::complex<double>>& points);
 
 }  // namespace icestab
+
+namespace icestab {
+
+/// The boundary of the 2D alpha shape of `points` (CGAL Alpha_shape_2, regularized) at the
+/// smallest alpha for which the shape is one solid component (CGAL find_optimal_alpha(1)), as
+/// boundary segments (pairs of input points), and its area. Empty for fewer than 3 distinct
+/// points. Allocates; thread-safe.
+struct AlphaShape {
+  std::vector<std::pair<std::complex<double>, std::complex<double>>> edges;
+  double alpha = 0.0;    ///< squared radius parameter used
+  double area = 0.0;     ///< area of the shape's interior faces
+};
+AlphaShape ComputeAlphaShape(const std::vector<std::complex<double>>& points);
+
+/// Area of a simple polygon given counter-clockwise (shoelace formula).
+double PolygonArea(const std::vector<std::complex<double>>& polygon);
+
+}  // namespace icestab

@@ -1,8 +1,10 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #pragma once
 /// @file The report of a results directory (docs/report.md): report.md and every table as CSV
-/// (envelopes.csv, groups.csv, step_table.csv, recommendations.csv). A partial store gives a
-/// report marked partial with its counts. Figures and the HTML page are not written yet.
+/// (envelopes, groups, step table, recommendations, hulls, clouds, alpha shapes, stability map),
+/// figures (SVG + PDF, drawn by tools/report_figures.py from those tables) and a self-contained
+/// index.html with the figures inline. A partial store gives a report marked partial with its
+/// counts.
 
 #include <filesystem>
 #include <string>
@@ -15,6 +17,7 @@ struct ReportOutcome {
   std::int64_t runs_done = 0;
   std::int64_t runs_total = 0;
   int groups = 0;
+  std::string figures_note;  ///< empty when the figures were drawn, else why not
 };
 
 /// Reads `results` through ResultsReader and writes the report into `out` (created; files
