@@ -94,6 +94,7 @@ StepTable ComputeStepTable(const std::vector<RunRow>& runs,
         if (r->status == "ok" && r->min_certificate_margin > 0.0) ++stable;
         row.worst_margin = std::min(row.worst_margin, r->min_certificate_margin);
         row.worst_u_err_mps = std::max(row.worst_u_err_mps, r->max_abs_u_err_mps);
+        row.worst_h_err_m = std::max(row.worst_h_err_m, r->max_abs_h_err_m);
         settle.push_back(r->settling_time_s);
         row.redesigns_per_run += r->n_redesigns;
         if (const auto w = wall_s.find(r->run_id); w != wall_s.end()) {

@@ -187,9 +187,9 @@ void PrintReport(const icestab::ReportOutcome& r) {
               r.partial ? " (PARTIAL)" : "", r.out.string().c_str());
 }
 
-int RunReport(const std::string& results, std::string out) {
+int RunReport(const std::string& results, std::string out, double tolerance) {
   if (out.empty()) out = (fs::path(results) / "report").string();
-  PrintReport(icestab::WriteReport(results, out));
+  PrintReport(icestab::WriteReport(results, out, tolerance));
   return 0;
 }
 
@@ -279,6 +279,11 @@ int main(int argc, char** argv) {
   std::string report_out;
   report->add_option("RESULTS_DIR", report_dir, "Results directory of icestab run")->required();
   report->add_option("--out", report_out, "Report folder (default RESULTS_DIR/report)");
+  double tolerance = 0.02;
+  report->add_option("--step-tolerance", tolerance,
+                     "Recommend the largest N within this fraction of the best cost")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 10.0));
 
   CLI::App* plan = app.add_subcommand("plan", "Print a campaign's expansion and a time estimate");
   std::string plan_file;
@@ -293,7 +298,7 @@ int main(int argc, char** argv) {
     if (run->parsed()) {
       return RunCampaignCommand(campaign_file, run_out, threads, resume, !no_report);
     }
-    if (report->parsed()) return RunReport(report_dir, report_out);
+    if (report->parsed()) return RunReport(report_dir, report_out, tolerance);
     if (plan->parsed()) return RunPlan(plan_file, plan_threads);
   } catch (const icestab::InputError& e) {
     std::cerr << "icestab: bad input:\n" << e.what() << "\n";

@@ -197,7 +197,8 @@ void WriteHtml(const std::filesystem::path& results, const std::filesystem::path
 }
 }  // namespace
 
-ReportOutcome WriteReport(const std::filesystem::path& results, const std::filesystem::path& out) {
+ReportOutcome WriteReport(const std::filesystem::path& results, const std::filesystem::path& out,
+                          double step_tolerance) {
   const ResultsReader store(results);
   ReportOutcome outcome;
   outcome.out = out;
@@ -206,7 +207,7 @@ ReportOutcome WriteReport(const std::filesystem::path& results, const std::files
   outcome.partial = !store.complete();
 
   const std::vector<GroupEnvelope> envelopes = ComputeEnvelopes(store);
-  const StepTable steps = ComputeStepTable(store.runs(), ReadTimings(results));
+  const StepTable steps = ComputeStepTable(store.runs(), ReadTimings(results), step_tolerance);
   outcome.groups = static_cast<int>(envelopes.size());
 
   // envelopes.csv: one row per group and frozen time.
@@ -241,14 +242,15 @@ ReportOutcome WriteReport(const std::filesystem::path& results, const std::files
               std::to_string(g.least_damped_run) + "," + Num(g.least_damped_t) + "\n";
   }
   std::string table = "variant,kappa,steps,runs,J_mean,J_median,J_p95,J_over_N3,J_over_best,"
-                      "paper_J_over_N3,stable_fraction,worst_margin,worst_u_err_mps,"
+                      "paper_J_over_N3,stable_fraction,worst_margin,worst_h_err_m,worst_u_err_mps,"
                       "mean_settling_s,redesigns_per_run,wall_ms_per_run\n";
   for (const StepRow& r : steps.rows) {
     table += "\"" + r.variant + "\"," + Num(r.kappa) + "," + std::to_string(r.steps) + "," +
              std::to_string(r.runs) + "," + Num(r.j_mean) + "," + Num(r.j_median) + "," +
              Num(r.j_p95) + "," + Num(r.j_over_n3) + "," + Num(r.j_over_best) + "," +
              (r.paper_over_n3 ? Num(*r.paper_over_n3) : "") + "," + Num(r.stable_fraction) + "," +
-             Num(r.worst_margin) + "," + Num(r.worst_u_err_mps) + "," + Num(r.mean_settling_s) +
+             Num(r.worst_margin) + "," + Num(r.worst_h_err_m) + "," + Num(r.worst_u_err_mps) + "," +
+             Num(r.mean_settling_s) +
              "," + Num(r.redesigns_per_run) + "," + Num(r.wall_ms_per_run) + "\n";
   }
   std::string recs = "variant,kappa,recommended_steps,reason\n";
@@ -284,7 +286,8 @@ ReportOutcome WriteReport(const std::filesystem::path& results, const std::files
        << Fixed(r.j_over_best, 5) << " | " << Fixed(100 * r.stable_fraction, 4) << "% | "
        << Fixed(r.worst_margin, 3) << " | " << Fixed(r.wall_ms_per_run, 3) << " |\n";
   }
-  md << "\nRecommendations (largest N within 2% of the best cost with every run stable):\n\n";
+  md << "\nRecommendations (largest N within " << Fixed(100 * step_tolerance, 3)
+     << "% of the best cost with every run stable):\n\n";
   for (const StepRecommendation& r : steps.recommendations) {
     md << "- " << r.variant << ", κ = " << Fixed(r.kappa, 4) << ": " << r.reason << "\n";
   }

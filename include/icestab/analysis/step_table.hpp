@@ -31,7 +31,8 @@ struct StepRow {
   std::optional<double> paper_over_n3;  ///< Table 9's J(N)/J(3) when N is in the paper's list
   double stable_fraction = 0.0;  ///< runs `ok` with every frozen-time margin > 0
   double worst_margin = 0.0;
-  double worst_u_err_mps = 0.0;
+  double worst_h_err_m = 0.0;     ///< max over runs of max |h − h_ref|
+  double worst_u_err_mps = 0.0;   ///< max over runs of max |u − u_ref|
   double mean_settling_s = 0.0;
   double redesigns_per_run = 0.0;
   double wall_ms_per_run = 0.0;  ///< from timings.csv; NaN when absent

@@ -23,6 +23,9 @@ struct ReportOutcome {
 /// Reads `results` through ResultsReader and writes the report into `out` (created; files
 /// written atomically). Throws std::runtime_error when `results` is not a results directory or
 /// `out` is not writable.
-ReportOutcome WriteReport(const std::filesystem::path& results, const std::filesystem::path& out);
+/// `step_tolerance`: the recommended N is the largest whose runs are all stable and whose paired
+/// cost is within this fraction of the best N's (default 2%).
+ReportOutcome WriteReport(const std::filesystem::path& results, const std::filesystem::path& out,
+                          double step_tolerance = 0.02);
 
 }  // namespace icestab
