@@ -1,0 +1,890 @@
+#!/usr/bin/python3
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Draw the figures of an icestab report.
+
+    /usr/bin/python3 tools/report_figures.py REPORT_DIR [RESULTS_DIR]
+
+`icestab report` computes every number and writes the CSV tables into REPORT_DIR; this script
+only draws them (it computes no statistics: quantiles, means, ratios and hulls are plotted as
+the CSVs give them). It writes REPORT_DIR/figures/<name>.svg and <name>.pdf for each figure it
+can draw and REPORT_DIR/figures/figures.json = [{"name", "title", "caption"}, ...] in display
+order. A figure whose input is missing or empty is skipped (and named on stderr); a missing
+optional file is never an error. RESULTS_DIR (optional) gives the recorded time series
+(RESULTS_DIR/timeseries/run_*.csv), the run labels (runs.csv) and campaign.toml.
+
+Output is deterministic: the same CSVs give byte-identical SVG and PDF files (fixed figure
+sizes, fixed per-figure svg.hashsalt so ids do not collide when the SVGs are inlined into one
+page, no dates). ICESTAB_FIGURES_TIMING=1 prints the CPU time of each figure on stderr.
+
+Exit status: 0 when every drawable figure was written (skipped figures included), 1 when a
+figure failed with an error (the others are still written), 2 on bad arguments.
+"""
+
+import csv
+import glob
+import json
+import math
+import os
+import re
+import sys
+import time
+import traceback
+
+os.environ["SOURCE_DATE_EPOCH"] = "0"  # PDF dates, before matplotlib is imported
+
+import matplotlib  # noqa: E402
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.patches import Patch, Polygon  # noqa: E402
+from matplotlib.ticker import FixedLocator, NullLocator, ScalarFormatter  # noqa: E402
+
+# Figures in display order (also the set of files this script owns in figures/).
+FIGURES = [
+    "envelope_abscissa",
+    "envelope_lambda",
+    "envelope_margin",
+    "fraction_stable",
+    "eigen_clouds",
+    "step_cost",
+    "stability_map",
+    "timeseries",
+]
+
+MAX_PANELS = 12        # envelope small multiples
+MAX_GROUP_PANELS = 9   # eigenvalue clouds, stability map
+MAX_STEPS_PER_PANEL = 3
+MAX_TIMESERIES = 10
+RASTER_POINTS = 5000   # eigenvalue scatters with more points are embedded as images
+ZOOM_RE = 1.0          # 1/s: the eigenvalue zoom panel shows Re λ ≥ −ZOOM_RE
+PREFERRED_STEPS = 3    # the paper's default N
+
+plt.rcParams.update({
+    "font.family": "DejaVu Sans",
+    "font.size": 8.5,
+    "axes.titlesize": 9,
+    "axes.labelsize": 8.5,
+    "legend.fontsize": 7.5,
+    "xtick.labelsize": 7.5,
+    "ytick.labelsize": 7.5,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "grid.linewidth": 0.5,
+    "lines.linewidth": 1.2,
+    "figure.dpi": 100,
+    "savefig.dpi": 120,      # only for rasterized artists
+    "savefig.bbox": None,    # fixed figure size
+    "svg.fonttype": "none",  # text stays text: small, selectable, deterministic
+    "svg.image_inline": True,
+    "pdf.fonttype": 42,
+    "pdf.compression": 6,
+    "path.simplify": True,
+    "axes.unicode_minus": True,
+})
+
+PALETTE = plt.get_cmap("tab10").colors
+CLOSED_COLOR = "#1f77b4"
+OPEN_COLOR = "#ff7f0e"
+STABLE_COLOR = "#2ca02c"
+UNSTABLE_COLOR = "#d62728"
+
+
+# ---------------------------------------------------------------------------------------------
+# Reading
+
+
+def read_csv(path):
+    """Rows as dicts, [] for a header-only file, None when the file does not exist."""
+    if not os.path.isfile(path):
+        return None
+    with open(path, newline="", encoding="utf-8") as f:
+        return [dict(r) for r in csv.DictReader(f)]
+
+
+def num(text):
+    """A CSV field as float; empty or unparsable fields are NaN."""
+    if text is None:
+        return math.nan
+    text = text.strip()
+    if not text:
+        return math.nan
+    try:
+        return float(text)
+    except ValueError:
+        return math.nan
+
+
+def finite(x):
+    return x is not None and math.isfinite(x)
+
+
+def fmt_num(x):
+    """Short label for κ, N and counts: 3 not 3.0, 1.25 stays 1.25."""
+    if not finite(x):
+        return "?"
+    if float(x).is_integer():
+        return str(int(x))
+    return f"{x:g}"
+
+
+def group_key(r):
+    return (r.get("variant", ""), num(r.get("kappa")), int(num(r.get("steps")) if finite(num(r.get("steps"))) else 0),
+            int(num(r.get("loop"))) if finite(num(r.get("loop"))) else 0)
+
+
+def count_phrase(counts, unit="runs", per="per group"):
+    """'100 runs per group' or '4–100 runs per group' from count columns as given."""
+    counts = sorted({int(c) for c in counts if finite(c)})
+    if not counts:
+        return f"run count not given"
+    if len(counts) == 1:
+        return f"{counts[0]} {unit if counts[0] != 1 else unit.rstrip('s')} {per}"
+    return f"{counts[0]}–{counts[-1]} {unit} {per}"
+
+
+def loop_names(loops_by_variant):
+    """loop index -> name: a variant with loops {0, 1, 2} is the sequential structure."""
+    names = {}
+    for variant, loops in loops_by_variant.items():
+        seq = len(loops) > 1
+        for lp in loops:
+            names[(variant, lp)] = ({0: "velocity", 1: "outer", 2: "inner"}.get(lp, f"loop {lp}")
+                                    if seq else "")
+    return names
+
+
+def steps_colors(all_steps):
+    steps = sorted(set(all_steps))
+    if len(steps) <= 10:
+        return {s: PALETTE[i] for i, s in enumerate(steps)}
+    cmap = plt.get_cmap("viridis")
+    return {s: cmap(i / (len(steps) - 1)) for i, s in enumerate(steps)}
+
+
+def pick_steps(steps):
+    """At most MAX_STEPS_PER_PANEL values of N to draw in one panel: N = 3, the smallest and the
+    largest (a selection of existing columns, not a statistic)."""
+    steps = sorted(set(steps))
+    if len(steps) <= MAX_STEPS_PER_PANEL:
+        return steps
+    chosen = []
+    for s in ([PREFERRED_STEPS] if PREFERRED_STEPS in steps else []) + [steps[0], steps[-1]]:
+        if s not in chosen:
+            chosen.append(s)
+    for s in steps:  # fill up (only when 3 was absent and there is room)
+        if len(chosen) >= MAX_STEPS_PER_PANEL:
+            break
+        if s not in chosen:
+            chosen.append(s)
+    return sorted(chosen[:MAX_STEPS_PER_PANEL])
+
+
+def pick_groups(keys, limit):
+    """Groups (variant, kappa, steps, ...) for one-panel-per-group figures: all when they fit,
+    otherwise the ones with N = 3 (or the N closest to 3), then the first `limit`."""
+    keys = sorted(keys)
+    if len(keys) <= limit:
+        return keys, ""
+    all_steps = sorted({k[2] for k in keys})
+    best = min(all_steps, key=lambda s: (abs(s - PREFERRED_STEPS), s))
+    chosen = [k for k in keys if k[2] == best]
+    note = f" Shown: the {min(len(chosen), limit)} groups with N = {best} of {len(keys)} groups"
+    if len(chosen) > limit:
+        chosen = chosen[:limit]
+    return chosen, note + " (all groups are in the CSV tables)."
+
+
+def grid(n, max_cols=3):
+    cols = min(max_cols, max(1, n))
+    rows = (n + cols - 1) // cols
+    return rows, cols
+
+
+def subplots(n, panel_w=3.6, panel_h=2.55, max_cols=3, top_extra=0.45, sharex=False, sharey=False):
+    rows, cols = grid(n, max_cols)
+    w = panel_w * cols + 0.9
+    h = panel_h * rows + 0.75 + top_extra
+    fig, axes = plt.subplots(rows, cols, figsize=(w, h), squeeze=False, sharex=sharex, sharey=sharey)
+    flat = [ax for row in axes for ax in row]
+    for ax in flat[n:]:
+        ax.set_visible(False)
+    fig.subplots_adjust(left=0.75 / w + 0.02, right=1 - 0.2 / w, bottom=0.55 / h,
+                        top=1 - (0.35 + top_extra) / h, wspace=0.32, hspace=0.5)
+    return fig, flat[:n]
+
+
+def choose_yscale(ax, values):
+    """Symmetric-log y axis when the plotted values span more than three decades (abscissas
+    and margins approach 0 from one side): linear within ±linthresh, logarithmic beyond."""
+    mags = [abs(v) for v in values if finite(v) and v != 0.0]
+    if not mags:
+        return ""
+    hi, lo = max(mags), min(mags)
+    if hi / lo <= 1e3:
+        return ""
+    linthresh = 10.0 ** math.floor(math.log10(hi) - 3.0)
+    ax.set_yscale("symlog", linthresh=linthresh, linscale=0.5)
+    ax.autoscale_view()
+    ys = [v for v in values if finite(v)]
+    if min(ys) >= 0.0:    # one-signed data: no empty half-axis on the other side of 0
+        ax.set_ylim(bottom=-0.3 * linthresh)
+    elif max(ys) <= 0.0:
+        ax.set_ylim(top=0.3 * linthresh)
+    return f"{linthresh:g}"
+
+
+# ---------------------------------------------------------------------------------------------
+# Saving
+
+
+class Writer:
+    def __init__(self, report_dir):
+        self.dir = os.path.join(report_dir, "figures")
+        os.makedirs(self.dir, exist_ok=True)
+        self.entries = []
+        self.skipped = []
+        self.failed = []
+
+    def save(self, fig, name, title, caption):
+        # Distinct, fixed id salt per figure: reruns are byte-identical and the clip-path ids of
+        # figures inlined into one HTML page do not collide.
+        plt.rcParams["svg.hashsalt"] = "icestab-" + name
+        svg = os.path.join(self.dir, name + ".svg")
+        pdf = os.path.join(self.dir, name + ".pdf")
+        fig.savefig(svg + ".tmp", format="svg", metadata={"Date": None})
+        fig.savefig(pdf + ".tmp", format="pdf", metadata={"CreationDate": None, "ModDate": None})
+        plt.close(fig)
+        os.replace(svg + ".tmp", svg)
+        os.replace(pdf + ".tmp", pdf)
+        self.entries.append({"name": name, "title": title, "caption": caption})
+
+    def skip(self, name, reason):
+        self.skipped.append((name, reason))
+
+    def finish(self):
+        produced = {e["name"] for e in self.entries}
+        for name in FIGURES:  # remove stale figures of an earlier report
+            if name not in produced:
+                for ext in (".svg", ".pdf"):
+                    p = os.path.join(self.dir, name + ext)
+                    if os.path.exists(p):
+                        os.remove(p)
+        order = {n: i for i, n in enumerate(FIGURES)}
+        self.entries.sort(key=lambda e: order.get(e["name"], len(order)))
+        path = os.path.join(self.dir, "figures.json")
+        with open(path + ".tmp", "w", encoding="utf-8") as f:
+            json.dump(self.entries, f, ensure_ascii=False, indent=1)
+            f.write("\n")
+        os.replace(path + ".tmp", path)
+
+
+# ---------------------------------------------------------------------------------------------
+# Envelopes (envelopes.csv)
+
+
+def envelope_layout(rows):
+    """Groups -> panels: one panel per group (variant, loop, κ, N) drawn. When the (variant, loop,
+    κ) combinations fit in one row (≤ 4) the panels form a matrix, columns κ and rows N; with
+    many N per κ only N = 3, the smallest and the largest are drawn; beyond MAX_PANELS only N = 3
+    (or the N closest to it), then the first MAX_PANELS."""
+    groups = {}
+    for r in rows:
+        groups.setdefault(group_key(r), []).append(r)
+    for k in groups:
+        groups[k].sort(key=lambda r: num(r["t"]))
+    loops_by_variant = {}
+    for (v, _, _, lp) in groups:
+        loops_by_variant.setdefault(v, set()).add(lp)
+    names = loop_names(loops_by_variant)
+    variants = sorted(loops_by_variant)
+    by_col = {}
+    for (v, kappa, steps, lp) in groups:
+        by_col.setdefault((v, lp, kappa), set()).add(steps)
+    col_keys = sorted(by_col)
+    all_steps = sorted({s for (_, _, s, _) in groups})
+    shown = {c: pick_steps(by_col[c]) for c in col_keys}
+    if sum(len(x) for x in shown.values()) > MAX_PANELS:
+        best = min(all_steps, key=lambda s: (abs(s - PREFERRED_STEPS), s))
+        shown = {c: [best] if best in by_col[c] else pick_steps(by_col[c])[:1] for c in col_keys}
+    notes = []
+    panels = [(c, s) for c in col_keys for s in shown[c]]
+    if len(panels) > MAX_PANELS:
+        notes.append(f"Shown: the first {MAX_PANELS} of {len(panels)} panels.")
+        panels = panels[:MAX_PANELS]
+    shown_steps = sorted({s for _, s in panels})
+    if shown_steps != all_steps:
+        notes.append("Shown: N = " + ", ".join(str(s) for s in shown_steps) + " of N = "
+                     + ", ".join(str(s) for s in all_steps) + " (all in the CSV tables).")
+    ncols = len({c for c, _ in panels})
+    if 1 < len(shown_steps) and ncols <= 4:   # matrix: columns κ, rows N
+        order = sorted(panels, key=lambda p: (shown_steps.index(p[1]), col_keys.index(p[0])))
+        cells = {}
+        cols_used = sorted({c for c, _ in panels}, key=col_keys.index)
+        for (c, s) in order:
+            cells[(shown_steps.index(s), cols_used.index(c))] = (c, s)
+        layout = (len(shown_steps), len(cols_used), cells)
+    else:
+        rows_, cols_ = grid(len(panels))
+        layout = (rows_, cols_, {(i // cols_, i % cols_): p for i, p in enumerate(panels)})
+    colors = steps_colors(shown_steps)
+
+    def title(p):
+        (v, lp, kappa), steps = p
+        parts = []
+        if len(variants) > 1:
+            parts.append(v)
+        if names.get((v, lp)):
+            parts.append(names[(v, lp)] + " loop")
+        parts.append(f"κ = {fmt_num(kappa)}, N = {steps}")
+        return ", ".join(parts)
+
+    return groups, layout, colors, title, notes
+
+
+def layout_axes(layout, sharey=False, panel_w=3.6, panel_h=2.45):
+    """(fig, [(ax, panel)]) for a layout of envelope_layout."""
+    rows, cols, cells = layout
+    w = panel_w * cols + 0.9
+    h = panel_h * rows + 1.2
+    fig, axes = plt.subplots(rows, cols, figsize=(w, h), squeeze=False, sharex=True,
+                             sharey=sharey)
+    fig.subplots_adjust(left=0.75 / w + 0.02, right=1 - 0.2 / w, bottom=0.55 / h,
+                        top=1 - 0.65 / h, wspace=0.32, hspace=0.55)
+    out = []
+    for i in range(rows):
+        for j in range(cols):
+            ax = axes[i][j]
+            if (i, j) in cells:
+                out.append((ax, cells[(i, j)]))
+            else:
+                ax.set_visible(False)
+    return fig, out
+
+
+def envelope_figure(w, rows, name, prefix, title, ylabel, what, zero_line=True):
+    if not rows:
+        w.skip(name, "envelopes.csv missing or empty")
+        return
+    cols = [f"{prefix}_{q}" for q in ("min", "p05", "median", "p95", "max")]
+    rows = [r for r in rows if any(finite(num(r.get(c))) for c in cols)]
+    if not rows:
+        w.skip(name, f"no {prefix} values in envelopes.csv")
+        return
+    groups, layout, colors, ptitle, notes = envelope_layout(rows)
+    fig, panels = layout_axes(layout, sharey=True)
+    counts, approx, values = [], False, []
+    for ax, p in panels:
+        (v, lp, kappa), steps = p
+        g = groups[(v, kappa, steps, lp)]
+        t = [num(r["t"]) for r in g]
+        lo, p05, med, p95, hi = ([num(r[c]) for r in g] for c in cols)
+        c = colors[steps]
+        ax.fill_between(t, lo, hi, color=c, alpha=0.18, linewidth=0)
+        ax.fill_between(t, p05, p95, color=c, alpha=0.45, linewidth=0)
+        ax.plot(t, med, color=c, linewidth=1.1)
+        counts += [num(r.get("n")) for r in g]
+        approx = approx or any(num(r.get("exact")) == 0 for r in g)
+        values += lo + hi + med
+        if zero_line:
+            ax.axhline(0.0, color="0.25", linewidth=0.7, linestyle=":")
+        ax.set_title(ptitle(p))
+        ax.set_xlabel("time t (s)")
+        ax.set_ylabel(ylabel)
+        ax.tick_params(labelbottom=True, labelleft=True)
+    symlog = ""
+    for ax, _ in panels:  # one y scale for the shared axes
+        symlog = choose_yscale(ax, values)
+    handles = [Patch(color="0.5", alpha=0.18, label="min–max"),
+               Patch(color="0.5", alpha=0.55, label="5–95 %"),
+               Line2D([], [], color="0.3", label="median")]
+    fig.legend(handles=handles, loc="upper center", ncol=3, frameon=False,
+               bbox_to_anchor=(0.5, 1.0))
+    caption = (f"{what} across runs at each frozen time: light band min–max, dark band 5th–95th "
+               f"percentile, line median; one panel per group (κ, N); {count_phrase(counts)}.")
+    if symlog:
+        caption += " Symmetric-log y axis (linear near 0)."
+    if approx:
+        caption += " Some quantiles are sketch approximations (envelopes.csv, exact = 0)."
+    if notes:
+        caption += " " + " ".join(notes)
+    w.save(fig, name, title, caption)
+
+
+def fraction_stable_figure(w, rows):
+    """One panel per (variant, loop, κ), one line per N (every N: lines stay readable)."""
+    name = "fraction_stable"
+    rows = [r for r in (rows or []) if finite(num(r.get("fraction_stable")))]
+    if not rows:
+        w.skip(name, "no fraction_stable values in envelopes.csv")
+        return
+    groups = {}
+    for r in rows:
+        groups.setdefault(group_key(r), []).append(r)
+    loops_by_variant = {}
+    for (v, _, _, lp) in groups:
+        loops_by_variant.setdefault(v, set()).add(lp)
+    names = loop_names(loops_by_variant)
+    variants = sorted(loops_by_variant)
+    panels = sorted({(v, lp, kappa) for (v, kappa, _, lp) in groups})
+    note = ""
+    if len(panels) > MAX_PANELS:
+        note = f" Shown: the first {MAX_PANELS} of {len(panels)} panels."
+        panels = panels[:MAX_PANELS]
+    all_steps = sorted({s for (_, _, s, _) in groups})
+    colors = steps_colors(all_steps)
+    fig, axes = subplots(len(panels), sharex=True, sharey=True, top_extra=0.25 + 0.18 * ((len(all_steps) - 1) // 13))
+    counts = []
+    for ax, (v, lp, kappa) in zip(axes, panels):
+        for steps in all_steps:
+            g = sorted(groups.get((v, kappa, steps, lp), []), key=lambda r: num(r["t"]))
+            if not g:
+                continue
+            ax.plot([num(r["t"]) for r in g], [num(r["fraction_stable"]) for r in g],
+                    color=colors[steps], drawstyle="steps-post", linewidth=1.1)
+            counts += [num(r.get("n")) for r in g]
+        ax.set_ylim(-0.03, 1.03)
+        parts = [v] if len(variants) > 1 else []
+        if names.get((v, lp)):
+            parts.append(names[(v, lp)] + " loop")
+        parts.append(f"κ = {fmt_num(kappa)}")
+        ax.set_title(", ".join(parts))
+        ax.set_xlabel("time t (s)")
+        ax.set_ylabel("fraction stable (–)")
+        ax.tick_params(labelbottom=True, labelleft=True)
+    handles = [Line2D([], [], color=colors[s], label=f"N = {s}") for s in all_steps]
+    fig.legend(handles=handles, loc="upper center", ncol=min(len(handles), 13), frameon=False,
+               bbox_to_anchor=(0.5, 1.0))
+    caption = ("Fraction of runs whose closed-loop design is stable (spectral abscissa < 0) at "
+               f"each frozen time; one panel per κ, one line per N; {count_phrase(counts)}.")
+    w.save(fig, name, "Fraction of stable designs over time", caption + note)
+
+
+# ---------------------------------------------------------------------------------------------
+# Eigenvalue clouds (clouds.csv, hulls.csv)
+
+
+def eigen_clouds_figure(w, clouds, hulls, step_rows, env_rows):
+    name = "eigen_clouds"
+    clouds, hulls = clouds or [], hulls or []
+    if not clouds and not hulls:
+        w.skip(name, "clouds.csv and hulls.csv missing or empty (eigenvalues not recorded)")
+        return
+    pts = {}
+    for r in clouds:
+        re_, im_ = num(r.get("re")), num(r.get("im"))
+        if finite(re_) and finite(im_):
+            pts.setdefault((group_key(r), r.get("kind", "closed")), ([], []))
+            pts[(group_key(r), r.get("kind", "closed"))][0].append(re_)
+            pts[(group_key(r), r.get("kind", "closed"))][1].append(im_)
+    polys = {}
+    for r in hulls:
+        if r.get("window", "all") != "all":
+            continue
+        re_, im_ = num(r.get("re")), num(r.get("im"))
+        if finite(re_) and finite(im_):
+            polys.setdefault((group_key(r), r.get("kind", "closed")), []).append(
+                (num(r.get("vertex")), re_, im_))
+    keys = sorted({k for (k, _) in pts} | {k for (k, _) in polys})
+    if not keys:
+        w.skip(name, "no finite eigenvalues in clouds.csv / hulls.csv")
+        return
+    keys, note = pick_groups(keys, MAX_GROUP_PANELS)
+    loops_by_variant = {}
+    for (v, _, _, lp) in {k for (k, _) in pts} | {k for (k, _) in polys}:
+        loops_by_variant.setdefault(v, set()).add(lp)
+    lnames = loop_names(loops_by_variant)
+    variants = sorted(loops_by_variant)
+    runs = {}
+    for r in step_rows or []:
+        runs[(r.get("variant", ""), num(r.get("kappa")), int(num(r.get("steps"))))] = num(r.get("runs"))
+    if not runs:
+        for r in env_rows or []:
+            k = group_key(r)
+            runs[k[:3]] = max(runs.get(k[:3], 0), num(r.get("n")))
+    n_points = sum(len(pts[(k, kind)][0]) for k in keys for kind in ("closed", "open")
+                   if (k, kind) in pts)
+    raster = n_points > RASTER_POINTS
+    # Per group two panels: the whole plane and a zoom on the slow modes (Re λ ≥ −ZOOM_RE).
+    fig, axes = subplots(2 * len(keys), panel_w=3.1, panel_h=2.75, max_cols=4 if len(keys) > 1 else 2)
+    counts = []
+    for i, k in enumerate(keys):
+        v, kappa, steps, lp = k
+        zoom_pts = []
+        for zoomed, ax in ((False, axes[2 * i]), (True, axes[2 * i + 1])):
+            for kind, color, z in (("open", OPEN_COLOR, 1), ("closed", CLOSED_COLOR, 2)):
+                if (k, kind) in pts:
+                    x, y = pts[(k, kind)]
+                    ax.plot(x, y, linestyle="none", marker="o", markersize=1.6 if not zoomed else 2.0,
+                            markeredgewidth=0, color=color, alpha=0.4, zorder=z)
+                    if zoomed:
+                        zoom_pts += [(a, b) for a, b in zip(x, y) if a >= -ZOOM_RE]
+                if (k, kind) in polys:
+                    vs = [(a, b) for (_, a, b) in sorted(polys[(k, kind)])]
+                    ls = "-" if kind == "closed" else "--"
+                    if len(vs) >= 3:
+                        ax.add_patch(Polygon(vs, closed=True, fill=False, edgecolor=color,
+                                             linewidth=1.0, linestyle=ls, zorder=z + 2))
+                    else:
+                        ax.plot([a for a, _ in vs], [b for _, b in vs], color=color,
+                                linewidth=1.0, linestyle=ls, zorder=z + 2)
+                    ax.update_datalim(vs)
+                    if zoomed:
+                        zoom_pts += [(a, b) for a, b in vs if a >= -ZOOM_RE]
+            if raster:  # all points of the panel in one raster (zorder below the hulls)
+                ax.set_rasterization_zorder(2.5)
+            ax.autoscale_view()
+            ax.axvline(0.0, color="0.25", linewidth=0.7, linestyle=":", zorder=5)
+            ax.set_xlabel("Re λ (1/s)")
+            ax.set_ylabel("Im λ (rad/s)")
+        # Zoom limits: the points and hull vertices right of −ZOOM_RE (axis limits only).
+        zax = axes[2 * i + 1]
+        if zoom_pts:
+            right = max(0.0, max(a for a, _ in zoom_pts))
+            top = max(abs(b) for _, b in zoom_pts)
+            top = top if top > 0 else 0.1
+            zax.set_xlim(-ZOOM_RE - 0.04 * (ZOOM_RE + right), right + 0.04 * (ZOOM_RE + right) + 1e-3)
+            zax.set_ylim(-1.08 * top, 1.08 * top)
+        else:
+            zax.set_visible(False)
+        counts.append(runs.get((v, kappa, steps), math.nan))
+        parts = [v] if len(variants) > 1 else []
+        if lnames.get((v, lp)):
+            parts.append(lnames[(v, lp)] + " loop")
+        parts.append(f"κ = {fmt_num(kappa)}, N = {steps}")
+        axes[2 * i].set_title(", ".join(parts))
+        zax.set_title(f"zoom Re λ ≥ −{ZOOM_RE:g} 1/s")
+    handles = [Line2D([], [], color=CLOSED_COLOR, marker="o", linestyle="-", markersize=3,
+                      label="closed loop Ā − B̄K̄ (points, hull)"),
+               Line2D([], [], color=OPEN_COLOR, marker="o", linestyle="--", markersize=3,
+                      label="open loop A (points, hull)")]
+    fig.legend(handles=handles, loc="upper center", ncol=2, frameon=False, bbox_to_anchor=(0.5, 1.0))
+    caption = ("Eigenvalues of the closed-loop (blue) and open-loop (orange) frozen-time "
+               "matrices over all frozen times of all runs (subsampled points) with the convex "
+               "hull of every eigenvalue over the whole run (window all); dotted line Re λ = 0; "
+               f"per group the whole plane and a zoom on Re λ ≥ −{ZOOM_RE:g} 1/s; "
+               f"{count_phrase(counts)}.")
+    if raster:
+        caption += " Points are rasterized."
+    w.save(fig, name, "Eigenvalue clouds (Fig. 13)", caption + note)
+
+
+# ---------------------------------------------------------------------------------------------
+# Step cost (step_table.csv)
+
+
+def step_cost_figure(w, rows):
+    name = "step_cost"
+    rows = rows or []
+    lines = {}
+    for r in rows:
+        s = num(r.get("steps"))
+        if finite(s) and s > 0:
+            lines.setdefault((r.get("variant", ""), num(r.get("kappa"))), []).append(
+                (s, num(r.get("J_over_N3")), num(r.get("paper_J_over_N3")), num(r.get("runs"))))
+    all_steps = sorted({p[0] for pts in lines.values() for p in pts})
+    if len(all_steps) < 2 or not any(finite(p[1]) for pts in lines.values() for p in pts):
+        w.skip(name, "step_table.csv has fewer than two values of N or no J/J(3)")
+        return
+    keys = sorted(lines)
+    variants = sorted({v for v, _ in keys})
+    kappas = sorted({k for _, k in keys})
+    cmap = plt.get_cmap("viridis")
+    kcolor = {k: (PALETTE[i] if len(kappas) <= 10 else cmap(i / max(1, len(kappas) - 1)))
+              for i, k in enumerate(kappas)}
+    styles = ["-", "--", ":", "-."]
+    fig, ax = plt.subplots(figsize=(7.2, 4.4))
+    fig.subplots_adjust(left=0.11, right=0.97, bottom=0.12, top=0.95)
+    counts, paper_shown = [], False
+    paper = {k: [(p[0], p[2]) for p in sorted(lines[k]) if finite(p[2])] for k in keys}
+    paper_sets = {tuple(v) for v in paper.values() if v}
+    paper_common = len(paper_sets) == 1  # the paper's column does not depend on κ
+    for k in keys:
+        v, kappa = k
+        pts = sorted(lines[k])
+        label = f"κ = {fmt_num(kappa)}" + (f", {v}" if len(variants) > 1 else "")
+        xs = [p[0] for p in pts if finite(p[1])]
+        ys = [p[1] for p in pts if finite(p[1])]
+        ax.plot(xs, ys, color=kcolor[kappa], linestyle=styles[variants.index(v) % len(styles)],
+                marker="o", markersize=3.5, label=label, zorder=2)
+        counts += [p[3] for p in pts]
+    for k in keys:
+        if paper[k] and (not paper_common or not paper_shown):
+            paper_shown = True
+            ax.plot([a for a, _ in paper[k]], [b for _, b in paper[k]], linestyle="none",
+                    marker="D", markersize=6, markerfacecolor="none", zorder=3,
+                    markeredgecolor="0.1" if paper_common else kcolor[k[1]], markeredgewidth=1.1)
+    ax.axhline(1.0, color="0.25", linewidth=0.7, linestyle=":")
+    ax.set_xscale("log")
+    ax.xaxis.set_major_locator(FixedLocator(all_steps))
+    ax.xaxis.set_major_formatter(ScalarFormatter())
+    ax.xaxis.set_minor_locator(NullLocator())
+    ax.set_xlabel("relinearization step N (time steps per redesign, log scale)")
+    ax.set_ylabel("cost ratio J(N) / J(3) (–)")
+    handles, _ = ax.get_legend_handles_labels()
+    if paper_shown:
+        handles.append(Line2D([], [], linestyle="none", marker="D", markerfacecolor="none",
+                              markeredgecolor="0.2", label="paper Table 9"))
+    ax.legend(handles=handles, loc="best", frameon=False)
+    caption = ("Mean over initial conditions of the paired cost ratio J(N)/J(3) against the "
+               "relinearization step N, one line per κ (step_table.csv, J_over_N3)")
+    caption += ("; hollow diamonds: the paper's Table 9 J(N)/J(3)" + ("" if paper_common else " per κ")) if paper_shown else ""
+    caption += f"; {count_phrase(counts, per='per (κ, N)')}."
+    w.save(fig, name, "Cost against relinearization step (Table 9)", caption)
+
+
+# ---------------------------------------------------------------------------------------------
+# Stability map (ic_points.csv, stability_hulls.csv)
+
+IC_DIMS = ["dh_m", "du_mps", "dalpha_or_dw", "dq_rad_s", "dtheta_rad"]
+
+
+def ic_axis(dim, perturbs_w):
+    """(label, scale) of an IC column; angles are shown in degrees."""
+    deg = 180.0 / math.pi
+    if dim == "dh_m":
+        return "Δh (m)", 1.0
+    if dim == "du_mps":
+        return "Δu (m/s)", 1.0
+    if dim == "dalpha_or_dw":
+        if perturbs_w is None:
+            return "Δα (rad) or Δw (m/s)", 1.0
+        return ("Δw (m/s)", 1.0) if perturbs_w else ("Δα (deg)", deg)
+    if dim == "dq_rad_s":
+        return "Δq (deg/s)", deg
+    if dim == "dtheta_rad":
+        return "Δθ (deg)", deg
+    return dim, 1.0
+
+
+def campaign_perturbs_w(results_dir):
+    """True when the campaign perturbs w instead of α (its [initial_conditions] has `w = ...`
+    or an IC file with a dw column), None when unknown."""
+    if not results_dir:
+        return None
+    path = os.path.join(results_dir, "campaign.toml")
+    if not os.path.isfile(path):
+        return None
+    section = ""
+    with open(path, encoding="utf-8") as f:
+        for line in f:
+            s = line.split("#", 1)[0].strip()
+            m = re.match(r"^\[([^\]]+)\]$", s)
+            if m:
+                section = m.group(1).strip()
+            elif section == "initial_conditions" and re.match(r"^w\s*=", s):
+                return True
+            elif section == "initial_conditions" and re.match(r"^file\s*=", s):
+                return None
+    return False
+
+
+def stability_map_figure(w, points, hulls, results_dir):
+    name = "stability_map"
+    points, hulls = points or [], hulls or []
+    if not points:
+        w.skip(name, "ic_points.csv missing or empty")
+        return
+    spread = []
+    for d in IC_DIMS:
+        vals = [num(r.get(d)) for r in points if finite(num(r.get(d)))]
+        if vals and min(vals) != max(vals):
+            spread.append(d)
+    if len(spread) < 2:
+        w.skip(name, "fewer than two initial-condition dimensions vary")
+        return
+    xd, yd = spread[0], spread[1]
+    perturbs_w = campaign_perturbs_w(results_dir)
+    xlabel, xs = ic_axis(xd, perturbs_w)
+    ylabel, ys = ic_axis(yd, perturbs_w)
+    gpts = {}
+    for r in points:
+        k = (r.get("variant", ""), num(r.get("kappa")), int(num(r.get("steps"))))
+        gpts.setdefault(k, []).append((num(r.get(xd)) * xs, num(r.get(yd)) * ys,
+                                       num(r.get("stable")) == 1))
+    ghull = {}
+    for r in hulls:
+        k = (r.get("variant", ""), num(r.get("kappa")), int(num(r.get("steps"))))
+        xn, yn = r.get("x_name"), r.get("y_name")
+        if (xn, yn) == (xd, yd):
+            ghull.setdefault(k, []).append((num(r.get("vertex")), num(r.get("x")) * xs,
+                                            num(r.get("y")) * ys))
+        elif (xn, yn) == (yd, xd):
+            ghull.setdefault(k, []).append((num(r.get("vertex")), num(r.get("y")) * xs,
+                                            num(r.get("x")) * ys))
+    keys, note = pick_groups(list(gpts), MAX_GROUP_PANELS)
+    variants = sorted({k[0] for k in keys})
+    fig, axes = subplots(len(keys), panel_w=3.5, panel_h=2.9, sharex=True, sharey=True)
+    counts = []
+    for ax, k in zip(axes, keys):
+        v, kappa, steps = k
+        pts = gpts[k]
+        st = [(a, b) for a, b, s in pts if s]
+        un = [(a, b) for a, b, s in pts if not s]
+        if k in ghull:
+            vs = [(a, b) for (_, a, b) in sorted(ghull[k]) if finite(a) and finite(b)]
+            if len(vs) >= 3:
+                ax.add_patch(Polygon(vs, closed=True, facecolor=matplotlib.colors.to_rgba(STABLE_COLOR, 0.12),
+                                     edgecolor=STABLE_COLOR, linewidth=1.0, zorder=1))
+            elif vs:
+                ax.plot([a for a, _ in vs], [b for _, b in vs], color=STABLE_COLOR, zorder=1)
+        if st:
+            ax.scatter([a for a, _ in st], [b for _, b in st], s=9, marker="o",
+                       color=STABLE_COLOR, linewidths=0, zorder=2)
+        if un:
+            ax.scatter([a for a, _ in un], [b for _, b in un], s=16, marker="x",
+                       color=UNSTABLE_COLOR, linewidths=1.0, zorder=3)
+        counts.append(len(pts))
+        ax.set_title((f"{v}, " if len(variants) > 1 else "") + f"κ = {fmt_num(kappa)}, N = {steps}"
+                     + f" ({len(st)}/{len(pts)} stable)")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        ax.tick_params(labelbottom=True, labelleft=True)
+    handles = [Line2D([], [], linestyle="none", marker="o", color=STABLE_COLOR, label="stable run"),
+               Line2D([], [], linestyle="none", marker="x", color=UNSTABLE_COLOR, label="unstable run"),
+               Patch(facecolor=STABLE_COLOR, alpha=0.25, edgecolor=STABLE_COLOR,
+                     label="hull of the stable initial conditions")]
+    fig.legend(handles=handles, loc="upper center", ncol=3, frameon=False, bbox_to_anchor=(0.5, 1.0))
+    caption = (f"Initial conditions in the ({xlabel.split(' (')[0]}, {ylabel.split(' (')[0]}) "
+               "plane (the first two perturbed dimensions), coloured by whether the run stayed "
+               "stable, with the convex hull of the stable ones; one panel per (κ, N); "
+               f"{count_phrase(counts, per='per panel')}.")
+    w.save(fig, name, "Stability map of the initial conditions", caption + note)
+
+
+# ---------------------------------------------------------------------------------------------
+# Time series (RESULTS_DIR/timeseries/run_*.csv)
+
+TS_PANELS = [  # column, label, scale
+    ("h", "altitude h (m)", 1.0),
+    ("u", "body velocity u (m/s)", 1.0),
+    ("alpha", "angle of attack α (deg)", 180.0 / math.pi),
+    ("theta", "pitch angle θ (deg)", 180.0 / math.pi),
+    ("q", "pitch rate q (deg/s)", 180.0 / math.pi),
+    ("delta_e", "elevator δe (deg)", 180.0 / math.pi),
+    ("delta_t", "throttle δt (fraction, –)", 1.0),
+]
+
+
+def timeseries_figure(w, results_dir):
+    name = "timeseries"
+    if not results_dir:
+        w.skip(name, "no RESULTS_DIR given")
+        return
+    files = sorted(glob.glob(os.path.join(results_dir, "timeseries", "run_*.csv")))
+    if not files:
+        w.skip(name, "no recorded time series")
+        return
+    files = files[:MAX_TIMESERIES]
+    info = {}
+    for r in read_csv(os.path.join(results_dir, "runs.csv")) or []:
+        info[r.get("run_id", "").strip()] = r
+    series = []
+    for path in files:
+        rows = read_csv(path) or []
+        if not rows:
+            continue
+        m = re.search(r"run_0*(\d+)\.csv$", os.path.basename(path))
+        rid = m.group(1) if m else os.path.basename(path)
+        cols = {c: [num(r.get(c)) for r in rows] for c in ["t"] + [p[0] for p in TS_PANELS]}
+        series.append((rid, cols, info.get(rid)))
+    if not series:
+        w.skip(name, "recorded time series are empty")
+        return
+    groups = sorted({(i.get("variant", ""), i.get("kappa", ""), i.get("steps", "")) for _, _, i in series if i})
+    same_group = len(groups) == 1 and all(i for _, _, i in series)
+    fig, axes = plt.subplots(4, 2, figsize=(9.0, 9.6), sharex=True)
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.06, top=0.97, wspace=0.25, hspace=0.28)
+    flat = [a for row in axes for a in row]
+    colors = PALETTE if len(series) <= 10 else plt.get_cmap("viridis").colors
+    handles = []
+    for i, (rid, cols, inf) in enumerate(series):
+        c = colors[i % len(colors)]
+        label = f"run {rid}"
+        if inf and not same_group:
+            label += f" (κ = {inf.get('kappa', '?')}, N = {inf.get('steps', '?')})"
+        if inf and inf.get("status", "ok") not in ("ok", ""):
+            label += f", {inf.get('status')}"
+        for ax, (col, _, scale) in zip(flat, TS_PANELS):
+            y = cols.get(col)
+            if y and any(finite(v) for v in y):
+                ax.plot(cols["t"], [v * scale for v in y], color=c, linewidth=0.9)
+        handles.append(Line2D([], [], color=c, label=label))
+    for ax, (_, label, _) in zip(flat, TS_PANELS):
+        ax.set_ylabel(label)
+        ax.tick_params(labelbottom=True)
+    for ax in flat[5:7]:
+        ax.set_xlabel("time t (s)")
+    flat[7].axis("off")
+    flat[7].legend(handles=handles, loc="center", frameon=False, ncol=1 if len(handles) <= 6 else 2)
+    what = f"{len(series)} recorded run" + ("s" if len(series) != 1 else "")
+    if same_group:
+        v, k, s = groups[0]
+        what += f" (variant {v}, κ = {k}, N = {s})"
+    caption = (f"Closed-loop time histories of altitude, body velocity u, angle of attack, pitch "
+               f"angle, pitch rate, elevator and throttle for {what}; "
+               f"the first {MAX_TIMESERIES} recorded runs at most.")
+    w.save(fig, name, "Time histories (Figs. 11–12)", caption)
+
+
+# ---------------------------------------------------------------------------------------------
+
+
+def main(argv):
+    if len(argv) > 1 and argv[1] in ("-h", "--help"):
+        print(__doc__.strip())
+        return 0
+    if len(argv) not in (2, 3):
+        print("usage: report_figures.py REPORT_DIR [RESULTS_DIR]", file=sys.stderr)
+        return 2
+    report_dir = argv[1]
+    results_dir = argv[2] if len(argv) == 3 else None
+    if not os.path.isdir(report_dir):
+        print(f"report_figures: {report_dir}: not a directory", file=sys.stderr)
+        return 2
+    if results_dir is not None and not os.path.isdir(results_dir):
+        print(f"report_figures: {results_dir}: not a directory (time series skipped)", file=sys.stderr)
+        results_dir = None
+    start = time.monotonic()
+    rd = lambda f: read_csv(os.path.join(report_dir, f))  # noqa: E731
+    env = rd("envelopes.csv")
+    steps = rd("step_table.csv")
+    w = Writer(report_dir)
+    jobs = [
+        ("envelope_abscissa", lambda: envelope_figure(
+            w, env, "envelope_abscissa", "cl_abscissa", "Closed-loop spectral abscissa envelope",
+            "max Re λ(Ā − B̄K̄) (1/s)", "Closed-loop spectral abscissa max Re λ(Ā − B̄K̄)")),
+        ("envelope_lambda", lambda: envelope_figure(
+            w, env, "envelope_lambda", "lambda", "Adaptive shift Λ envelope", "Λ (1/s)",
+            "Adaptive eigenvalue shift Λ(t)", zero_line=False)),
+        ("envelope_margin", lambda: envelope_figure(
+            w, env, "envelope_margin", "margin", "Certificate margin envelope",
+            "margin −Λ − abscissa (1/s)", "Stability-certificate margin −Λ − max Re λ")),
+        ("fraction_stable", lambda: fraction_stable_figure(w, env)),
+        ("eigen_clouds", lambda: eigen_clouds_figure(w, rd("clouds.csv"), rd("hulls.csv"), steps, env)),
+        ("step_cost", lambda: step_cost_figure(w, steps)),
+        ("stability_map", lambda: stability_map_figure(
+            w, rd("ic_points.csv"), rd("stability_hulls.csv"), results_dir)),
+        ("timeseries", lambda: timeseries_figure(w, results_dir)),
+    ]
+    timing = os.environ.get("ICESTAB_FIGURES_TIMING") == "1"
+    for fname, job in jobs:
+        t0 = time.process_time()
+        try:
+            job()
+            if timing:
+                print(f"report_figures: {fname} {time.process_time() - t0:.2f} s CPU", file=sys.stderr)
+        except Exception:  # one bad table must not lose the other figures
+            plt.close("all")
+            w.failed.append(fname)
+            print(f"report_figures: {fname} failed:\n{traceback.format_exc()}", file=sys.stderr)
+    w.finish()
+    for fname, reason in w.skipped:
+        print(f"report_figures: skipped {fname}: {reason}", file=sys.stderr)
+    print(f"report_figures: {len(w.entries)} figures in {w.dir} ({time.monotonic() - start:.1f} s)"
+          + (f"; failed: {', '.join(w.failed)}" if w.failed else ""))
+    return 1 if w.failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))
