@@ -182,9 +182,9 @@ int RunPlan(const std::string& file, int threads) {
 }
 
 void PrintReport(const icestab::ReportOutcome& r) {
-  std::printf("Report%s: %s/report.md (tables: envelopes.csv, groups.csv, step_table.csv, "
-              "recommendations.csv)\n",
+  std::printf("Report%s: %s/index.html (and report.md, the tables as CSV, figures/*.svg|pdf)\n",
               r.partial ? " (PARTIAL)" : "", r.out.string().c_str());
+  if (!r.figures_note.empty()) std::printf("  no figures: %s\n", r.figures_note.c_str());
 }
 
 int RunReport(const std::string& results, std::string out, double tolerance) {
