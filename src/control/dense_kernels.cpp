@@ -5,8 +5,8 @@
 #include <cassert>
 #include <cmath>
 #include <limits>
+#include <utility>
 
-#include <Eigen/LU>
 #include <Eigen/QR>
 
 namespace icestab {
@@ -29,41 +29,85 @@ void Rotate(X&& x, Y&& y, double c, double s) {
 }
 
 // Solves T11·X − X·T22 = T12 (n1×n2, n1, n2 ≤ 2) through its Kronecker form with complete
-// pivoting; padded to 4×4 so that only fixed-size types are used.
+// pivoting (SolveCompletePivoting, defined below).
+double SolveCompletePivoting(double (&M)[4][4], double (&rhs)[4], int dim, double (&x)[4]);
 void SolveSmallSylvester(const Small& D, int n1, int n2, Small& X) {
-  Eigen::Matrix4d M = Eigen::Matrix4d::Identity();
-  Eigen::Vector4d rhs = Eigen::Vector4d::Zero();
+  const int dim = n1 * n2;
+  double M[4][4] = {}, rhs[4] = {};
+  double mnorm = 0.0;
   for (int b = 0; b < n2; ++b) {
     for (int a = 0; a < n1; ++a) {
       const int row = a + n1 * b;
       rhs[row] = D(a, n1 + b);
       for (int d = 0; d < n2; ++d) {
         for (int c = 0; c < n1; ++c) {
-          const int col = c + n1 * d;
           double v = 0.0;
           if (b == d) v += D(a, c);            // (I ⊗ T11)
           if (a == c) v -= D(n1 + d, n1 + b);  // (T22' ⊗ I)
-          M(row, col) = v;
+          M[row][c + n1 * d] = v;
+          mnorm = std::max(mnorm, std::abs(v));
         }
       }
     }
   }
-  const double mnorm = M.cwiseAbs().maxCoeff();
-  Eigen::FullPivLU<Eigen::Matrix4d> lu(M);
   // A (nearly) singular Sylvester operator means close eigenvalues; the stability test of
-  // the caller rejects the swap in that case, we only avoid dividing by zero here.
-  lu.setThreshold(kEps);
-  Eigen::Vector4d x = Eigen::Vector4d::Zero();
-  if (lu.rank() == 4 || mnorm == 0.0) {
-    x = lu.solve(rhs);
-  } else {
-    Eigen::Matrix4d Mp = M;
-    for (int i = 0; i < n1 * n2; ++i) Mp(i, i) += kEps * std::max(mnorm, kSafeMin);
-    x = Eigen::FullPivLU<Eigen::Matrix4d>(Mp).solve(rhs);
+  // the caller rejects the swap in that case, we only avoid dividing by zero here: a last
+  // pivot below eps·max|M| counts as singular and the diagonal is perturbed by that much.
+  double Mw[4][4], rw[4], x[4] = {0.0, 0.0, 0.0, 0.0};
+  std::copy(&M[0][0], &M[0][0] + 16, &Mw[0][0]);
+  std::copy(rhs, rhs + 4, rw);
+  if (mnorm > 0.0 && SolveCompletePivoting(Mw, rw, dim, x) <= kEps * mnorm) {
+    for (int i = 0; i < dim; ++i) M[i][i] += kEps * std::max(mnorm, kSafeMin);
+    SolveCompletePivoting(M, rhs, dim, x);
   }
   X.resize(n1, n2);
   for (int b = 0; b < n2; ++b)
     for (int a = 0; a < n1; ++a) X(a, b) = x[a + n1 * b];
+}
+
+// Solves M·x = rhs (dim ≤ 4, M and rhs destroyed) by Gaussian elimination with complete
+// pivoting. Returns the modulus of the last pivot (0 if elimination met an exactly zero
+// remaining block; x is then not set). Allocation-free, no Eigen decomposition object (a
+// 4×4 FullPivLU cost more than the rest of a 7×7 Lyapunov solve).
+double SolveCompletePivoting(double (&M)[4][4], double (&rhs)[4], int dim, double (&x)[4]) {
+  int col_of[4] = {0, 1, 2, 3};
+  for (int k = 0; k < dim; ++k) {
+    int pr = k, pc = k;
+    double best = 0.0;
+    for (int c = k; c < dim; ++c) {
+      for (int r = k; r < dim; ++r) {
+        const double v = std::abs(M[r][c]);
+        if (v > best) {
+          best = v;
+          pr = r;
+          pc = c;
+        }
+      }
+    }
+    if (best == 0.0) return 0.0;
+    if (pr != k) {
+      for (int c = 0; c < dim; ++c) std::swap(M[k][c], M[pr][c]);
+      std::swap(rhs[k], rhs[pr]);
+    }
+    if (pc != k) {
+      for (int r = 0; r < dim; ++r) std::swap(M[r][k], M[r][pc]);
+      std::swap(col_of[k], col_of[pc]);
+    }
+    const double inv = 1.0 / M[k][k];
+    for (int r = k + 1; r < dim; ++r) {
+      const double f = M[r][k] * inv;
+      for (int c = k + 1; c < dim; ++c) M[r][c] -= f * M[k][c];
+      rhs[r] -= f * rhs[k];
+    }
+  }
+  double y[4];
+  for (int k = dim - 1; k >= 0; --k) {
+    double v = rhs[k];
+    for (int c = k + 1; c < dim; ++c) v -= M[k][c] * y[c];
+    y[k] = v / M[k][k];
+  }
+  for (int k = 0; k < dim; ++k) x[col_of[k]] = y[k];
+  return std::abs(M[dim - 1][dim - 1]);
 }
 
 // Householder reflector H = I − τ·v·v', v = [1; ess], with H·[c0; tail] = [β; 0] (Eigen's
@@ -115,6 +159,53 @@ inline void ReflectCols(M& X, int r0, int r1, int c0, int len, const double* ess
     const double e = ess[k];
     for (int r = r0; r < r1; ++r) X(r, c0 + 1 + k) -= s[r - r0] * e;
   }
+}
+
+// The same two reflections for a reflector of compile-time length Len + 1 (the bulge chase:
+// Len = 2 or 1), unrolled over the reflector and streaming down whole columns.
+template <int Len, typename M>
+inline void ReflectRowsFixed(M& X, int r0, int c0, int c1, const double* ess, double tau) {
+  const Eigen::Index ld = X.outerStride();
+  double* p = &X(r0, c0);
+  for (int c = c0; c < c1; ++c, p += ld) {
+    double s = p[0];
+    for (int k = 0; k < Len; ++k) s += ess[k] * p[k + 1];
+    s *= tau;
+    p[0] -= s;
+    for (int k = 0; k < Len; ++k) p[k + 1] -= s * ess[k];
+  }
+}
+
+// Distinct columns of one matrix never overlap: __restrict lets the compiler vectorize.
+inline void ReflectCols3(double* __restrict x0, double* __restrict x1, double* __restrict x2,
+                         int rows, double e0, double e1, double tau) {
+  for (int r = 0; r < rows; ++r) {
+    const double s = tau * (x0[r] + e0 * x1[r] + e1 * x2[r]);
+    x0[r] -= s;
+    x1[r] -= s * e0;
+    x2[r] -= s * e1;
+  }
+}
+
+inline void ReflectCols2(double* __restrict x0, double* __restrict x1, int rows, double e0,
+                         double tau) {
+  for (int r = 0; r < rows; ++r) {
+    const double s = tau * (x0[r] + e0 * x1[r]);
+    x0[r] -= s;
+    x1[r] -= s * e0;
+  }
+}
+
+// M(0 .. r1, c0 .. c0+Len) ← M·H.
+template <int Len, typename M>
+inline void ReflectColsFixed(M& X, int r1, int c0, const double* ess, double tau) {
+  static_assert(Len == 1 || Len == 2);
+  const Eigen::Index ld = X.outerStride();
+  double* x0 = X.data() + c0 * ld;
+  if constexpr (Len == 2)
+    ReflectCols3(x0, x0 + ld, x0 + 2 * ld, r1, ess[0], ess[1], tau);
+  else
+    ReflectCols2(x0, x0 + ld, r1, ess[0], tau);
 }
 
 template <typename M>
@@ -280,9 +371,9 @@ bool RealSchurImpl(M& T, M& Z, bool want_z) {
             T(k, k - 1) = -T(k, k - 1);
           else if (!first)
             T(k, k - 1) = beta;
-          ReflectRows(T, k, 2, k, n, e, tau);
-          ReflectCols(T, 0, std::min(iu, k + 3) + 1, k, 2, e, tau);
-          if (want_z) ReflectCols(Z, 0, n, k, 2, e, tau);
+          ReflectRowsFixed<2>(T, k, k, n, e, tau);
+          ReflectColsFixed<2>(T, std::min(iu, k + 3) + 1, k, e, tau);
+          if (want_z) ReflectColsFixed<2>(Z, n, k, e, tau);
         }
       }
       {
@@ -290,9 +381,9 @@ bool RealSchurImpl(M& T, M& Z, bool want_z) {
         const double tl[1] = {T(iu, iu - 2)};
         if (MakeHouseholder(T(iu - 1, iu - 2), tl, 1, e, tau, beta)) {
           T(iu - 1, iu - 2) = beta;
-          ReflectRows(T, iu - 1, 1, iu - 1, n, e, tau);
-          ReflectCols(T, 0, iu + 1, iu - 1, 1, e, tau);
-          if (want_z) ReflectCols(Z, 0, n, iu - 1, 1, e, tau);
+          ReflectRowsFixed<1>(T, iu - 1, iu - 1, n, e, tau);
+          ReflectColsFixed<1>(T, iu + 1, iu - 1, e, tau);
+          if (want_z) ReflectColsFixed<1>(Z, n, iu - 1, e, tau);
         }
       }
       for (int i = im + 2; i <= iu; ++i) {
@@ -449,8 +540,8 @@ void SolveQuasiTriangularLyapunov(const LyapunovMatrix& T, LyapunovMatrix& C) {
         Y(0, 0) = F(0, 0) / den;
       } else {
         // vec(T_kk'·Y) = (I ⊗ T_kk') vec Y, vec(Y·T_ll) = (T_ll' ⊗ I) vec Y.
-        Eigen::Matrix4d M = Eigen::Matrix4d::Identity();
-        Eigen::Vector4d rhs = Eigen::Vector4d::Zero();
+        const int dim = sk * sl;
+        double M[4][4] = {}, rhs[4] = {};
         for (int b = 0; b < sl; ++b) {
           for (int a = 0; a < sk; ++a) {
             const int row = a + sk * b;
@@ -460,19 +551,18 @@ void SolveQuasiTriangularLyapunov(const LyapunovMatrix& T, LyapunovMatrix& C) {
                 double v = 0.0;
                 if (b == d) v += T(k0 + c, k0 + a);  // (I ⊗ T_kk'): T_kk(c,a)
                 if (a == c) v += T(l0 + d, l0 + b);  // (T_ll' ⊗ I): T_ll(d,b)
-                M(row, c + sk * d) = v;
+                M[row][c + sk * d] = v;
               }
             }
           }
         }
-        Eigen::FullPivLU<Eigen::Matrix4d> lu(M);
-        const int dim = sk * sl;
-        double pmin = std::abs(lu.matrixLU()(dim - 1, dim - 1));
-        if (pmin < smin) {
-          for (int i = 0; i < dim; ++i) M(i, i) += smin;
-          lu.compute(M);
+        double Mw[4][4], rw[4], y[4] = {0.0, 0.0, 0.0, 0.0};
+        std::copy(&M[0][0], &M[0][0] + 16, &Mw[0][0]);
+        std::copy(rhs, rhs + 4, rw);
+        if (SolveCompletePivoting(Mw, rw, dim, y) < smin) {
+          for (int i = 0; i < dim; ++i) M[i][i] += smin;
+          SolveCompletePivoting(M, rhs, dim, y);
         }
-        const Eigen::Vector4d y = lu.solve(rhs);
         for (int b = 0; b < sl; ++b)
           for (int a = 0; a < sk; ++a) Y(a, b) = y[a + sk * b];
       }

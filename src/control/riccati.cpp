@@ -89,6 +89,8 @@ std::string CareOptions::Validate() const {
   positive("pbh_tolerance", pbh_tolerance);
   if (max_refinement_iterations < 0)
     m.Add("max_refinement_iterations = %d must be ≥ 0; ", max_refinement_iterations);
+  if (!(schur_reuse_tolerance >= 0.0) || !(schur_reuse_tolerance <= 1e-12))
+    m.Add("schur_reuse_tolerance = %g must lie in [0, 1e-12]; ", schur_reuse_tolerance);
   if (max_newton_iterations < 1)
     m.Add("max_newton_iterations = %d must be ≥ 1; ", max_newton_iterations);
   if (residual_tolerance > acceptable_residual)
@@ -145,6 +147,8 @@ void CareSolver::ResetResult() {
   result_.condition_estimate = nan;
   result_.u11_condition = nan;
   result_.newton_iterations = 0;
+  result_.final_schur_reused = false;
+  tc_valid_ = false;
 }
 
 void CareSolver::Fail(CareStatus status, const char* format, ...) {
@@ -236,7 +240,7 @@ bool CareSolver::Prepare(const Eigen::Ref<const Eigen::MatrixXd>& A,
 
 void CareSolver::ComputeScaling() {
   const int n = n_;
-  Gs_.noalias() = W_ * W_.transpose();
+  Gs_.noalias() = W_.lazyProduct(W_.transpose());
   As_ = A_;
   Qs_ = Q_;
   Ws_ = W_;
@@ -302,7 +306,7 @@ void CareSolver::ApplyPreviousScaling() {
   // The previous solve's σ and D, applied as they are (exact: powers of two):
   // As = D⁻¹AD, Gs = σ·D⁻¹GD⁻¹, Qs = DQD/σ, Ws = √σ·D⁻¹W.
   const int n = n_;
-  Gs_.noalias() = W_ * W_.transpose();
+  Gs_.noalias() = W_.lazyProduct(W_.transpose());
   As_ = A_;
   Qs_ = Q_;
   Ws_ = W_;
@@ -318,28 +322,59 @@ void CareSolver::ApplyPreviousScaling() {
 }
 
 double CareSolver::BalancedResidual(const CareStateMatrix& P, CareStateMatrix& residual) {
-  work1_.noalias() = As_.transpose() * P;
-  work_nm_.noalias() = P * Ws_;
-  work2_.noalias() = work_nm_ * work_nm_.transpose();
+  // lazyProduct throughout: at these sizes Eigen's blocked GEMM (chosen once rows + columns +
+  // depth ≥ 20, i.e. already at n = 7) spends most of its time packing.
+  work1_.noalias() = As_.transpose().lazyProduct(P);
+  work_nm_.noalias() = P.lazyProduct(Ws_);
+  work2_.noalias() = work_nm_.lazyProduct(work_nm_.transpose());
   residual = work1_ + work1_.transpose() - work2_ + Qs_;
   const double den = 2.0 * work1_.norm() + work2_.norm() + Qs_.norm();
   return den > 0.0 ? residual.norm() / den : 0.0;
 }
 
-int CareSolver::SchurOfClosedLoop() {
+int CareSolver::SchurOfClosedLoop(bool want_vectors) {
   Tc_ = Ac_;
-  if (!RealSchurInPlace(Tc_, Uc_, true)) return 2;
+  tc_valid_ = false;
+  if (!RealSchurInPlace(Tc_, Uc_, want_vectors)) return 2;
+  tc_valid_ = true;
   closed_loop_max_real_ = MaxRealPart(Tc_);
   return closed_loop_max_real_ < 0.0 ? 0 : 1;
 }
 
+int CareSolver::FinalSchurOfClosedLoop() {
+  // Ac = As − Gs·Ps for the returned P. Tc_ is the Schur form of the last linearisation Ac_:
+  // Ac_ + F = Uc·Tc_·Uc' exactly, F the backward error of the QR algorithm (a few eps·‖Ac‖).
+  // If ‖Ac − Ac_‖_F ≤ schur_reuse_tolerance·‖Ac‖_F, Tc_ is a Schur form of Ac + F + (Ac_ − Ac),
+  // i.e. of A − BK within the same backward error as a fresh QR plus at most that much more,
+  // and the eigenvalues and κ are taken from it.
+  work1_ = As_;
+  work1_.noalias() -= Gs_.lazyProduct(Ps_);
+  if (options_.schur_reuse_tolerance > 0.0 && tc_valid_ && Ac_.rows() == n_) {
+    double diff_sq = 0.0, norm_sq = 0.0;
+    for (int j = 0; j < n_; ++j) {
+      for (int i = 0; i < n_; ++i) {
+        const double d = work1_(i, j) - Ac_(i, j);
+        diff_sq += d * d;
+        norm_sq += work1_(i, j) * work1_(i, j);
+      }
+    }
+    const double tol = options_.schur_reuse_tolerance;
+    if (diff_sq <= tol * tol * norm_sq) {
+      result_.final_schur_reused = true;
+      return closed_loop_max_real_ < 0.0 ? 0 : 1;
+    }
+  }
+  Ac_ = work1_;
+  return SchurOfClosedLoop(false);  // eigenvalues and κ need Tc_ only
+}
+
 void CareSolver::SolveLyapunovInPlace(LyapunovMatrix& C) {
   // Ac = Uc·Tc·Uc':  Tc'(Uc'XUc) + (Uc'XUc)Tc = Uc'CUc.
-  Y_.noalias() = Uc_.transpose() * C;
-  C.noalias() = Y_ * Uc_;
+  Y_.noalias() = Uc_.transpose().lazyProduct(C);
+  C.noalias() = Y_.lazyProduct(Uc_);
   SolveQuasiTriangularLyapunov(Tc_, C);
-  Y_.noalias() = Uc_ * C;
-  C.noalias() = Y_ * Uc_.transpose();
+  Y_.noalias() = Uc_.lazyProduct(C);
+  C.noalias() = Y_.lazyProduct(Uc_.transpose());
   Symmetrize(C);
 }
 
@@ -348,11 +383,11 @@ CareSolver::NewtonOutcome CareSolver::NewtonSteps(int max_steps, bool from_gain)
   if (from_gain) {
     // Kleinman's first step from the gain: (As − Ws·V)'P + P(As − Ws·V) = −(Qs + V'V).
     Ac_ = As_;
-    Ac_.noalias() -= Ws_ * V_;
-    const int s = SchurOfClosedLoop();
+    Ac_.noalias() -= Ws_.lazyProduct(V_);
+    const int s = SchurOfClosedLoop(true);
     if (s != 0) return s == 1 ? NewtonOutcome::kUnstable : NewtonOutcome::kSchurFailed;
     Ps_ = -Qs_;
-    Ps_.noalias() -= V_.transpose() * V_;
+    Ps_.noalias() -= V_.transpose().lazyProduct(V_);
     SolveLyapunovInPlace(Ps_);
     ++steps;
     ++result_.newton_iterations;
@@ -363,8 +398,8 @@ CareSolver::NewtonOutcome CareSolver::NewtonSteps(int max_steps, bool from_gain)
     if (steps >= max_steps) return NewtonOutcome::kMaxIterations;
     // Newton step in correction form: Ac'Δ + ΔAc = −Res(P), Ac = As − Gs·P.
     Ac_ = As_;
-    Ac_.noalias() -= Gs_ * Ps_;
-    const int s = SchurOfClosedLoop();
+    Ac_.noalias() -= Gs_.lazyProduct(Ps_);
+    const int s = SchurOfClosedLoop(true);
     if (s != 0) return s == 1 ? NewtonOutcome::kUnstable : NewtonOutcome::kSchurFailed;
     P_new_ = -residual_;
     SolveLyapunovInPlace(P_new_);
@@ -500,7 +535,7 @@ void CareSolver::SolveCold() {
     Diagnose(CareStatus::kIllConditioned, what);
     return;
   }
-  Ps_.noalias() = U_.bottomLeftCorner(n, n) * work2_;
+  Ps_.noalias() = U_.bottomLeftCorner(n, n).lazyProduct(work2_);
   Symmetrize(Ps_);
 
   const NewtonOutcome outcome = NewtonSteps(options_.max_refinement_iterations, false);
@@ -521,17 +556,25 @@ void CareSolver::UnscaleAndGain() {
     for (int i = 0; i < n; ++i) result_.P(i, j) = sigma_ * Ps_(i, j) / (d_[i] * d_[j]);
   const CareStateMatrix& P = result_.P;
   // K = R⁻¹B'P = L⁻ᵀ·W'·P.
-  work_mn_.noalias() = W_.transpose() * P;
+  work_mn_.noalias() = W_.transpose().lazyProduct(P);
   llt_.matrixU().solveInPlace(work_mn_);
   result_.K = work_mn_;
-  // Relative residual in the caller's coordinates.
-  work1_.noalias() = A_.transpose() * P;
-  work_nm_.noalias() = P * W_;
-  work2_.noalias() = work_nm_ * work_nm_.transpose();
-  residual_new_ = work1_ + work1_.transpose() - work2_ + Q_;
-  const double den = 2.0 * work1_.norm() + work2_.norm() + Q_.norm();
-  result_.relative_residual = den > 0.0 ? residual_new_.norm() / den : 0.0;
+  // Both relative residuals from one evaluation: with P = σ·D⁻¹·Ps·D⁻¹ every term of entry
+  // (i, j) of A'P, PGP and Q is the balanced one times σ/(dᵢdⱼ), a power of two, so the
+  // caller's pieces are the balanced ones scaled entrywise, exactly (as for P above).
   result_.balanced_residual = BalancedResidual(Ps_, residual_new_);
+  double atp_sq = 0.0, pgp_sq = 0.0, res_sq = 0.0;
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < n; ++i) {
+      const double f = sigma_ / (d_[i] * d_[j]);
+      const double a = f * work1_(i, j), g = f * work2_(i, j), r = f * residual_new_(i, j);
+      atp_sq += a * a;
+      pgp_sq += g * g;
+      res_sq += r * r;
+    }
+  }
+  const double den = 2.0 * std::sqrt(atp_sq) + std::sqrt(pgp_sq) + Q_.norm();
+  result_.relative_residual = den > 0.0 ? std::sqrt(res_sq) / den : 0.0;
 }
 
 bool CareSolver::PolishInOriginalCoordinates() {
@@ -541,16 +584,14 @@ bool CareSolver::PolishInOriginalCoordinates() {
   As_ = A_;
   Qs_ = Q_;
   Ws_ = W_;
-  Gs_.noalias() = W_ * W_.transpose();
+  Gs_.noalias() = W_.lazyProduct(W_.transpose());
   sigma_ = 1.0;
   d_.setOnes(n_);
   Ps_ = result_.P;
   const NewtonOutcome outcome = NewtonSteps(options_.max_refinement_iterations, false);
   if (outcome == NewtonOutcome::kSchurFailed) return false;
   UnscaleAndGain();
-  Ac_ = As_;
-  Ac_.noalias() -= Gs_ * Ps_;
-  return SchurOfClosedLoop() == 0;
+  return FinalSchurOfClosedLoop() == 0;
 }
 
 void CareSolver::Finish() {
@@ -558,9 +599,7 @@ void CareSolver::Finish() {
   UnscaleAndGain();
 
   // Closed loop A − BK, similar to As − Gs·Ps (balanced), and the condition estimate.
-  Ac_ = As_;
-  Ac_.noalias() -= Gs_ * Ps_;
-  const int s = SchurOfClosedLoop();
+  const int s = FinalSchurOfClosedLoop();
   if (s == 2) {
     Fail(CareStatus::kNotConverged, "the QR algorithm did not converge on A − BK");
     return;

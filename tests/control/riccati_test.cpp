@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -708,8 +709,86 @@ TEST(Care, SolvesAllocateNothing) {
   }
 }
 
+// The eigenvalues from a reused Schur form carry at most schur_reuse_tolerance = eps more
+// backward error than a fresh QR; with the eigenvalue condition numbers of these systems
+// (≤ 1e3) the two sets agree to well below this, relative to ‖A − BK‖_F.
+constexpr double kReusedEigenvalueTolerance = 1e-12;
+
+// Largest distance from an eigenvalue of `a` to the nearest one of `b` (same count).
+double EigenvalueSetDistance(const CareEigenvalues& a, const Eigen::VectorXcd& b) {
+  double worst = 0.0;
+  for (Eigen::Index i = 0; i < a.size(); ++i) {
+    double nearest = std::numeric_limits<double>::infinity();
+    for (Eigen::Index j = 0; j < b.size(); ++j) nearest = std::min(nearest, std::abs(a[i] - b[j]));
+    worst = std::max(worst, nearest);
+  }
+  return worst;
+}
+
+TEST(Care, ReusedClosedLoopSchurFormGivesTheEigenvaluesOfAFreshOne) {
+  // Newton run to its rounding floor (a tolerance no residual meets): it stops on a step that
+  // does not reduce the residual and keeps the P it linearised at, so the final Schur form is
+  // reused; a solver with schur_reuse_tolerance = 0 recomputes it. Both must give the same P
+  // and λ(A − BK) (EigenSolver on A − BK formed here).
+  CareOptions options;
+  options.residual_tolerance = 1e-30;
+  options.max_refinement_iterations = 20;
+  CareOptions fresh_options = options;
+  fresh_options.schur_reuse_tolerance = 0.0;
+  int reused = 0;
+  for (std::uint64_t seed = 0; seed < 50; ++seed) {
+    const care_test::CareProblem p = care_test::ServoProblem(seed);
+    CareSolver solver(options), fresh(fresh_options);
+    const CareResult& r = solver.Solve(p.A, p.B, p.Q, p.R);
+    const CareResult& f = fresh.Solve(p.A, p.B, p.Q, p.R);
+    ASSERT_TRUE(r.ok() && f.ok()) << p.name;
+    EXPECT_FALSE(f.final_schur_reused);
+    reused += r.final_schur_reused ? 1 : 0;
+    EXPECT_EQ(r.P, f.P) << p.name;
+    const MatrixXd Ac = p.A - p.B * r.K;
+    const Eigen::VectorXcd reference = Eigen::EigenSolver<MatrixXd>(Ac, false).eigenvalues();
+    const double tol = kReusedEigenvalueTolerance * Ac.norm();
+    EXPECT_LE(EigenvalueSetDistance(r.closed_loop_eigenvalues, reference), tol) << p.name;
+    EXPECT_LE(EigenvalueSetDistance(f.closed_loop_eigenvalues, reference), tol) << p.name;
+    EXPECT_NEAR(r.condition_estimate, f.condition_estimate, 1e-6 * f.condition_estimate);
+  }
+  EXPECT_GE(reused, 40);  // the reuse path is exercised, not skipped
+}
+
 // ---------------------------------------------------------------------------------------------
 // Kernels
+
+TEST(RealSchur, FormIsAnOrthogonalSimilarityAndVectorsAreOptional) {
+  std::mt19937_64 rng(17);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    const int N = 1 + trial % kMaxSchurOrder;
+    SchurMatrix A(N, N);
+    for (int j = 0; j < N; ++j)
+      for (int i = 0; i < N; ++i) A(i, j) = normal(rng);
+    SchurMatrix T = A, Z, T_only = A, Z_unused;
+    ASSERT_TRUE(RealSchurInPlace(T, Z, true));
+    ASSERT_TRUE(RealSchurInPlace(T_only, Z_unused, false));
+    EXPECT_EQ(T, T_only) << "the vectors must not change T";
+    EXPECT_LE((Z * T * Z.transpose() - A).norm(), 1e-13 * N * A.norm());
+    EXPECT_LE((Z.transpose() * Z - SchurMatrix::Identity(N, N)).norm(), 1e-14 * N);
+    for (int i = 0; i < N; ++i) {
+      for (int j = 0; j + 1 < i; ++j) EXPECT_EQ(T(i, j), 0.0);
+      if (i + 1 < N && T(i + 1, i) != 0.0) {  // a 2×2 block holds a complex pair
+        EXPECT_TRUE(i + 2 >= N || T(i + 2, i + 1) == 0.0);
+        const double p = 0.5 * (T(i, i) - T(i + 1, i + 1));
+        EXPECT_LT(p * p + T(i, i + 1) * T(i + 1, i), 0.0);
+      }
+    }
+    // Eigenvalues against an independent solver.
+    CareEigenvalues ours(N);
+    if (N <= kMaxCareStates) {
+      QuasiTriangularEigenvalues(T, ours);
+      const Eigen::VectorXcd ref = Eigen::EigenSolver<MatrixXd>(MatrixXd(A), false).eigenvalues();
+      EXPECT_LE(EigenvalueSetDistance(ours, ref), 1e-10 * A.norm()) << "N = " << N;
+    }
+  }
+}
 
 TEST(SchurReorder, StableBlocksMoveFirstAndTheSimilarityIsKept) {
   std::mt19937_64 rng(99);

@@ -58,6 +58,12 @@ struct CareOptions {
   /// Newton–Kleinman stops when the relative residual (balanced problem) is ≤ this, or
   /// when a step no longer reduces it. 1e-14 is a few roundings of the residual itself.
   double residual_tolerance = 1e-14;
+  /// The closed-loop Schur form for closed_loop_eigenvalues and κ is taken from the last
+  /// Newton linearisation Ac₀ = As − Gs·P₀ (balanced) instead of a fresh QR when the returned
+  /// P changes it by ‖Ac − Ac₀‖_F ≤ this·‖Ac‖_F: the eigenvalues are then exact for A − BK
+  /// plus a perturbation of at most this relative size on top of the QR's own backward error
+  /// (docs/riccati.md). eps; 0 always recomputes. At most 1e-12.
+  double schur_reuse_tolerance = std::numeric_limits<double>::epsilon();
   /// Newton steps after the Schur solution (cold path).
   int max_refinement_iterations = 4;
   /// Newton steps from the warm-start gain (warm path).
@@ -121,6 +127,9 @@ struct CareResult {
   /// cond₁(U11) of the stable Schur basis (cold path only, else NaN).
   double u11_condition = std::numeric_limits<double>::quiet_NaN();
   int newton_iterations = 0;  ///< Newton–Kleinman steps taken (both paths)
+  /// The eigenvalues and κ came from the last Newton linearisation's Schur form
+  /// (CareOptions::schur_reuse_tolerance), not from a fresh QR of A − BK.
+  bool final_schur_reused = false;
 
   bool ok() const { return status == CareStatus::kOk; }
 };
@@ -171,7 +180,11 @@ class CareSolver {
   enum class NewtonOutcome { kConverged, kStagnated, kMaxIterations, kUnstable, kSchurFailed };
   NewtonOutcome NewtonSteps(int max_steps, bool from_gain);
   double BalancedResidual(const CareStateMatrix& P, CareStateMatrix& residual);
-  int SchurOfClosedLoop();  // Schur of Ac_ into Tc_, Uc_: 0 stable, 1 unstable, 2 failed
+  // Schur of Ac_ into Tc_ (and Uc_ if want_vectors): 0 stable, 1 unstable, 2 failed.
+  int SchurOfClosedLoop(bool want_vectors);
+  // Schur form of Ac(Ps_) for the eigenvalues and κ: reuses Tc_ when Ac_ is close enough
+  // (CareOptions::schur_reuse_tolerance), else a fresh QR without vectors. Same returns.
+  int FinalSchurOfClosedLoop();
   void SolveLyapunovInPlace(LyapunovMatrix& C);  // Ac'X + XAc = C via Tc_, Uc_
   void Finish();
   void UnscaleAndGain();
@@ -208,7 +221,8 @@ class CareSolver {
   // Newton–Kleinman / Bartels–Stewart workspace.
   LyapunovMatrix Ac_, Tc_, Uc_, Y_;
   CareStateMatrix residual_, residual_new_, P_new_, work1_, work2_;
-  double closed_loop_max_real_ = 0.0;
+  double closed_loop_max_real_ = 0.0;  // of Tc_
+  bool tc_valid_ = false;  // Tc_ is the Schur form of Ac_ (this solve)
   CareInputMatrix work_nm_;
   double balanced_residual_ = 0.0;
 
