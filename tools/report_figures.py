@@ -50,6 +50,8 @@ FIGURES = [
     "step_cost",
     "stability_map",
     "timeseries",
+    "controller_overlay",
+    "controller_metrics",
 ]
 
 MAX_PANELS = 12        # envelope small multiples
@@ -828,6 +830,118 @@ def timeseries_figure(w, results_dir):
 
 
 # ---------------------------------------------------------------------------------------------
+# Controller comparison (comparison_timeseries.csv, comparison_pairs.csv)
+
+def controller_overlay_figure(w, index, results_dir):
+    """Figs. 11-12 style: the paired runs of the first recorded initial condition, one column
+    of panels per κ (at most three), one line per controller variant."""
+    name = "controller_overlay"
+    if not index:
+        w.skip(name, "no paired time series (comparison_timeseries.csv)")
+        return
+    if not results_dir:
+        w.skip(name, "no RESULTS_DIR given")
+        return
+    first_ic = min(int(r["ic_index"]) for r in index)
+    rows = [r for r in index if int(r["ic_index"]) == first_ic]
+    kappas = sorted({r["kappa"] for r in rows}, key=float)[:3]
+    variants = []
+    for r in rows:
+        if r["variant"] not in variants:
+            variants.append(r["variant"])
+    panels = TS_PANELS
+    fig, axes = plt.subplots(len(panels), len(kappas), figsize=(3.3 * len(kappas) + 0.8, 12.0),
+                             sharex=True, squeeze=False)
+    fig.subplots_adjust(left=0.1, right=0.98, bottom=0.05, top=0.95, wspace=0.3, hspace=0.25)
+    for j, k in enumerate(kappas):
+        for r in rows:
+            if r["kappa"] != k:
+                continue
+            path = os.path.join(results_dir, "timeseries", "run_%08d.csv" % int(r["run_id"]))
+            data = read_csv(path) or []
+            if not data:
+                continue
+            t = [num(d.get("t")) for d in data]
+            c = PALETTE[variants.index(r["variant"]) % len(PALETTE)]
+            for i, (col, _, scale) in enumerate(panels):
+                axes[i][j].plot(t, [num(d.get(col)) * scale for d in data], color=c, linewidth=0.9)
+        axes[0][j].set_title(f"κ = {k}")
+        axes[-1][j].set_xlabel("time t (s)")
+    for i, (_, label, _) in enumerate(panels):
+        axes[i][0].set_ylabel(label)
+    handles = [Line2D([], [], color=PALETTE[i % len(PALETTE)], label=v) for i, v in enumerate(variants)]
+    fig.legend(handles=handles, loc="upper center", ncol=len(handles), frameon=False)
+    caption = (f"The paired runs of initial condition {first_ic}: altitude, body velocity u, angle of "
+               "attack, pitch angle, pitch rate, elevator and throttle of each controller variant "
+               "(colours), one column per κ.")
+    w.save(fig, name, "Controller comparison: time histories (Figs. 11–12 style)", caption)
+
+
+COMPARED = [  # metric name in comparison_pairs.csv, label
+    ("J", "J"),
+    ("iae_h", "∫|h − h_ref| (m·s)"),
+    ("iae_u", "∫|u − u_ref| (m)"),
+    ("effort_e", "∫δė² dt (rad²/s)"),
+    ("effort_t", "∫δṫ² dt (1/s)"),
+    ("q_sign_changes", "sign changes of q"),
+    ("tv_delta_e", "TV(δe) (rad)"),
+    ("tv_delta_t", "TV(δt)"),
+    ("max_alpha_dev", "max |α − α_trim| (deg)"),
+]
+
+
+def controller_metrics_figure(w, pairs):
+    """Paired differences (variant − reference): median and 5th–95th percentile bars, per κ."""
+    name = "controller_metrics"
+    if not pairs:
+        w.skip(name, "no controller comparison (comparison_pairs.csv)")
+        return
+    combos = []
+    for r in pairs:
+        key = (r["variant"], r["reference"])
+        if key not in combos:
+            combos.append(key)
+    combos = combos[:4]
+    kappas = []
+    for r in pairs:
+        if r["kappa"] not in kappas:
+            kappas.append(r["kappa"])
+    fig, axes = subplots(len(COMPARED), panel_w=3.0, panel_h=2.2)
+    for ax, (metric, label) in zip(axes, COMPARED):
+        x = 0
+        ticks, tick_labels = [], []
+        for ci, (v, ref) in enumerate(combos):
+            for k in kappas:
+                row = next((r for r in pairs if r["variant"] == v and r["reference"] == ref
+                            and r["kappa"] == k and r["metric"] == metric), None)
+                if row is None:
+                    continue
+                med, lo, hi = num(row["diff_median"]), num(row["diff_p05"]), num(row["diff_p95"])
+                if finite(med) and finite(lo) and finite(hi):
+                    ax.errorbar([x], [med], yerr=[[med - lo], [hi - med]], fmt="o", ms=3.5,
+                                color=PALETTE[ci % len(PALETTE)], capsize=2, linewidth=1.0)
+                ticks.append(x)
+                tick_labels.append(f"κ {k}")
+                x += 1
+        ax.axhline(0.0, color="0.3", linewidth=0.7)
+        values = [num(r[c]) for r in pairs if r["metric"] == metric
+                  for c in ("diff_p05", "diff_median", "diff_p95")]
+        choose_yscale(ax, values)
+        ax.xaxis.set_major_locator(FixedLocator(ticks))
+        ax.set_xticklabels(tick_labels, rotation=0)
+        ax.set_title(label)
+    for ax in axes[len(COMPARED):]:
+        ax.axis("off")
+    handles = [Line2D([], [], color=PALETTE[i % len(PALETTE)], marker="o", linestyle="",
+                      label=f"{v} − {ref}") for i, (v, ref) in enumerate(combos)]
+    fig.legend(handles=handles, loc="upper center", ncol=len(handles), frameon=False)
+    caption = ("Paired differences (variant − reference) over the initial conditions where both runs "
+               "are ok: median (dot) and 5th–95th percentile (bar), per κ; below zero the variant is "
+               "lower than the reference.")
+    w.save(fig, name, "Controller comparison: paired differences", caption)
+
+
+# ---------------------------------------------------------------------------------------------
 
 
 def main(argv):
@@ -866,6 +980,9 @@ def main(argv):
         ("stability_map", lambda: stability_map_figure(
             w, rd("ic_points.csv"), rd("stability_hulls.csv"), results_dir)),
         ("timeseries", lambda: timeseries_figure(w, results_dir)),
+        ("controller_overlay", lambda: controller_overlay_figure(
+            w, rd("comparison_timeseries.csv"), results_dir)),
+        ("controller_metrics", lambda: controller_metrics_figure(w, rd("comparison_pairs.csv"))),
     ]
     timing = os.environ.get("ICESTAB_FIGURES_TIMING") == "1"
     for fname, job in jobs:

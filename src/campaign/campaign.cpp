@@ -23,7 +23,9 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 const std::vector<std::string> kConfigurations = {"none", "wing", "tail", "wing_and_tail",
                                                   "wing_and_tail_uiuc"};
 const std::vector<std::string> kLaws = {"scaled", "literal"};
-const std::vector<std::string> kControllers = {"open_loop", "ars_lqr"};
+const std::vector<std::string> kControllers = {"open_loop", "ars_lqr", "an_ndi"};
+const std::vector<std::string> kAnNdiPresets = {"paper_climb", "paper_cruise"};
+const std::vector<std::string> kAltitudeLaws = {"climb_rate", "pitch"};
 const std::vector<std::string> kStructures = {"full", "sequential"};
 const std::vector<std::string> kPresets = {"paper_cruise", "paper_climb", "tuned_sequential"};
 const std::vector<std::string> kLambdaModes = {"mode_shift", "literal", "abscissa", "fixed"};
@@ -70,6 +72,58 @@ void ReadController(TomlSection s, Scenario* sc) {
   a.lambda.gain = l.Number("gain", NumberRule::NonNegative(), a.lambda.gain);
   a.lambda.value = l.Number("value", NumberRule::NonNegative("1/s"), a.lambda.value);
   a.lambda.floor = l.Number("floor", NumberRule::NonNegative("1/s"), a.lambda.floor);
+}
+
+// [controller.an_ndi] of an an_ndi scenario (docs/campaign-format.md; readings of Table 7 in
+// docs/controller.md).
+void ReadAnNdi(TomlSection s, Scenario* sc) {
+  sc->an_ndi_preset = s.String("preset", kAnNdiPresets, "paper_climb");
+  AnNdiOptions& a = sc->an_ndi;
+  a = sc->an_ndi_preset == "paper_cruise" ? PaperCruiseAnNdi() : PaperClimbAnNdi();
+  a.k_u = s.Number("k_u", NumberRule::Positive("1/s"), a.k_u);
+  a.k_h = s.Number("k_h", NumberRule::Positive(), a.k_h);
+  a.k_theta = s.Number("k_theta", NumberRule::Positive("1/s"), a.k_theta);
+  a.k_q = s.Number("k_q", NumberRule::Positive("1/s"), a.k_q);
+  a.altitude_law = s.String("altitude_law", kAltitudeLaws, "climb_rate") == "pitch"
+                       ? AltitudeLaw::kPitch
+                       : AltitudeLaw::kClimbRate;
+  a.max_climb_rate_mps =
+      s.Number("max_climb_rate", NumberRule::Positive("m/s"), a.max_climb_rate_mps);
+  a.max_pitch_command_rad =
+      s.Number("max_pitch_command_deg", NumberRule::Closed(0.1, 45.0, "deg"),
+               a.max_pitch_command_rad / kDeg) * kDeg;
+  auto triple = [&](const char* key, const NumberRule& rule, std::array<double, 3>* out,
+                    const char* allowed) {
+    if (auto v = s.NumberList(key, rule, 3)) {
+      if (v->size() == 3) {
+        std::copy(v->begin(), v->end(), out->begin());
+      } else if (!v->empty()) {
+        s.Problem(key, "wrong length", s.Given(key), allowed);
+      }
+    }
+  };
+  triple("k_a", NumberRule::Positive("1/s"), &a.k_a, "3 gains > 0 over [u, w, q] (Eq. 23)");
+  triple("k_b", NumberRule::NonNegative("1/s"), &a.k_b, "3 gains >= 0 over [u, w, q] (Eq. 30)");
+  triple("p", NumberRule::Positive(), &a.p, "3 entries > 0 of P over [u, w, q] (Eq. 28)");
+  a.gamma = s.Number("gamma", NumberRule::Positive(), a.gamma);
+  a.sigma = s.Number("sigma", NumberRule::NonNegative(), a.sigma);
+  if (auto v = s.NumberList("widths", NumberRule::Positive(), 4)) {
+    if (v->size() == 4) {
+      std::copy(v->begin(), v->end(), a.widths.begin());
+    } else if (!v->empty()) {
+      s.Problem("widths", "wrong length", s.Given("widths"), "4 divisors > 0 (Eq. 27)");
+    }
+  }
+  if (auto v = s.NumberList("zscore_floor", NumberRule::Positive(), 6)) {
+    if (v->size() == 6) {
+      std::copy(v->begin(), v->end(), a.zscore_floor.begin());
+    } else if (!v->empty()) {
+      s.Problem("zscore_floor", "wrong length", s.Given("zscore_floor"),
+                "6 floors > 0 over [u, w, q, theta, delta_e, delta_t]");
+    }
+  }
+  a.adapt = s.Bool("adapt", a.adapt);
+  sc->an_ndi_substeps = static_cast<int>(s.Integer("substeps", 1, 64, sc->an_ndi_substeps));
 }
 
 TrimOptions ReadTrim(TomlSection s) {
@@ -415,9 +469,14 @@ Campaign LoadCampaign(const std::filesystem::path& path) {
     sc.icing = ReadIcing(ice);
     v.kappas = ReadKappa(ice, c.seed, sc.icing.allow_extrapolation);
     if (!v.kappas.empty()) sc.icing.kappa = v.kappas.front();
-    if (sc.controller == "ars_lqr") {
-      ReadController(ctl, &sc);
-      v.steps = ReadSteps(ctl);
+    if (sc.controller == "ars_lqr" || sc.controller == "an_ndi") {
+      if (sc.controller == "ars_lqr") {
+        ReadController(ctl, &sc);
+        v.steps = ReadSteps(ctl);
+      } else {
+        ReadAnNdi(ctl.Table("an_ndi"), &sc);
+        v.steps = {1};  // AN-NDI is sampled every step; N does not apply
+      }
       TomlSection ref = st.Table("reference").WithFallback(reference);
       sc.closed_loop.h_ref_m = ref.Number("h_ref", NumberRule::Closed(0.0, kIsaTropopause, "m"),
                                           sc.trim.altitude_m);
@@ -518,14 +577,19 @@ Campaign LoadCampaign(const std::filesystem::path& path) {
   c.record.frozen = frozen == "none"       ? FrozenRecording::kNone
                     : frozen == "abscissa" ? FrozenRecording::kAbscissa
                                            : FrozenRecording::kAll;
-  const std::string ts = rec.String("timeseries", {"none", "first", "all"}, "none");
+  const std::string ts =
+      rec.String("timeseries", {"none", "first", "first_ics", "all"}, "none");
   if (ts == "all") {
     c.record.timeseries_runs = -1;
   } else if (ts == "first") {
     c.record.timeseries_runs = rec.Integer("timeseries_count", 1, 100000000, 10);
+  } else if (ts == "first_ics") {
+    // Every run (each variant and κ) of the first `timeseries_count` initial conditions:
+    // paired runs of different controllers for the comparison overlays.
+    c.record.timeseries_ics = rec.Integer("timeseries_count", 1, 100000000, 1);
   } else if (rec.Has("timeseries_count")) {
-    rec.Problem("timeseries_count", "only with timeseries = \"first\"",
-                rec.Given("timeseries_count"), "timeseries = \"first\"");
+    rec.Problem("timeseries_count", "only with timeseries = \"first\" or \"first_ics\"",
+                rec.Given("timeseries_count"), "timeseries = \"first\" or \"first_ics\"");
   }
 
   try {

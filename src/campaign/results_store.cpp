@@ -19,6 +19,7 @@
 
 #include "icestab/campaign/scenario_run.hpp"
 #include "icestab/common/text.hpp"
+#include "icestab/sim/an_ndi_loop.hpp"
 #include "icestab/version.hpp"
 
 namespace icestab {
@@ -162,7 +163,8 @@ std::string RunsCsvHeader() {
   return "run_id,ic_index,variant,kappa,steps,dh_m,du_mps,dalpha_or_dw,dq_rad_s,dtheta_rad,"
          "status,message,cost_J,cost_lqr,lambda_min,lambda_max,max_cl_abscissa,"
          "min_certificate_margin,max_abs_h_err_m,max_abs_u_err_mps,settling_time_s,"
-         "saturated_steps,n_redesigns\n";
+         "saturated_steps,n_redesigns,controller,iae_h,iae_u,effort_e,effort_t,"
+         "q_sign_changes,tv_delta_e,tv_delta_t,max_alpha_dev_deg,max_weight_norm\n";
 }
 
 std::string FormatRunRow(const RunRow& r) {
@@ -181,13 +183,25 @@ std::string FormatRunRow(const RunRow& r) {
     s += ',';
     AppendExact(v, &s);
   }
-  s += "," + std::to_string(r.saturated_steps) + "," + std::to_string(r.n_redesigns) + "\n";
+  s += "," + std::to_string(r.saturated_steps) + "," + std::to_string(r.n_redesigns) + "," +
+       r.controller;
+  const ComparisonMetrics& m = r.metrics;
+  for (double v : {m.iae_h, m.iae_u, m.effort_e, m.effort_t}) {
+    s += ',';
+    AppendExact(v, &s);
+  }
+  s += "," + std::to_string(m.q_sign_changes);
+  for (double v : {m.tv_e, m.tv_t, m.max_alpha_dev_deg, r.max_weight_norm}) {
+    s += ',';
+    AppendExact(v, &s);
+  }
+  s += '\n';
   return s;
 }
 
 bool ParseRunRow(const std::string& line, RunRow* r) {
   const std::vector<std::string> c = SplitCsv(line);
-  if (c.size() != 23) return false;
+  if (c.size() != 33) return false;
   r->run_id = std::stoll(c[0]);
   r->ic_index = std::stoi(c[1]);
   r->variant = c[2];
@@ -202,6 +216,17 @@ bool ParseRunRow(const std::string& line, RunRow* r) {
   for (int k = 0; k < 9; ++k) *v[k] = ToDouble(c[12 + k]);
   r->saturated_steps = std::stoi(c[21]);
   r->n_redesigns = std::stoi(c[22]);
+  r->controller = c[23];
+  ComparisonMetrics& m = r->metrics;
+  m.iae_h = ToDouble(c[24]);
+  m.iae_u = ToDouble(c[25]);
+  m.effort_e = ToDouble(c[26]);
+  m.effort_t = ToDouble(c[27]);
+  m.q_sign_changes = std::stoi(c[28]);
+  m.tv_e = ToDouble(c[29]);
+  m.tv_t = ToDouble(c[30]);
+  m.max_alpha_dev_deg = ToDouble(c[31]);
+  r->max_weight_norm = ToDouble(c[32]);
   return true;
 }
 
@@ -254,14 +279,39 @@ RunOutput ExecuteRun(const Campaign& c, const RunSpec& run) {
     x0.head<kNumStates>() = PerturbedState(trim.x, run.delta, c.initial_conditions.third_is_w);
     x0[kGroundDistance] = 0.0;
     const bool record_ts =
-        c.record.timeseries_runs < 0 || run.id < c.record.timeseries_runs;
-    if (sc.controller == "ars_lqr") {
+        c.record.timeseries_runs < 0 || run.id < c.record.timeseries_runs ||
+        run.ic_index < c.record.timeseries_ics;
+    row.controller = sc.controller;
+    constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+    row.max_weight_norm = kNaN;
+    if (sc.controller == "an_ndi") {
+      ClosedLoopOptions o = sc.closed_loop;
+      o.record_time_series = record_ts;
+      o.record_frozen = false;
+      o.alpha_trim_rad = trim.alpha_rad;
+      const AnNdiResult r =
+          SimulateAnNdi(ac, icing, x0, trim.u, sc.an_ndi, o, sc.an_ndi_substeps);
+      const ClosedLoopSummary& m = r.loop.summary;
+      row.status = std::string(ToString(m.status));
+      row.message = m.message;
+      row.cost_J = m.cost_J;
+      row.cost_lqr = row.lambda_min = row.lambda_max = kNaN;
+      row.max_cl_abscissa = row.min_certificate_margin = kNaN;
+      row.max_abs_h_err_m = m.max_abs_h_err_m;
+      row.max_abs_u_err_mps = m.max_abs_u_err_mps;
+      row.settling_time_s = m.settling_time_s;
+      row.saturated_steps = m.saturated_steps;
+      row.metrics = m.metrics;
+      row.max_weight_norm = m.max_weight_norm;
+      if (record_ts) out.timeseries_csv = ClosedLoopTimeSeriesCsv(r.loop.samples);
+    } else if (sc.controller == "ars_lqr") {
       Linearization clean;
       Linearize(ac, ac.aero, trim.x, trim.u, &clean);
       ArsLqrController controller(sc.ars_lqr, clean.A, clean.B);
       ClosedLoopOptions o = sc.closed_loop;
       o.record_time_series = record_ts;
       o.record_frozen = c.record.frozen != FrozenRecording::kNone;
+      o.alpha_trim_rad = trim.alpha_rad;
       const ClosedLoopResult r = SimulateArsLqr(ac, icing, x0, trim.u, &controller, o);
       const ClosedLoopSummary& m = r.summary;
       row.status = std::string(ToString(m.status));
@@ -277,12 +327,28 @@ RunOutput ExecuteRun(const Campaign& c, const RunSpec& run) {
       row.settling_time_s = m.settling_time_s;
       row.saturated_steps = m.saturated_steps;
       row.n_redesigns = m.n_redesigns;
+      row.metrics = m.metrics;
       EncodeFrozen(r.frozen, c.record.frozen, &out.frozen_blob);
       if (record_ts) out.timeseries_csv = ClosedLoopTimeSeriesCsv(r.samples);
     } else {
       const OpenLoopResult r = SimulateOpenLoop(ac, icing, x0, trim.u, sc.simulation);
       row.status = std::string(ToString(r.status));
       row.message = r.message;
+      row.cost_lqr = row.lambda_min = row.lambda_max = kNaN;
+      row.max_cl_abscissa = row.min_certificate_margin = kNaN;
+      // Open loop: the metrics measure the drift from the trim.
+      MetricsAccumulator metrics(trim.alpha_rad, trim.x[kH], trim.x[kU]);
+      for (std::size_t k = 0; k < r.samples.size(); ++k) {
+        const TimeSample& s = r.samples[k];
+        const StateVector x(s.h, s.w, s.q, s.theta, s.u);
+        const ControlVector u(s.delta_e, s.delta_t);
+        if (k == 0) {
+          metrics.Start(x, u);
+        } else {
+          metrics.Step(s.t - r.samples[k - 1].t, x, u);
+        }
+      }
+      row.metrics = metrics.metrics();
       for (const TimeSample& s : r.samples) {
         row.max_abs_h_err_m = std::max(row.max_abs_h_err_m, std::abs(s.h - trim.x[kH]));
         row.max_abs_u_err_mps = std::max(row.max_abs_u_err_mps, std::abs(s.u - trim.x[kU]));

@@ -24,7 +24,20 @@ ScenarioOutcome RunScenario(const Scenario& scenario) {
     Linearization clean;
     Linearize(ac, ac.aero, out.trim.x, out.trim.u, &clean);
     ArsLqrController controller(scenario.ars_lqr, clean.A, clean.B);
-    out.closed = SimulateArsLqr(ac, icing, x0, out.trim.u, &controller, scenario.closed_loop);
+    ClosedLoopOptions o = scenario.closed_loop;
+    o.alpha_trim_rad = out.trim.alpha_rad;
+    out.closed = SimulateArsLqr(ac, icing, x0, out.trim.u, &controller, o);
+    out.status = std::string(ToString(out.closed.summary.status));
+    out.message = out.closed.summary.message;
+    return out;
+  }
+  if (scenario.controller == "an_ndi") {
+    ClosedLoopOptions o = scenario.closed_loop;
+    o.alpha_trim_rad = out.trim.alpha_rad;
+    AnNdiResult r = SimulateAnNdi(ac, icing, x0, out.trim.u, scenario.an_ndi, o,
+                                  scenario.an_ndi_substeps);
+    out.closed = std::move(r.loop);
+    out.an_ndi = std::move(r.diagnostics);
     out.status = std::string(ToString(out.closed.summary.status));
     out.message = out.closed.summary.message;
     return out;
@@ -157,6 +170,50 @@ std::string FrozenJsonLines(const Scenario& scenario, const std::vector<FrozenRe
   return out;
 }
 
+std::string AnNdiCsv(const std::vector<AnNdiDiagnostic>& rows) {
+  std::string csv = "t";
+  for (const char* group : {"e_a", "d_hat", "d_true", "w_norm"}) {
+    for (int i = 0; i < kNdiChannels; ++i) {
+      csv += std::string(",") + group + "_" + std::string(ChannelName(i));
+    }
+  }
+  csv += ",theta_cmd,q_cmd,climb_cmd,g_condition";
+  for (int j = 1; j <= kRbfUnits; ++j) csv += ",phi_" + std::to_string(j);
+  for (int i = 0; i < kNdiChannels; ++i) {
+    for (int j = 1; j <= kRbfUnits; ++j) {
+      csv += ",W_" + std::string(ChannelName(i)) + "_" + std::to_string(j);
+    }
+  }
+  static const char* kInputs[kRbfInputs] = {"u", "w", "q", "theta", "de", "dt"};
+  for (int j = 1; j <= kRbfUnits; ++j) {
+    for (int k = 0; k < kRbfInputs; ++k) csv += ",c" + std::to_string(j) + "_" + kInputs[k];
+  }
+  csv += '\n';
+  for (const AnNdiDiagnostic& d : rows) {
+    AppendExact(d.t, &csv);
+    auto put = [&csv](double v) {
+      csv += ',';
+      AppendExact(v, &csv);
+    };
+    for (const ChannelVector* v : {&d.e_a, &d.d_hat, &d.d_true, &d.weight_norm}) {
+      for (int i = 0; i < kNdiChannels; ++i) put((*v)[i]);
+    }
+    put(d.theta_cmd);
+    put(d.q_cmd);
+    put(d.climb_cmd);
+    put(d.g_condition);
+    for (int j = 0; j < kRbfUnits; ++j) put(d.phi[j]);
+    for (int i = 0; i < kNdiChannels; ++i) {
+      for (int j = 0; j < kRbfUnits; ++j) put(d.weights(j, i));
+    }
+    for (int j = 0; j < kRbfUnits; ++j) {
+      for (int k = 0; k < kRbfInputs; ++k) put(d.centres(k, j));
+    }
+    csv += '\n';
+  }
+  return csv;
+}
+
 EndChanges ComputeEndChanges(const std::vector<TimeSample>& samples) {
   EndChanges c;
   if (samples.size() < 2) return c;
@@ -171,11 +228,16 @@ EndChanges ComputeEndChanges(const std::vector<TimeSample>& samples) {
 void WriteScenarioOutputs(const std::filesystem::path& dir, const Scenario& scenario,
                           const ScenarioOutcome& outcome) {
   const std::filesystem::path folder = dir / scenario.name;
-  const bool closed = scenario.controller == "ars_lqr";
+  const bool closed = scenario.controller != "open_loop";
+  const bool lqr = scenario.controller == "ars_lqr";
   std::vector<TimeSample> base;
   if (closed) {
     WriteFileAtomic(folder / "timeseries.csv", ClosedLoopTimeSeriesCsv(outcome.closed.samples));
-    WriteFileAtomic(folder / "frozen.csv", FrozenCsv(scenario, outcome.closed.frozen));
+    if (lqr) {
+      WriteFileAtomic(folder / "frozen.csv", FrozenCsv(scenario, outcome.closed.frozen));
+    } else {
+      WriteFileAtomic(folder / "an_ndi.csv", AnNdiCsv(outcome.an_ndi));
+    }
     base.reserve(outcome.closed.samples.size());
     for (const ClosedLoopSample& s : outcome.closed.samples) base.push_back(s.base);
   } else {
@@ -194,7 +256,7 @@ void WriteScenarioOutputs(const std::filesystem::path& dir, const Scenario& scen
   };
   field("scenario", JsonQuote(scenario.name));
   field("controller", JsonQuote(scenario.controller));
-  if (closed) field("structure", JsonQuote(ToString(scenario.ars_lqr.structure)));
+  if (lqr) field("structure", JsonQuote(ToString(scenario.ars_lqr.structure)));
   field("status", JsonQuote(outcome.status));
   field("message", JsonQuote(outcome.message));
   field("aircraft", JsonQuote(scenario.aircraft_path.string()));
@@ -210,27 +272,52 @@ void WriteScenarioOutputs(const std::filesystem::path& dir, const Scenario& scen
   field("delta_V_mps", JsonNumber(c.delta_v_mps));
   if (closed) {
     const ClosedLoopSummary& m = outcome.closed.summary;
-    field("weights", JsonQuote(scenario.weights_preset));
-    field("lambda_mode", JsonQuote(ToString(scenario.ars_lqr.lambda.mode)));
-    field("control_update", JsonQuote(ToString(scenario.closed_loop.update)));
-    field("steps", JsonNumber(scenario.closed_loop.steps));
+    if (lqr) {
+      field("weights", JsonQuote(scenario.weights_preset));
+      field("lambda_mode", JsonQuote(ToString(scenario.ars_lqr.lambda.mode)));
+      field("control_update", JsonQuote(ToString(scenario.closed_loop.update)));
+      field("steps", JsonNumber(scenario.closed_loop.steps));
+    } else {
+      field("an_ndi_preset", JsonQuote(scenario.an_ndi_preset));
+      field("altitude_law", JsonQuote(ToString(scenario.an_ndi.altitude_law)));
+      field("adapt", scenario.an_ndi.adapt ? "true" : "false");
+      field("max_observer_error_u_mps", JsonNumber(m.max_observer_error[0]));
+      field("max_observer_error_w_mps", JsonNumber(m.max_observer_error[1]));
+      field("max_observer_error_q_rad_s", JsonNumber(m.max_observer_error[2]));
+      field("max_weight_norm", JsonNumber(m.max_weight_norm));
+    }
     field("h_ref_m", JsonNumber(scenario.closed_loop.h_ref_m));
     field("u_ref_mps", JsonNumber(scenario.closed_loop.u_ref_mps));
     field("cost_J", JsonNumber(m.cost_J));
-    field("cost_lqr", JsonNumber(m.cost_lqr));
     field("max_abs_h_err_m", JsonNumber(m.max_abs_h_err_m));
     field("max_abs_u_err_mps", JsonNumber(m.max_abs_u_err_mps));
     field("final_h_err_m", JsonNumber(m.final_h_err_m));
     field("final_u_err_mps", JsonNumber(m.final_u_err_mps));
     field("max_climb_rate_mps", JsonNumber(m.max_climb_rate_mps));
-    field("max_cl_abscissa", JsonNumber(m.max_cl_abscissa));
-    field("min_certificate_margin", JsonNumber(m.min_certificate_margin));
-    field("lambda_min", JsonNumber(m.lambda_min));
-    field("lambda_max", JsonNumber(m.lambda_max));
-    field("n_redesigns", JsonNumber(m.n_redesigns));
-    field("max_riccati_rel_residual", JsonNumber(m.max_riccati_rel_residual));
+    if (lqr) {
+      field("cost_lqr", JsonNumber(m.cost_lqr));
+      field("max_cl_abscissa", JsonNumber(m.max_cl_abscissa));
+      field("min_certificate_margin", JsonNumber(m.min_certificate_margin));
+      field("lambda_min", JsonNumber(m.lambda_min));
+      field("lambda_max", JsonNumber(m.lambda_max));
+      field("n_redesigns", JsonNumber(m.n_redesigns));
+      field("max_riccati_rel_residual", JsonNumber(m.max_riccati_rel_residual));
+    } else {
+      field("frozen_time_designs",
+            JsonQuote("none: AN-NDI has no frozen-time linear design, so no eigenvalues"));
+    }
     field("saturated_steps", JsonNumber(m.saturated_steps));
-    field("max_substeps_used", JsonNumber(m.max_substeps_used));
+    if (lqr) field("max_substeps_used", JsonNumber(m.max_substeps_used));
+    field("settling_time_s", JsonNumber(m.settling_time_s));
+    const ComparisonMetrics& k = m.metrics;
+    field("iae_h_m_s", JsonNumber(k.iae_h));
+    field("iae_u_m", JsonNumber(k.iae_u));
+    field("effort_e_rad2_s", JsonNumber(k.effort_e));
+    field("effort_t_1_s", JsonNumber(k.effort_t));
+    field("q_sign_changes", JsonNumber(k.q_sign_changes));
+    field("tv_delta_e_rad", JsonNumber(k.tv_e));
+    field("tv_delta_t", JsonNumber(k.tv_t));
+    field("max_alpha_dev_deg", JsonNumber(k.max_alpha_dev_deg));
   }
   field("delta_alpha_deg", JsonNumber(c.delta_alpha_deg), true);
   json += "}\n";

@@ -2,6 +2,6 @@
 # SuiteSparse (KLU, UMFPACK) and LAPACKE are found by the top level and linked here, privately:
 # the linear-algebra kernels of the controllers live in this layer.
 icestab_library(icestab_control
-  SOURCES riccati.cpp dense_kernels.cpp ars_lqr.cpp
+  SOURCES riccati.cpp dense_kernels.cpp ars_lqr.cpp an_ndi.cpp
   PUBLIC icestab_model
   PRIVATE LAPACKE::LAPACKE SuiteSparse::KLU SuiteSparse::UMFPACK)

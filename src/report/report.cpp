@@ -1,8 +1,12 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "icestab/report/report.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
+#include <map>
+#include <set>
 #include <sstream>
 
 #include <cstdlib>
@@ -10,6 +14,7 @@
 #include <sys/wait.h>
 
 #include "icestab/analysis/clouds.hpp"
+#include "icestab/analysis/comparison.hpp"
 #include "icestab/analysis/envelope.hpp"
 #include "icestab/analysis/step_table.hpp"
 #include "icestab/campaign/results_store.hpp"
@@ -126,7 +131,7 @@ std::vector<FigureEntry> ReadFigureList(const std::filesystem::path& file) {
 void WriteHtml(const std::filesystem::path& results, const std::filesystem::path& out,
                const ReportOutcome& outcome, const StepTable& steps,
                const std::vector<GroupEnvelope>& envelopes,
-               const std::map<std::string, int>& statuses) {
+               const std::map<std::string, int>& statuses, const std::string& comparison_html) {
   std::ostringstream h;
   h << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
     << "<title>icestab report: " << HtmlEscape(results.filename().string()) << "</title>"
@@ -176,7 +181,7 @@ void WriteHtml(const std::filesystem::path& results, const std::filesystem::path
       << "</td><td>" << Fixed(worst, 4) << "</td><td>" << Fixed(g.worst_margin, 4) << "</td><td>"
       << Fixed(g.least_damping, 4) << "</td></tr>\n";
   }
-  h << "</table>\n<h2>Figures</h2>\n";
+  h << "</table>\n" << comparison_html << "<h2>Figures</h2>\n";
   if (!outcome.figures_note.empty()) {
     h << "<p class=\"partial\">No figures: " << HtmlEscape(outcome.figures_note) << "</p>\n";
   } else {
@@ -192,9 +197,137 @@ void WriteHtml(const std::filesystem::path& results, const std::filesystem::path
   }
   h << "<h2>Tables</h2><p>Every table is beside this page as CSV: step_table.csv, "
        "recommendations.csv, envelopes.csv, groups.csv, hulls.csv, hull_summary.csv, "
-       "clouds.csv, alpha_shapes.csv, ic_points.csv, stability_hulls.csv.</p>\n</body></html>\n";
+       "clouds.csv, alpha_shapes.csv, ic_points.csv, stability_hulls.csv (and, with several "
+       "controllers, comparison.csv, comparison_pairs.csv, comparison_timeseries.csv).</p>\n</body></html>\n";
   WriteFileAtomic(out / "index.html", h.str());
 }
+}  // namespace
+
+namespace {
+
+std::string KappaLabel(double k) { return std::isnan(k) ? "all" : Num(k); }
+
+// The controller comparison (docs/report.md): comparison.csv, comparison_pairs.csv,
+// comparison_timeseries.csv (the recorded time series of paired runs, for the overlay figure)
+// and its report.md section.
+void AppendComparison(const ControllerComparison& c, const std::vector<RunRow>& runs,
+                      const std::filesystem::path& results, std::ostringstream* md,
+                      std::string* html, const std::filesystem::path& out) {
+  const auto& metrics = ComparedMetrics();
+  std::string summary = "variant,controller,kappa,runs,failures,metric,p05,median,p95\n";
+  for (const VariantSummary& s : c.summaries) {
+    for (std::size_t m = 0; m < metrics.size(); ++m) {
+      summary += "\"" + s.variant + "\"," + s.controller + "," + KappaLabel(s.kappa) + "," +
+                 std::to_string(s.runs) + "," + std::to_string(s.failures) + "," +
+                 metrics[m].name + "," + Num(s.metrics[m].p05) + "," + Num(s.metrics[m].median) +
+                 "," + Num(s.metrics[m].p95) + "\n";
+    }
+  }
+  std::string pairs =
+      "variant,reference,kappa,pairs,reference_only_failed,variant_only_failed,both_failed,"
+      "metric,diff_p05,diff_median,diff_p95,reference_better_fraction\n";
+  for (const PairedDifference& p : c.pairs) {
+    for (std::size_t m = 0; m < metrics.size(); ++m) {
+      pairs += "\"" + p.variant + "\",\"" + p.reference + "\"," + KappaLabel(p.kappa) + "," +
+               std::to_string(p.pairs) + "," + std::to_string(p.reference_only_failed) + "," +
+               std::to_string(p.variant_only_failed) + "," + std::to_string(p.both_failed) +
+               "," + metrics[m].name + "," + Num(p.difference[m].p05) + "," +
+               Num(p.difference[m].median) + "," + Num(p.difference[m].p95) + "," +
+               Num(p.reference_better[m]) + "\n";
+    }
+  }
+  // Paired runs whose time series were recorded: (κ, ic) with at least two controllers.
+  std::map<std::pair<double, int>, std::vector<const RunRow*>> by_pair;
+  for (const RunRow& r : runs) {
+    if (r.controller == "open_loop") continue;
+    char name[32];
+    std::snprintf(name, sizeof name, "run_%08lld.csv", static_cast<long long>(r.run_id));
+    if (std::filesystem::exists(results / "timeseries" / name)) {
+      by_pair[{r.kappa, r.ic_index}].push_back(&r);
+    }
+  }
+  std::string ts = "kappa,ic_index,run_id,variant,controller,status\n";
+  for (const auto& [key, rows] : by_pair) {
+    std::set<std::string> controllers;
+    for (const RunRow* r : rows) controllers.insert(r->controller);
+    if (controllers.size() < 2) continue;
+    for (const RunRow* r : rows) {
+      ts += Num(key.first) + "," + std::to_string(key.second) + "," + std::to_string(r->run_id) +
+            ",\"" + r->variant + "\"," + r->controller + "," + r->status + "\n";
+    }
+  }
+  if (c.applies()) {
+    WriteFileAtomic(out / "comparison.csv", summary);
+    WriteFileAtomic(out / "comparison_pairs.csv", pairs);
+    WriteFileAtomic(out / "comparison_timeseries.csv", ts);
+  } else {
+    for (const char* f : {"comparison.csv", "comparison_pairs.csv", "comparison_timeseries.csv"}) {
+      std::error_code ec;
+      std::filesystem::remove(out / f, ec);
+    }
+    return;
+  }
+  *md << "\n## Controller comparison\n\nRuns paired by initial condition and κ; reference "
+      << c.reference << ". Each metric: the reference's median, the other variant's median, "
+         "the paired difference (variant − reference) as median [5th, 95th percentile] over the "
+         "pairs where both runs are ok, and the share of those pairs where the reference is "
+         "lower (better). Metrics (docs/controller.md, \"Comparison metrics\"): J, ∫|h − h_ref|, "
+         "∫|u − u_ref|, ∫δė² dt, ∫δṫ² dt, sign changes of q, total variation of δe and δt, "
+         "max |α − α_trim|, max |h − h_ref|, max |u − u_ref|. comparison.csv and "
+         "comparison_pairs.csv have every number.\n";
+  auto median_of = [&](const std::string& variant, double kappa, std::size_t m) {
+    for (const VariantSummary& s : c.summaries) {
+      if (s.variant == variant && (s.kappa == kappa || (std::isnan(s.kappa) && std::isnan(kappa)))) {
+        return s.metrics[m].median;
+      }
+    }
+    return std::numeric_limits<double>::quiet_NaN();
+  };
+  // index.html: the all-κ pairs (or the only κ) of each variant.
+  std::ostringstream h;
+  h << "<h2>Controller comparison</h2>\n<p>Runs paired by initial condition and κ; reference "
+    << HtmlEscape(c.reference) << ". Paired difference (variant − reference): median [5th, 95th "
+       "percentile] over the pairs where both runs are ok; \"reference better\": the share of "
+       "pairs where the reference is lower. Every κ: report.md and comparison_pairs.csv.</p>\n";
+  for (const PairedDifference& p : c.pairs) {
+    const bool only_kappa =
+        std::count_if(c.pairs.begin(), c.pairs.end(),
+                      [&](const PairedDifference& q) { return q.variant == p.variant; }) == 1;
+    if (!std::isnan(p.kappa) && !only_kappa) continue;
+    h << "<p><b>" << HtmlEscape(p.variant) << "</b> vs " << HtmlEscape(p.reference) << ", κ = "
+      << KappaLabel(p.kappa) << ": " << p.pairs << " pairs both ok; failed: reference only "
+      << p.reference_only_failed << ", variant only " << p.variant_only_failed << ", both "
+      << p.both_failed << ".</p>\n<table><tr><th>metric</th><th>unit</th><th>"
+      << HtmlEscape(p.reference) << " median</th><th>" << HtmlEscape(p.variant)
+      << " median</th><th>difference median [p05, p95]</th><th>reference better</th></tr>\n";
+    for (std::size_t m = 0; m < metrics.size(); ++m) {
+      h << "<tr><td>" << metrics[m].name << "</td><td>" << metrics[m].unit << "</td><td>"
+        << Fixed(median_of(p.reference, p.kappa, m), 4) << "</td><td>"
+        << Fixed(median_of(p.variant, p.kappa, m), 4) << "</td><td>"
+        << Fixed(p.difference[m].median, 3) << " [" << Fixed(p.difference[m].p05, 3) << ", "
+        << Fixed(p.difference[m].p95, 3) << "]</td><td>" << Fixed(100 * p.reference_better[m], 3)
+        << "%</td></tr>\n";
+    }
+    h << "</table>\n";
+  }
+  *html = h.str();
+  for (const PairedDifference& p : c.pairs) {
+    *md << "\n### " << p.variant << " vs " << p.reference << ", κ = " << KappaLabel(p.kappa)
+        << "\n\n" << p.pairs << " pairs both ok; failed: reference only " << p.reference_only_failed
+        << ", " << p.variant << " only " << p.variant_only_failed << ", both " << p.both_failed
+        << ".\n\n| metric | unit | " << p.reference << " median | " << p.variant
+        << " median | difference median [p05, p95] | reference better |\n|---|---|---|---|---|---|\n";
+    for (std::size_t m = 0; m < metrics.size(); ++m) {
+      *md << "| " << metrics[m].name << " | " << metrics[m].unit << " | "
+          << Fixed(median_of(p.reference, p.kappa, m), 4) << " | "
+          << Fixed(median_of(p.variant, p.kappa, m), 4) << " | "
+          << Fixed(p.difference[m].median, 3) << " [" << Fixed(p.difference[m].p05, 3) << ", "
+          << Fixed(p.difference[m].p95, 3) << "] | " << Fixed(100 * p.reference_better[m], 3)
+          << "% |\n";
+    }
+  }
+}
+
 }  // namespace
 
 ReportOutcome WriteReport(const std::filesystem::path& results, const std::filesystem::path& out,
@@ -207,7 +340,13 @@ ReportOutcome WriteReport(const std::filesystem::path& results, const std::files
   outcome.partial = !store.complete();
 
   const std::vector<GroupEnvelope> envelopes = ComputeEnvelopes(store);
-  const StepTable steps = ComputeStepTable(store.runs(), ReadTimings(results), step_tolerance);
+  // The step table and the stability map are about ARS-LQR designs (frozen-time certificates).
+  std::vector<RunRow> lqr_runs;
+  for (const RunRow& r : store.runs()) {
+    if (r.controller == "ars_lqr") lqr_runs.push_back(r);
+  }
+  const StepTable steps = ComputeStepTable(lqr_runs, ReadTimings(results), step_tolerance);
+  const ControllerComparison comparison = CompareControllers(store.runs());
   outcome.groups = static_cast<int>(envelopes.size());
 
   // envelopes.csv: one row per group and frozen time.
@@ -305,6 +444,16 @@ ReportOutcome WriteReport(const std::filesystem::path& results, const std::files
        << Fixed(g.worst_margin_t, 4) << " s) | " << Fixed(g.least_damping, 4) << " ("
        << Fixed(g.least_damped_freq, 4) << ") |\n";
   }
+  std::set<std::string> no_frozen;
+  for (const RunRow& r : store.runs()) {
+    if (r.controller == "an_ndi") no_frozen.insert(r.variant);
+  }
+  if (!no_frozen.empty()) {
+    md << "\nNot in the envelopes, clouds, step table or stability map:";
+    for (const std::string& v : no_frozen) md << " " << v;
+    md << " (AN-NDI: it has no frozen-time linear design, so there are no closed-loop "
+          "eigenvalues, Λ or certificates to show; see the controller comparison).\n";
+  }
   md << "\nQuantiles: exact (nearest rank) while a cell holds at most 512 runs, else a "
         "deterministic compactor summary with rank error below n·⌈log2(n/512)⌉/512 "
         "(docs/report.md). Figures: figures/*.svg and *.pdf, and index.html.\n";
@@ -356,14 +505,14 @@ ReportOutcome WriteReport(const std::filesystem::path& results, const std::files
                                               "dtheta_rad"};
   std::string ic_points =
       "variant,kappa,steps,run_id,ic_index,dh_m,du_mps,dalpha_or_dw,dq_rad_s,dtheta_rad,stable\n";
-  for (const RunRow& r : store.runs()) {
+  for (const RunRow& r : lqr_runs) {
     ic_points += "\"" + r.variant + "\"," + Num(r.kappa) + "," + std::to_string(r.steps) + "," +
                  std::to_string(r.run_id) + "," + std::to_string(r.ic_index);
     for (double d : r.delta) ic_points += "," + Num(d);
     ic_points += IsStableRun(r) ? ",1\n" : ",0\n";
   }
   std::string stability = "variant,kappa,steps,x_name,y_name,vertex,x,y\n";
-  for (const StabilityHull& h : ComputeStabilityMap(store.runs())) {
+  for (const StabilityHull& h : ComputeStabilityMap(lqr_runs)) {
     for (std::size_t i = 0; i < h.vertices.size(); ++i) {
       stability += "\"" + h.variant + "\"," + Num(h.kappa) + "," + std::to_string(h.steps) + "," +
                    kDimNames[h.x_dim] + "," + kDimNames[h.y_dim] + "," + std::to_string(i) + "," +
@@ -380,11 +529,13 @@ ReportOutcome WriteReport(const std::filesystem::path& results, const std::files
   WriteFileAtomic(out / "groups.csv", groups);
   WriteFileAtomic(out / "step_table.csv", table);
   WriteFileAtomic(out / "recommendations.csv", recs);
+  std::string comparison_html;
+  AppendComparison(comparison, store.runs(), results, &md, &comparison_html, out);
   WriteFileAtomic(out / "report.md", md.str());
 
   // Figures: drawn by tools/report_figures.py from the CSV tables above (it computes nothing).
   outcome.figures_note = DrawFigures(results, out);
-  WriteHtml(results, out, outcome, steps, envelopes, statuses);
+  WriteHtml(results, out, outcome, steps, envelopes, statuses, comparison_html);
   return outcome;
 }
 

@@ -58,6 +58,7 @@ std::string_view ToString(ClosedLoopStatus s) {
     case ClosedLoopStatus::kStalled: return "stalled";
     case ClosedLoopStatus::kRiccatiFailed: return "riccati_failed";
     case ClosedLoopStatus::kSaturated: return "saturated";
+    case ClosedLoopStatus::kNdiSingular: return "ndi_singular";
   }
   return "?";
 }
@@ -192,6 +193,10 @@ ClosedLoopResult SimulateArsLqr(const Aircraft& ac, const IcingModel& icing, con
   derivative(0.0, y, &rates);
   record_sample(0.0, rates);
   double saturated_time[2] = {0.0, 0.0};
+  MetricsAccumulator metrics(
+      std::isnan(o.alpha_trim_rad) ? AngleOfAttack(x0.head<kNumStates>()) : o.alpha_trim_rad,
+      o.h_ref_m, o.u_ref_mps);
+  metrics.Start(y.head<kNumStates>(), Clamp(y, lim));
   const double de0 = u0[kElevator], dt0 = u0[kThrottle];
   sum.status = ClosedLoopStatus::kOk;
   sum.message = "completed " + std::to_string(n_steps) + " steps";
@@ -235,6 +240,7 @@ ClosedLoopResult SimulateArsLqr(const Aircraft& ac, const IcingModel& icing, con
                         (y[kDt] - dt0) * (y[kDt] - dt0));
     sum.cost_lqr += dt * controller->LqrRunningCost(
                              Signals(y, dy.head<kNumStates>(), o), rates);
+    metrics.Step(dt, y.head<kNumStates>(), Clamp(y, lim));
     sum.max_abs_h_err_m = std::max(sum.max_abs_h_err_m, std::abs(eh));
     sum.max_abs_u_err_mps = std::max(sum.max_abs_u_err_mps, std::abs(eu));
     sum.final_h_err_m = eh;
@@ -260,6 +266,7 @@ ClosedLoopResult SimulateArsLqr(const Aircraft& ac, const IcingModel& icing, con
     }
   }
   sum.t_end_s = t;
+  sum.metrics = metrics.metrics();
   if (sum.n_redesigns == 0 || !std::isfinite(sum.lambda_min)) {
     sum.lambda_min = sum.lambda_max = 0.0;
   }

@@ -2,6 +2,7 @@
 // Quantile summaries, envelopes (against a brute-force computation over a small campaign),
 // the step table's normalization (on a hand-made store), and the partial report.
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -12,6 +13,7 @@
 #include <gtest/gtest.h>
 
 #include "icestab/analysis/clouds.hpp"
+#include "icestab/analysis/comparison.hpp"
 #include "icestab/analysis/envelope.hpp"
 #include "icestab/analysis/quantile_sketch.hpp"
 #include "icestab/analysis/step_table.hpp"
@@ -236,6 +238,78 @@ TEST(Report, PartialStoreGivesAReportMarkedPartialWithItsCounts) {
   EXPECT_NE(md.str().find("PARTIAL RESULTS: 6 of 16 runs done"), std::string::npos);
   EXPECT_TRUE(fs::exists(dir / "report" / "envelopes.csv"));
   EXPECT_TRUE(fs::exists(dir / "report" / "step_table.csv"));
+}
+
+fs::path ComparisonStore(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / "icestab_analysis_test" / name;
+  fs::remove_all(dir);
+  EngineOptions o;
+  o.out = dir;
+  o.threads = 2;
+  RunCampaign(LoadCampaign(kSource / "campaigns/smoke_comparison.toml"), o);
+  return dir;
+}
+
+TEST(Comparison, PairsRunsByInitialConditionAndKappa) {
+  const fs::path dir = ComparisonStore("comparison");
+  const ResultsReader store(dir);
+  ASSERT_EQ(store.runs().size(), 16u);
+  const ControllerComparison c = CompareControllers(store.runs());
+  ASSERT_TRUE(c.applies());
+  EXPECT_EQ(c.reference, "ars_lqr");
+  ASSERT_EQ(c.pairs.size(), 3u);  // κ = 1, κ = 3, all
+  const auto& metrics = ComparedMetrics();
+  std::size_t effort_t = 0;
+  while (std::string(metrics[effort_t].name) != "effort_t") ++effort_t;
+  for (const PairedDifference& p : c.pairs) {
+    // By hand from the rows: the an_ndi run minus the ars_lqr run of the same (ic, κ).
+    std::vector<double> diffs;
+    int better = 0;
+    for (const RunRow& a : store.runs()) {
+      if (a.variant != "an_ndi" || (!std::isnan(p.kappa) && a.kappa != p.kappa)) continue;
+      for (const RunRow& r : store.runs()) {
+        if (r.variant == "ars_lqr" && r.ic_index == a.ic_index && r.kappa == a.kappa) {
+          ASSERT_EQ(r.delta, a.delta);  // the same initial condition
+          ASSERT_EQ(r.controller, "ars_lqr");
+          ASSERT_EQ(a.controller, "an_ndi");
+          diffs.push_back(a.metrics.effort_t - r.metrics.effort_t);
+          better += r.metrics.effort_t < a.metrics.effort_t ? 1 : 0;
+        }
+      }
+    }
+    std::sort(diffs.begin(), diffs.end());
+    ASSERT_EQ(p.pairs, static_cast<int>(diffs.size()));
+    EXPECT_EQ(p.pairs, std::isnan(p.kappa) ? 8 : 4);
+    // Nearest rank: the ⌈n/2⌉-th smallest, the first and the last at 5% and 95% of n ≤ 20.
+    EXPECT_EQ(p.difference[effort_t].median, diffs[(diffs.size() + 1) / 2 - 1]);
+    EXPECT_EQ(p.difference[effort_t].p05, diffs.front());
+    EXPECT_EQ(p.difference[effort_t].p95, diffs.back());
+    EXPECT_DOUBLE_EQ(p.reference_better[effort_t], static_cast<double>(better) / p.pairs);
+  }
+}
+
+TEST(Report, ComparisonSectionAndTablesWithSeveralControllers) {
+  const fs::path dir = ComparisonStore("comparison_report");
+  WriteReport(dir, dir / "report");
+  std::ifstream in(dir / "report" / "report.md");
+  std::stringstream md;
+  md << in.rdbuf();
+  EXPECT_NE(md.str().find("## Controller comparison"), std::string::npos);
+  EXPECT_NE(md.str().find("### an_ndi vs ars_lqr, κ = all"), std::string::npos);
+  // AN-NDI has no frozen-time eigenvalues: said, not left blank.
+  EXPECT_NE(md.str().find("AN-NDI: it has no frozen-time linear design"), std::string::npos);
+  for (const char* f : {"comparison.csv", "comparison_pairs.csv", "comparison_timeseries.csv"}) {
+    EXPECT_TRUE(fs::exists(dir / "report" / f)) << f;
+  }
+  // The step table is about ARS-LQR designs only.
+  std::ifstream st(dir / "report" / "step_table.csv");
+  std::string line;
+  while (std::getline(st, line)) EXPECT_EQ(line.find("an_ndi"), std::string::npos) << line;
+  // Time series of initial condition 0 for both controllers at both κ.
+  std::ifstream ts(dir / "report" / "comparison_timeseries.csv");
+  int rows = -1;
+  while (std::getline(ts, line)) ++rows;
+  EXPECT_EQ(rows, 4);
 }
 
 TEST(Report, NotAResultsDirectoryIsAnError) {

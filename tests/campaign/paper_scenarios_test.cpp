@@ -4,6 +4,8 @@
 // frozen-time design (Fig. 13's claim).
 #include <cmath>
 #include <filesystem>
+#include <sstream>
+#include <fstream>
 
 #include <gtest/gtest.h>
 
@@ -111,6 +113,47 @@ TEST(PaperScenarios, DiscreteControlUpdateLimitCyclesWithPaperWeights) {
   s.closed_loop.simulation.t_end_s = 30.0;
   const ScenarioOutcome o = RunScenario(s);
   EXPECT_GT(o.closed.summary.saturated_steps, 50);
+}
+
+// AN-NDI on the paper's flights (issue: "tracks fig11_climb and fig12_cruise at κ = 3").
+TEST(PaperScenarios, AnNdiHoldsTheCruiseUnderSevereIce) {
+  const ScenarioFile f = LoadScenarioFile(kPaper / "fig12_cruise.toml");
+  const Scenario& s = Find(f, "an_ndi");
+  ASSERT_EQ(s.controller, "an_ndi");
+  const ScenarioOutcome o = RunScenario(s);
+  ASSERT_EQ(o.status, "ok") << o.message;
+  const ClosedLoopSummary& m = o.closed.summary;
+  EXPECT_LE(m.max_abs_h_err_m, 2.0);
+  EXPECT_LE(m.max_abs_u_err_mps, 0.3);
+  EXPECT_TRUE(o.closed.frozen.empty());  // no frozen-time design
+  EXPECT_EQ(o.an_ndi.size(), o.closed.samples.size());
+  // summary.json names the controller.
+  const fs::path dir = fs::temp_directory_path() / "icestab_paper_an_ndi";
+  fs::remove_all(dir);
+  WriteScenarioOutputs(dir, s, o);
+  std::ifstream in(dir / "an_ndi" / "summary.json");
+  std::stringstream json;
+  json << in.rdbuf();
+  EXPECT_NE(json.str().find("\"controller\": \"an_ndi\""), std::string::npos);
+  EXPECT_TRUE(fs::exists(dir / "an_ndi" / "an_ndi.csv"));
+  EXPECT_FALSE(fs::exists(dir / "an_ndi" / "frozen.csv"));
+}
+
+TEST(PaperScenarios, AnNdiClimbsAndHoldsUnderSevereIce) {
+  const ScenarioFile f = LoadScenarioFile(kPaper / "fig11_climb.toml");
+  const ScenarioOutcome o = RunScenario(Find(f, "an_ndi"));
+  ASSERT_EQ(o.status, "ok") << o.message;
+  const ClosedLoopSummary& m = o.closed.summary;
+  EXPECT_LE(m.max_climb_rate_mps, 8.0);
+  // Without integral action in the altitude loop the growing ice leaves a lag of about 2 m at
+  // 100 s (docs/validation.md); the aircraft is within 3 m of 1800 m from 80 s on.
+  for (const ClosedLoopSample& c : o.closed.samples) {
+    if (c.base.t >= 80.0) {
+      ASSERT_LE(std::abs(c.base.h - 1800.0), 3.0) << "t = " << c.base.t;
+    }
+  }
+  EXPECT_LE(m.max_abs_u_err_mps, 0.3);
+  EXPECT_EQ(m.saturated_steps, 0);
 }
 
 }  // namespace

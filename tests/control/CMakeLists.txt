@@ -19,3 +19,8 @@ icestab_add_test(NAME riccati_test
 icestab_add_test(NAME ars_lqr_test
   SOURCES ars_lqr_test.cpp
   LIBS icestab_control icestab_test_support icestab_alloc_counter)
+
+# AN-NDI pieces (RBF network, k-means, observer and Lyapunov update) against hand values.
+icestab_add_test(NAME an_ndi_test
+  SOURCES an_ndi_test.cpp
+  LIBS icestab_control icestab_test_support)

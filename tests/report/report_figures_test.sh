@@ -20,17 +20,16 @@ fi
 tmp="$(mktemp -d "${TMPDIR:-/tmp}/icestab-report-test.XXXXXX")"
 trap 'rm -rf "$tmp"' EXIT
 
-"$icestab" run campaigns/smoke.toml --out "$tmp/smoke" >"$tmp/run.log" 2>&1 || {
-  cat "$tmp/run.log" >&2; echo "FAIL: icestab run campaigns/smoke.toml" >&2; exit 1; }
-report="$tmp/smoke/report"
+check_report() {  # REPORT_DIR EXPECTED_FIGURES...
+report="$1"
+shift
+expected="$*"
 
 fail=0
 [[ -f "$report/index.html" ]] || { echo "FAIL: $report/index.html was not written" >&2; fail=1; }
 [[ -f "$report/figures/figures.json" ]] || { echo "FAIL: $report/figures/figures.json was not written" >&2; fail=1; }
 if ((fail)); then tail -n 20 "$tmp/run.log" >&2; exit 1; fi
 
-# The smoke campaign records every frozen time and two time series: every figure applies.
-expected="envelope_abscissa envelope_lambda envelope_margin fraction_stable eigen_clouds step_cost stability_map timeseries"
 "$python" - "$report" $expected <<'PY' || exit 1
 import json, os, sys
 report, expected = sys.argv[1], sys.argv[2:]
@@ -60,3 +59,16 @@ print(f"{len(names)} figures in figures.json: {', '.join(names)}")
 PY
 
 "$python" tools/check_report_html.py "$report/index.html" --expect "$(wc -w <<<"$expected")"
+}
+
+"$icestab" run campaigns/smoke.toml --out "$tmp/smoke" >"$tmp/run.log" 2>&1 || {
+  cat "$tmp/run.log" >&2; echo "FAIL: icestab run campaigns/smoke.toml" >&2; exit 1; }
+# The smoke campaign records every frozen time and two time series: every figure applies.
+check_report "$tmp/smoke/report" envelope_abscissa envelope_lambda envelope_margin \
+  fraction_stable eigen_clouds step_cost stability_map timeseries
+
+# Two controllers: the comparison figures are drawn too.
+"$icestab" run campaigns/smoke_comparison.toml --out "$tmp/cmp" >"$tmp/run.log" 2>&1 || {
+  cat "$tmp/run.log" >&2; echo "FAIL: icestab run campaigns/smoke_comparison.toml" >&2; exit 1; }
+check_report "$tmp/cmp/report" envelope_abscissa envelope_lambda envelope_margin \
+  fraction_stable eigen_clouds stability_map timeseries controller_overlay controller_metrics

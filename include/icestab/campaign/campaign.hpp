@@ -48,6 +48,8 @@ struct RecordSpec {
   FrozenRecording frozen = FrozenRecording::kAll;
   /// Time series of the runs with id < timeseries_runs (-1: all runs).
   std::int64_t timeseries_runs = 0;
+  /// And of every run whose initial-condition index is < timeseries_ics.
+  std::int64_t timeseries_ics = 0;
 };
 
 struct CampaignVariant {

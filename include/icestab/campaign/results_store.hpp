@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "icestab/campaign/campaign.hpp"
+#include "icestab/sim/metrics.hpp"
 
 namespace icestab {
 
@@ -44,6 +45,11 @@ struct RunRow {
   double settling_time_s = 0.0;
   int saturated_steps = 0;
   int n_redesigns = 0;
+  /// The controller ("open_loop", "ars_lqr", "an_ndi"). The ARS-LQR-only columns (cost_lqr,
+  /// lambda_min/max, max_cl_abscissa, min_certificate_margin) are NaN for the others.
+  std::string controller;
+  ComparisonMetrics metrics;     ///< sim/metrics.hpp
+  double max_weight_norm = 0.0;  ///< AN-NDI's max ‖Ŵ_i‖; NaN for the others
 };
 
 /// The header and one row of runs.csv (numbers exact, message CSV-quoted).

@@ -12,6 +12,7 @@
 #include "icestab/model/aircraft.hpp"
 #include "icestab/model/icing.hpp"
 #include "icestab/model/trim.hpp"
+#include "icestab/control/an_ndi.hpp"
 #include "icestab/control/ars_lqr.hpp"
 #include "icestab/sim/closed_loop.hpp"
 #include "icestab/sim/open_loop.hpp"
@@ -21,7 +22,8 @@ namespace icestab {
 /// One fully resolved run description.
 struct Scenario {
   std::string name;                         ///< unique in its file; a folder name
-  std::string controller = "open_loop";     ///< "open_loop" (trim controls held) or "ars_lqr"
+  /// "open_loop" (trim controls held), "ars_lqr" or "an_ndi"
+  std::string controller = "open_loop";
   std::filesystem::path aircraft_path;      ///< resolved path of the aircraft file
   std::shared_ptr<const Aircraft> aircraft;
   TrimOptions trim;
@@ -32,6 +34,11 @@ struct Scenario {
   ArsLqrOptions ars_lqr;
   ClosedLoopOptions closed_loop;
   std::string weights_preset;  ///< "paper_cruise", "paper_climb" or "custom"
+  /// an_ndi only: the controller's options (references and limits in closed_loop), its preset
+  /// ("paper_climb", "paper_cruise") and the RK4 sub-steps of each step.
+  AnNdiOptions an_ndi;
+  std::string an_ndi_preset;
+  int an_ndi_substeps = 1;
 };
 
 struct ScenarioFile {

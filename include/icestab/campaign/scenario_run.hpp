@@ -9,6 +9,7 @@
 
 #include "icestab/campaign/scenario.hpp"
 #include "icestab/model/trim.hpp"
+#include "icestab/sim/an_ndi_loop.hpp"
 #include "icestab/sim/open_loop.hpp"
 
 namespace icestab {
@@ -16,8 +17,10 @@ namespace icestab {
 struct ScenarioOutcome {
   TrimResult trim;
   OpenLoopResult run;        ///< open_loop scenarios; empty when the trim failed
-  ClosedLoopResult closed;   ///< ars_lqr scenarios
-  /// "ok", "diverged", "stalled", "riccati_failed", "saturated" or "trim_failed"
+  ClosedLoopResult closed;   ///< ars_lqr and an_ndi scenarios
+  std::vector<AnNdiDiagnostic> an_ndi;  ///< an_ndi scenarios: the diagnostics per sample
+  /// "ok", "diverged", "stalled", "riccati_failed", "saturated", "ndi_singular" or
+  /// "trim_failed"
   std::string status;
   std::string message;
 };
@@ -47,8 +50,13 @@ std::string FrozenCsv(const Scenario& scenario, const std::vector<FrozenRecord>&
 /// R, Lambda, K, P (row-major nested arrays), for outside recomputation (--dump-frozen).
 std::string FrozenJsonLines(const Scenario& scenario, const std::vector<FrozenRecord>& frozen);
 
+/// AN-NDI diagnostics CSV (docs/results-format.md, an_ndi.csv): t, observer errors, RBF
+/// estimates and the true icing disturbance per channel, weight norms, the cascade commands,
+/// the g condition, Φ, the 12 weights and the 24 centre coordinates.
+std::string AnNdiCsv(const std::vector<AnNdiDiagnostic>& rows);
+
 /// Writes dir/<name>/timeseries.csv and dir/<name>/summary.json (and frozen.csv for
-/// ars_lqr), each atomically.
+/// ars_lqr, an_ndi.csv for an_ndi), each atomically.
 /// Throws std::runtime_error (with the path and reason) when the folder is not writable.
 void WriteScenarioOutputs(const std::filesystem::path& dir, const Scenario& scenario,
                           const ScenarioOutcome& outcome);

@@ -7,6 +7,8 @@
 /// their limits with the outward rate zeroed (anti-windup). A run never throws for numerical
 /// trouble: it ends with a status and keeps everything recorded up to that point.
 
+#include <limits>
+#include <array>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -14,6 +16,7 @@
 #include "icestab/control/ars_lqr.hpp"
 #include "icestab/model/aircraft.hpp"
 #include "icestab/model/icing.hpp"
+#include "icestab/sim/metrics.hpp"
 #include "icestab/sim/open_loop.hpp"
 
 namespace icestab {
@@ -43,12 +46,15 @@ struct ClosedLoopOptions {
   /// for good; settling_time_s is the last time either band was left (0 if never).
   double settle_h_m = 1.0;
   double settle_u_mps = 0.5;
+  /// α of the trim the comparison metrics measure max |α − α_trim| from; NaN: α of x0.
+  double alpha_trim_rad = std::numeric_limits<double>::quiet_NaN();
   bool record_time_series = true;
   bool record_frozen = true;
   std::string Validate() const;
 };
 
-enum class ClosedLoopStatus { kOk, kDiverged, kStalled, kRiccatiFailed, kSaturated };
+/// kNdiSingular: AN-NDI only (g(x) of Eq. 31 singular or a non-finite control).
+enum class ClosedLoopStatus { kOk, kDiverged, kStalled, kRiccatiFailed, kSaturated, kNdiSingular };
 std::string_view ToString(ClosedLoopStatus s);
 
 /// One time-series row: the open-loop columns plus μ, Λ (loop 0) and saturation flags.
@@ -92,6 +98,10 @@ struct ClosedLoopSummary {
   int max_substeps_used = 1;         ///< largest RK4 sub-step count of any step
   double settling_time_s = 0.0;      ///< see ClosedLoopOptions::settle_h_m
   double t_end_s = 0.0;              ///< time reached
+  ComparisonMetrics metrics;         ///< sim/metrics.hpp, the same for every controller
+  // AN-NDI only (zero for ARS-LQR): observer errors and RBF weights (docs/controller.md).
+  std::array<double, 3> max_observer_error{};  ///< max |x − x_a| of the u̇, ẇ, q̇ channels
+  double max_weight_norm = 0.0;                ///< max over time and channels of ‖Ŵ_i‖
 };
 
 struct ClosedLoopResult {

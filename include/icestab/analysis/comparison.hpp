@@ -1,0 +1,61 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#pragma once
+/// @file The controller comparison of a results store (docs/report.md, "Controller
+/// comparison"): per variant and κ the comparison metrics over initial conditions, and per
+/// non-reference variant the paired differences against the reference variant (the first
+/// ARS-LQR variant), runs paired by initial condition and κ.
+
+#include <string>
+#include <vector>
+
+#include "icestab/campaign/results_store.hpp"
+
+namespace icestab {
+
+/// The metrics compared, in display order: name, unit, and how to read it from a row.
+struct ComparisonMetric {
+  const char* name;
+  const char* unit;
+  double (*get)(const RunRow&);
+};
+const std::vector<ComparisonMetric>& ComparedMetrics();
+
+/// Nearest-rank quantiles of the ok runs of a variant at one κ (κ NaN: all κ together).
+struct MetricSpread {
+  double p05 = 0.0, median = 0.0, p95 = 0.0;
+};
+
+struct VariantSummary {
+  std::string variant;
+  std::string controller;
+  double kappa = 0.0;  ///< NaN: all κ
+  int runs = 0;
+  int failures = 0;  ///< status other than ok
+  std::vector<MetricSpread> metrics;  ///< one per ComparedMetrics(), over the ok runs
+};
+
+/// Paired differences (variant − reference) over the pairs where both runs are ok.
+struct PairedDifference {
+  std::string variant;
+  std::string reference;
+  double kappa = 0.0;  ///< NaN: all κ
+  int pairs = 0;              ///< pairs with both runs ok
+  int reference_only_failed = 0;
+  int variant_only_failed = 0;
+  int both_failed = 0;
+  std::vector<MetricSpread> difference;      ///< one per metric
+  std::vector<double> reference_better;      ///< fraction of pairs with reference < variant
+};
+
+struct ControllerComparison {
+  std::string reference;  ///< empty when the store has one closed-loop variant or fewer
+  std::vector<VariantSummary> summaries;
+  std::vector<PairedDifference> pairs;
+  bool applies() const { return !pairs.empty(); }
+};
+
+/// Pairs every closed-loop variant with the reference on (initial condition, κ); where the
+/// reference variant has several N, its runs at its first N are used.
+ControllerComparison CompareControllers(const std::vector<RunRow>& runs);
+
+}  // namespace icestab
