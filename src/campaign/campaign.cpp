@@ -439,7 +439,14 @@ Campaign LoadCampaign(const std::filesystem::path& path) {
   TomlSection trim = root.Table("trim");
   TomlSection simulation = root.Table("simulation");
   TomlSection icing = root.Table("icing");
-  TomlSection controller = root.Table("controller");
+  // `controller = "an_ndi"` (a string, here or in a [[scenario]]) is shorthand for
+  // `controller.type = "an_ndi"` with the other controller keys from the [controller] table.
+  const toml::node* top_controller = root.Local("controller");
+  const bool top_shorthand = top_controller != nullptr && top_controller->is_string();
+  const std::string top_type =
+      top_shorthand ? root.String("controller", kControllers, "open_loop") : "open_loop";
+  TomlSection controller = top_shorthand ? TomlSection(&doc, nullptr, "controller", nullptr)
+                                         : root.Table("controller");
   TomlSection reference = root.Table("reference");
   std::vector<TomlSection> tables = root.TableArray("scenario", false);
   std::set<std::string> names;
@@ -460,8 +467,14 @@ Campaign LoadCampaign(const std::filesystem::path& path) {
     }
     // The controller's kind is `controller.type`: a top-level `controller = "..."` key could
     // not coexist with the [controller] table in TOML (docs/campaign-format.md).
-    TomlSection ctl = st.Table("controller").WithFallback(controller);
-    sc.controller = ctl.String("type", kControllers, "open_loop");
+    const toml::node* own = st.Local("controller");
+    TomlSection ctl = controller;
+    if (own != nullptr && own->is_string()) {
+      sc.controller = st.String("controller", kControllers, top_type);
+    } else {
+      ctl = st.Table("controller").WithFallback(controller);
+      sc.controller = ctl.String("type", kControllers, top_type);
+    }
     load_aircraft(s, &sc);
     sc.trim = ReadTrim(st.Table("trim").WithFallback(trim));
     sc.simulation = ReadSimulation(st.Table("simulation").WithFallback(simulation));

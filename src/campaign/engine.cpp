@@ -137,6 +137,9 @@ CampaignOutcome RunCampaign(const Campaign& c, const EngineOptions& options) {
         char name[48];
         std::snprintf(name, sizeof name, "run_%08lld.csv", static_cast<long long>(spec.id));
         WriteFileAtomic(dir / "timeseries" / name, out.timeseries_csv);
+        if (!out.diagnostics_csv.empty()) {
+          WriteFileAtomic(dir / "diagnostics" / name, out.diagnostics_csv);
+        }
       }
       std::lock_guard<std::mutex> lock(mutex);
       if (!halt.load()) {

@@ -303,7 +303,10 @@ RunOutput ExecuteRun(const Campaign& c, const RunSpec& run) {
       row.saturated_steps = m.saturated_steps;
       row.metrics = m.metrics;
       row.max_weight_norm = m.max_weight_norm;
-      if (record_ts) out.timeseries_csv = ClosedLoopTimeSeriesCsv(r.loop.samples);
+      if (record_ts) {
+        out.timeseries_csv = ClosedLoopTimeSeriesCsv(r.loop.samples);
+        out.diagnostics_csv = AnNdiCsv(r.diagnostics);
+      }
     } else if (sc.controller == "ars_lqr") {
       Linearization clean;
       Linearize(ac, ac.aero, trim.x, trim.u, &clean);

@@ -105,6 +105,14 @@ int RunSimulate(const std::string& file, std::string out_dir, const std::string&
                   m.cost_J, m.max_abs_h_err_m, m.max_abs_u_err_mps, m.final_h_err_m,
                   m.max_climb_rate_mps, m.lambda_min, m.lambda_max, m.min_certificate_margin,
                   m.max_riccati_rel_residual, m.saturated_steps);
+    } else if (sc.controller == "an_ndi") {
+      const icestab::ClosedLoopSummary& m = outcome.closed.summary;
+      std::printf("  J = %.6g, max|h-h_ref| = %.3f m, max|u-u_ref| = %.3f m/s, final h err = "
+                  "%.3f m, max climb = %.2f m/s, max observer error u %.3g m/s, q %.3g rad/s, "
+                  "max |W| = %.3g, saturated steps = %d (no frozen-time designs)\n",
+                  m.cost_J, m.max_abs_h_err_m, m.max_abs_u_err_mps, m.final_h_err_m,
+                  m.max_climb_rate_mps, m.max_observer_error[0], m.max_observer_error[2],
+                  m.max_weight_norm, m.saturated_steps);
     }
     if (outcome.status != "ok") {
       ++failed;

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "icestab/sim/rk4.hpp"
+#include "run_bookkeeping.hpp"
 
 namespace icestab {
 namespace {
@@ -105,18 +106,12 @@ AnNdiResult SimulateAnNdi(const Aircraft& ac, const IcingModel& icing, const Ful
     return dy;
   };
 
-  MetricsAccumulator metrics(
-      std::isnan(o.alpha_trim_rad) ? AngleOfAttack(x0.head<kNumStates>()) : o.alpha_trim_rad,
-      o.h_ref_m, o.u_ref_mps);
-  metrics.Start(x0.head<kNumStates>(), u0);
+  detail::RunBookkeeping book(ac, o, x0.head<kNumStates>(), u0, &sum);
   sum.status = ClosedLoopStatus::kOk;
   sum.message = "completed " + std::to_string(n_steps) + " steps";
   sum.lambda_min = sum.lambda_max = 0.0;
   sum.max_cl_abscissa = 0.0;
   sum.min_certificate_margin = 0.0;
-  sum.max_climb_rate_mps = -std::numeric_limits<double>::infinity();
-  const double de0 = u0[kElevator], dt0 = u0[kThrottle];
-  double saturated_time[2] = {0.0, 0.0};
   double t = 0.0;
   bool sampled_ok = true;
   for (int k = 0; k < n_steps; ++k) {
@@ -145,36 +140,15 @@ AnNdiResult SimulateAnNdi(const Aircraft& ac, const IcingModel& icing, const Ful
       break;
     }
     const StateVector x = y.head<kNumStates>();
-    const double eh = x[kH] - o.h_ref_m;
-    const double eu = x[kU] - o.u_ref_mps;
-    sum.cost_J += dt * (eh * eh + eu * eu + (u[0] - de0) * (u[0] - de0) +
-                        (u[1] - dt0) * (u[1] - dt0));
-    metrics.Step(dt, x, u);
-    sum.max_abs_h_err_m = std::max(sum.max_abs_h_err_m, std::abs(eh));
-    sum.max_abs_u_err_mps = std::max(sum.max_abs_u_err_mps, std::abs(eu));
-    sum.final_h_err_m = eh;
-    sum.final_u_err_mps = eu;
-    const StateVector f = LongitudinalDerivative<double>(ac, icing.At(t_next), x, u);
-    sum.max_climb_rate_mps = std::max(sum.max_climb_rate_mps, f[kH]);
-    if (std::abs(eh) > o.settle_h_m || std::abs(eu) > o.settle_u_mps) sum.settling_time_s = t_next;
     const AdaptiveState& st = ctl.state();
     for (int i = 0; i < kNdiChannels; ++i) {
       sum.max_observer_error[i] =
           std::max(sum.max_observer_error[i], std::abs(x[kChannelState[i]] - st.x_a[i]));
       sum.max_weight_norm = std::max(sum.max_weight_norm, st.w.col(i).norm());
     }
-    bool any_saturated = false;
-    for (int j = 0; j < 2; ++j) {
-      const bool at = u[j] <= lo[j] || u[j] >= hi[j];
-      saturated_time[j] = at ? saturated_time[j] + dt : 0.0;
-      any_saturated = any_saturated || at;
-    }
-    if (any_saturated) ++sum.saturated_steps;
-    if (saturated_time[0] > o.saturation_limit_s || saturated_time[1] > o.saturation_limit_s) {
-      stop(ClosedLoopStatus::kSaturated, t_next,
-           saturated_time[0] > o.saturation_limit_s
-               ? "elevator held at its limit for longer than the saturation limit"
-               : "throttle held at its limit for longer than the saturation limit");
+    const double climb = LongitudinalDerivative<double>(ac, icing.At(t_next), x, u)[kH];
+    if (const char* saturated = book.Step(dt, t_next, x, u, climb)) {
+      stop(ClosedLoopStatus::kSaturated, t_next, saturated);
       break;
     }
   }
@@ -183,9 +157,8 @@ AnNdiResult SimulateAnNdi(const Aircraft& ac, const IcingModel& icing, const Ful
     mu.setZero();
     record(t);
   }
-  if (!std::isfinite(sum.max_climb_rate_mps)) sum.max_climb_rate_mps = 0.0;
   sum.t_end_s = t;
-  sum.metrics = metrics.metrics();
+  book.Finish();
   return result;
 }
 

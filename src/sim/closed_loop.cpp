@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "icestab/sim/rk4.hpp"
+#include "run_bookkeeping.hpp"
 
 namespace icestab {
 namespace {
@@ -192,12 +193,7 @@ ClosedLoopResult SimulateArsLqr(const Aircraft& ac, const IcingModel& icing, con
   ServoRates rates;
   derivative(0.0, y, &rates);
   record_sample(0.0, rates);
-  double saturated_time[2] = {0.0, 0.0};
-  MetricsAccumulator metrics(
-      std::isnan(o.alpha_trim_rad) ? AngleOfAttack(x0.head<kNumStates>()) : o.alpha_trim_rad,
-      o.h_ref_m, o.u_ref_mps);
-  metrics.Start(y.head<kNumStates>(), Clamp(y, lim));
-  const double de0 = u0[kElevator], dt0 = u0[kThrottle];
+  detail::RunBookkeeping book(ac, o, y.head<kNumStates>(), u0, &sum);
   sum.status = ClosedLoopStatus::kOk;
   sum.message = "completed " + std::to_string(n_steps) + " steps";
   double t = 0.0;
@@ -234,39 +230,17 @@ ClosedLoopResult SimulateArsLqr(const Aircraft& ac, const IcingModel& icing, con
     record_sample(t_next, rates);
 
     // Running costs and errors at the end of the step.
-    const double eh = y[kH] - o.h_ref_m;
-    const double eu = y[kU] - o.u_ref_mps;
-    sum.cost_J += dt * (eh * eh + eu * eu + (y[kDe] - de0) * (y[kDe] - de0) +
-                        (y[kDt] - dt0) * (y[kDt] - dt0));
     sum.cost_lqr += dt * controller->LqrRunningCost(
                              Signals(y, dy.head<kNumStates>(), o), rates);
-    metrics.Step(dt, y.head<kNumStates>(), Clamp(y, lim));
-    sum.max_abs_h_err_m = std::max(sum.max_abs_h_err_m, std::abs(eh));
-    sum.max_abs_u_err_mps = std::max(sum.max_abs_u_err_mps, std::abs(eu));
-    sum.final_h_err_m = eh;
-    sum.final_u_err_mps = eu;
-    sum.max_climb_rate_mps = std::max(sum.max_climb_rate_mps, dy[kH]);
-    if (std::abs(eh) > o.settle_h_m || std::abs(eu) > o.settle_u_mps) {
-      sum.settling_time_s = t_next;
-    }
-    bool any_saturated = false;
-    for (int j = 0; j < 2; ++j) {
-      const bool at = y[kDe + j] <= lim.lo[j] || y[kDe + j] >= lim.hi[j];
-      saturated_time[j] = at ? saturated_time[j] + dt : 0.0;
-      any_saturated = any_saturated || at;
-    }
-    if (any_saturated) ++sum.saturated_steps;
+    const char* saturated = book.Step(dt, t_next, y.head<kNumStates>(), Clamp(y, lim), dy[kH]);
     t = t_next;
-    if (saturated_time[0] > o.saturation_limit_s || saturated_time[1] > o.saturation_limit_s) {
-      stop(ClosedLoopStatus::kSaturated, t_next,
-           saturated_time[0] > o.saturation_limit_s
-               ? "elevator held at its limit for longer than the saturation limit"
-               : "throttle held at its limit for longer than the saturation limit");
+    if (saturated != nullptr) {
+      stop(ClosedLoopStatus::kSaturated, t_next, saturated);
       break;
     }
   }
   sum.t_end_s = t;
-  sum.metrics = metrics.metrics();
+  book.Finish();
   if (sum.n_redesigns == 0 || !std::isfinite(sum.lambda_min)) {
     sum.lambda_min = sum.lambda_max = 0.0;
   }

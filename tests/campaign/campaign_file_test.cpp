@@ -134,6 +134,38 @@ std::vector<BadCase> Cases() {
   };
 }
 
+TEST(CampaignFile, ControllerStringIsShorthandForItsType) {
+  const fs::path dir = fs::temp_directory_path() / "icestab_campaign_file_test";
+  fs::create_directories(dir);
+  // In a [[scenario]], beside the file's [controller] table.
+  std::string text = Base() + "[[scenario]]\nname = \"lqr\"\n[[scenario]]\nname = \"ndi\"\n"
+                              "controller = \"an_ndi\"\n";
+  std::ofstream(dir / "shorthand.toml") << text;
+  const Campaign c = LoadCampaign(dir / "shorthand.toml");
+  ASSERT_EQ(c.variants.size(), 2u);
+  EXPECT_EQ(c.variants[0].scenario.controller, "ars_lqr");
+  EXPECT_EQ(c.variants[0].steps, (std::vector<int>{3, 10}));
+  EXPECT_EQ(c.variants[1].scenario.controller, "an_ndi");
+  EXPECT_EQ(c.variants[1].steps, (std::vector<int>{1}));
+  // At the top level of a file without a [controller] table.
+  text = Base();
+  text.replace(text.find("[controller]\ntype = \"ars_lqr\"\nsteps = [3, 10]\n"),
+               std::string("[controller]\ntype = \"ars_lqr\"\nsteps = [3, 10]\n").size(), "");
+  text = "controller = \"an_ndi\"\n" + text;
+  std::ofstream(dir / "shorthand_top.toml") << text;
+  EXPECT_EQ(LoadCampaign(dir / "shorthand_top.toml").variants[0].scenario.controller, "an_ndi");
+  // A bad value names the key and the allowed values.
+  std::ofstream(dir / "shorthand_bad.toml") << Base() + "[[scenario]]\nname = \"x\"\ncontroller = \"pid\"\n";
+  try {
+    LoadCampaign(dir / "shorthand_bad.toml");
+    ADD_FAILURE() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("controller"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("\"an_ndi\""), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(":18:"), std::string::npos) << e.what();
+  }
+}
+
 TEST(CampaignFile, BaseFileIsValid) {
   const fs::path p = fs::temp_directory_path() / "icestab_campaign_file_test" / "base.toml";
   fs::create_directories(p.parent_path());

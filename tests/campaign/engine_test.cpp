@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <cmath>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -90,6 +91,41 @@ TEST(Engine, OneAndTwoThreadsGiveIdenticalBytes) {
   EXPECT_EQ(Slurp(a / "frozen.idx"), Slurp(b / "frozen.idx"));
   EXPECT_EQ(Slurp(a / "timeseries/run_00000001.csv"), Slurp(b / "timeseries/run_00000001.csv"));
   EXPECT_FALSE(Slurp(a / "frozen.bin").empty());
+}
+
+TEST(Engine, TwoControllersArePairedDeterministicAndKeepTheirDiagnostics) {
+  const Campaign c = LoadCampaign(kSource / "campaigns/smoke_comparison.toml");
+  ASSERT_EQ(c.variants.size(), 2u);
+  EXPECT_EQ(c.variants[0].scenario.controller, "ars_lqr");
+  EXPECT_EQ(c.variants[1].scenario.controller, "an_ndi");
+  const fs::path a = Fresh("cmp1"), b = Fresh("cmp2");
+  ASSERT_TRUE(RunInto(c, a, 1).complete);
+  ASSERT_TRUE(RunInto(c, b, 2).complete);
+  EXPECT_EQ(Slurp(a / "runs.csv"), Slurp(b / "runs.csv"));
+  EXPECT_EQ(Slurp(a / "frozen.bin"), Slurp(b / "frozen.bin"));
+  // Initial condition 0 of every variant and κ is recorded (timeseries = "first_ics"): runs
+  // 0 and 4 (ARS-LQR, κ = 1 and 3) and 8 and 12 (AN-NDI), the AN-NDI ones with diagnostics.
+  for (const char* id : {"00000000", "00000004", "00000008", "00000012"}) {
+    EXPECT_TRUE(fs::exists(a / "timeseries" / ("run_" + std::string(id) + ".csv"))) << id;
+  }
+  EXPECT_FALSE(fs::exists(a / "timeseries" / "run_00000001.csv"));
+  EXPECT_FALSE(fs::exists(a / "diagnostics" / "run_00000000.csv"));
+  const std::string diag = Slurp(a / "diagnostics" / "run_00000008.csv");
+  EXPECT_EQ(diag.rfind("t,e_a_u,e_a_w,e_a_q,", 0), 0u);
+  EXPECT_EQ(diag, Slurp(b / "diagnostics" / "run_00000008.csv"));
+  const ResultsReader store(a);
+  for (const RunRow& r : store.runs()) {
+    EXPECT_EQ(r.controller, r.run_id < 8 ? "ars_lqr" : "an_ndi");
+    EXPECT_EQ(r.status, "ok") << r.run_id << " " << r.message;
+    if (r.controller == "an_ndi") {
+      EXPECT_TRUE(std::isnan(r.min_certificate_margin));  // no frozen-time design
+      EXPECT_TRUE(store.Frozen(r.run_id).empty());
+      EXPECT_GT(r.max_weight_norm, 0.0);
+    } else {
+      EXPECT_GT(r.min_certificate_margin, 0.0);
+      EXPECT_TRUE(std::isnan(r.max_weight_norm));
+    }
+  }
 }
 
 TEST(Engine, ARunReplayedAloneReproducesItsRow) {

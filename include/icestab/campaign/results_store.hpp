@@ -80,6 +80,7 @@ struct RunOutput {
   double wall_s = 0.0;
   std::string frozen_blob;     ///< the run's frozen records, binary (frozen.bin format)
   std::string timeseries_csv;  ///< empty unless recorded
+  std::string diagnostics_csv;  ///< AN-NDI's an_ndi.csv rows when the time series is recorded
 };
 
 /// Runs one run of a campaign (trim, perturbed initial state, closed or open loop). Never

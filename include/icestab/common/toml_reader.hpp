@@ -123,6 +123,10 @@ class TomlSection {
   /// The raw node of `key` (here or in the fallback), marked as read; null when absent. For
   /// values of several accepted shapes (a number, a list or a table), parsed by the caller.
   const toml::node* Raw(std::string_view key);
+  /// The node of `key` in this table only (no fallback), not marked as read; null when absent.
+  const toml::node* Local(std::string_view key) const {
+    return table_ != nullptr ? table_->get(key) : nullptr;
+  }
   /// Records a problem at `node` for `key` of this section.
   void ProblemAt(const toml::node* node, std::string_view key, std::string problem,
                  std::string given, std::string allowed) const;
