@@ -52,6 +52,7 @@ FIGURES = [
     "timeseries",
     "controller_overlay",
     "controller_metrics",
+    "an_ndi_adaptation",
 ]
 
 MAX_PANELS = 12        # envelope small multiples
@@ -941,6 +942,48 @@ def controller_metrics_figure(w, pairs):
     w.save(fig, name, "Controller comparison: paired differences", caption)
 
 
+def an_ndi_adaptation_figure(w, results_dir):
+    """Paper Figs. 10 and B2: the RBF estimate d̂ against the true icing disturbance per channel,
+    and the weight history, of the first AN-NDI run whose diagnostics were recorded."""
+    name = "an_ndi_adaptation"
+    if not results_dir:
+        w.skip(name, "no RESULTS_DIR given")
+        return
+    files = sorted(glob.glob(os.path.join(results_dir, "diagnostics", "run_*.csv")))
+    if not files:
+        w.skip(name, "no recorded AN-NDI diagnostics")
+        return
+    rows = read_csv(files[0]) or []
+    if not rows:
+        w.skip(name, "empty AN-NDI diagnostics")
+        return
+    m = re.search(r"run_0*(\d+)\.csv$", os.path.basename(files[0]))
+    rid = m.group(1) if m else "?"
+    t = [num(r.get("t")) for r in rows]
+    units = {"u": "m/s²", "w": "m/s²", "q": "rad/s²"}
+    fig, axes = plt.subplots(2, 3, figsize=(10.5, 5.6), sharex=True, squeeze=False)
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.1, top=0.9, wspace=0.35, hspace=0.3)
+    for j, ch in enumerate(["u", "w", "q"]):
+        ax = axes[0][j]
+        ax.plot(t, [num(r.get("d_true_" + ch)) for r in rows], color="0.2", linewidth=1.4,
+                label="true d (iced − clean model)")
+        ax.plot(t, [num(r.get("d_hat_" + ch)) for r in rows], color=PALETTE[1], linewidth=0.9,
+                label="RBF estimate d̂")
+        ax.set_title(f"{ch}̇ channel ({units[ch]})")
+        ax = axes[1][j]
+        for k in range(1, 5):
+            ax.plot(t, [num(r.get(f"W_{ch}_{k}")) for r in rows], color=PALETTE[(k + 1) % len(PALETTE)],
+                    linewidth=0.9, label=f"Ŵ {k}")
+        ax.set_xlabel("time t (s)")
+        ax.set_title(f"weights of the {ch}̇ output")
+    axes[0][0].legend(loc="best", frameon=False)
+    axes[1][0].legend(loc="best", frameon=False, ncol=2)
+    caption = (f"AN-NDI run {rid} (the first with recorded diagnostics): the network's estimate "
+               "of the icing term of each channel against the true one (paper Fig. 10's claim) "
+               "and the four weights of each output over time (Fig. B2).")
+    w.save(fig, name, "AN-NDI adaptation (Figs. 10, B2)", caption)
+
+
 # ---------------------------------------------------------------------------------------------
 
 
@@ -983,6 +1026,7 @@ def main(argv):
         ("controller_overlay", lambda: controller_overlay_figure(
             w, rd("comparison_timeseries.csv"), results_dir)),
         ("controller_metrics", lambda: controller_metrics_figure(w, rd("comparison_pairs.csv"))),
+        ("an_ndi_adaptation", lambda: an_ndi_adaptation_figure(w, results_dir)),
     ]
     timing = os.environ.get("ICESTAB_FIGURES_TIMING") == "1"
     for fname, job in jobs:

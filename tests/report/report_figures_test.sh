@@ -71,4 +71,5 @@ check_report "$tmp/smoke/report" envelope_abscissa envelope_lambda envelope_marg
 "$icestab" run campaigns/smoke_comparison.toml --out "$tmp/cmp" >"$tmp/run.log" 2>&1 || {
   cat "$tmp/run.log" >&2; echo "FAIL: icestab run campaigns/smoke_comparison.toml" >&2; exit 1; }
 check_report "$tmp/cmp/report" envelope_abscissa envelope_lambda envelope_margin \
-  fraction_stable eigen_clouds stability_map timeseries controller_overlay controller_metrics
+  fraction_stable eigen_clouds stability_map timeseries controller_overlay controller_metrics \
+  an_ndi_adaptation
