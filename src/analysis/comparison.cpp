@@ -65,12 +65,30 @@ ControllerComparison CompareControllers(const std::vector<RunRow>& runs) {
     }
   }
   if (variants.size() < 2) return out;
-  out.reference = variants.front();
+  // The reference of a variant: the nearest ARS-LQR variant before it in the file, else the
+  // first ARS-LQR variant, else (no ARS-LQR at all) the first variant. ARS-LQR variants are
+  // references only.
+  std::map<std::string, std::string> reference_of;
+  std::string first_lqr;
   for (const std::string& v : variants) {
-    if (controller_of[v] == "ars_lqr") {
-      out.reference = v;
-      break;
+    if (controller_of[v] == "ars_lqr" && first_lqr.empty()) first_lqr = v;
+  }
+  {
+    std::string last_lqr;
+    for (const std::string& v : variants) {
+      if (controller_of[v] == "ars_lqr") {
+        last_lqr = v;
+      } else if (!first_lqr.empty()) {
+        reference_of[v] = last_lqr.empty() ? first_lqr : last_lqr;
+      } else if (v != variants.front()) {
+        reference_of[v] = variants.front();
+      }
     }
+  }
+  if (reference_of.empty()) return out;
+  out.reference = reference_of.begin()->second;
+  for (const auto& [v, ref] : reference_of) {
+    if (ref != out.reference) out.reference = "per variant";
   }
   // Runs by (variant, κ, ic) at the variant's first N.
   std::map<std::tuple<std::string, double, int>, const RunRow*> by_key;
@@ -103,19 +121,21 @@ ControllerComparison CompareControllers(const std::vector<RunRow>& runs) {
     }
   }
   for (const std::string& v : variants) {
-    if (v == out.reference) continue;
+    const auto has_ref = reference_of.find(v);
+    if (has_ref == reference_of.end()) continue;
+    const std::string& reference = has_ref->second;
     std::vector<double> ks(kappas[v].begin(), kappas[v].end());
     if (ks.size() > 1) ks.push_back(kNaN);
     for (double k : ks) {
       PairedDifference p;
       p.variant = v;
-      p.reference = out.reference;
+      p.reference = reference;
       p.kappa = k;
       std::vector<std::vector<double>> diffs(metrics.size());
       std::vector<int> better(metrics.size(), 0);
       for (const auto& [key, r] : by_key) {
         if (std::get<0>(key) != v || (!std::isnan(k) && std::get<1>(key) != k)) continue;
-        const auto ref = by_key.find({out.reference, std::get<1>(key), std::get<2>(key)});
+        const auto ref = by_key.find({reference, std::get<1>(key), std::get<2>(key)});
         if (ref == by_key.end()) continue;
         const bool a = Ok(*ref->second), b = Ok(*r);
         if (!a && !b) ++p.both_failed;

@@ -267,8 +267,9 @@ void AppendComparison(const ControllerComparison& c, const std::vector<RunRow>& 
     }
     return;
   }
-  *md << "\n## Controller comparison\n\nRuns paired by initial condition and κ; reference "
-      << c.reference << ". Each metric: the reference's median, the other variant's median, "
+  *md << "\n## Controller comparison\n\nRuns paired by initial condition and κ; each variant "
+         "against its reference, the nearest ARS-LQR variant before it in the campaign file ("
+      << c.reference << "). Each metric: the reference's median, the other variant's median, "
          "the paired difference (variant − reference) as median [5th, 95th percentile] over the "
          "pairs where both runs are ok, and the share of those pairs where the reference is "
          "lower (better). Metrics (docs/controller.md, \"Comparison metrics\"): J, ∫|h − h_ref|, "
@@ -285,8 +286,9 @@ void AppendComparison(const ControllerComparison& c, const std::vector<RunRow>& 
   };
   // index.html: the all-κ pairs (or the only κ) of each variant.
   std::ostringstream h;
-  h << "<h2>Controller comparison</h2>\n<p>Runs paired by initial condition and κ; reference "
-    << HtmlEscape(c.reference) << ". Paired difference (variant − reference): median [5th, 95th "
+  h << "<h2>Controller comparison</h2>\n<p>Runs paired by initial condition and κ; each "
+       "variant against the nearest ARS-LQR variant before it in the campaign file ("
+    << HtmlEscape(c.reference) << "). Paired difference (variant − reference): median [5th, 95th "
        "percentile] over the pairs where both runs are ok; \"reference better\": the share of "
        "pairs where the reference is lower. Every κ: report.md and comparison_pairs.csv.</p>\n";
   for (const PairedDifference& p : c.pairs) {

@@ -288,6 +288,39 @@ TEST(Comparison, PairsRunsByInitialConditionAndKappa) {
   }
 }
 
+TEST(Comparison, EachVariantAgainstTheNearestArsLqrVariantBeforeIt) {
+  // Two flights in one file: [climb_lqr, climb_ndi, cruise_lqr, cruise_ndi], 2 ICs each.
+  std::vector<RunRow> rows;
+  const char* variants[] = {"climb_lqr", "climb_ndi", "cruise_lqr", "cruise_ndi"};
+  std::int64_t id = 0;
+  for (int v = 0; v < 4; ++v) {
+    for (int ic = 0; ic < 2; ++ic) {
+      RunRow r;
+      r.run_id = id++;
+      r.ic_index = ic;
+      r.variant = variants[v];
+      r.controller = v % 2 == 0 ? "ars_lqr" : "an_ndi";
+      r.kappa = 3.0;
+      r.steps = v % 2 == 0 ? 3 : 1;
+      r.status = "ok";
+      r.cost_J = 100.0 * v + ic;  // differences: 100 (climb), 100 (cruise)
+      rows.push_back(r);
+    }
+  }
+  const ControllerComparison c = CompareControllers(rows);
+  ASSERT_EQ(c.pairs.size(), 2u);
+  EXPECT_EQ(c.pairs[0].variant, "climb_ndi");
+  EXPECT_EQ(c.pairs[0].reference, "climb_lqr");
+  EXPECT_EQ(c.pairs[1].variant, "cruise_ndi");
+  EXPECT_EQ(c.pairs[1].reference, "cruise_lqr");
+  EXPECT_EQ(c.reference, "per variant");
+  for (const PairedDifference& p : c.pairs) {
+    EXPECT_EQ(p.pairs, 2);
+    EXPECT_EQ(p.difference[0].median, 100.0);  // metric 0 is J
+    EXPECT_EQ(p.reference_better[0], 1.0);
+  }
+}
+
 TEST(Report, ComparisonSectionAndTablesWithSeveralControllers) {
   const fs::path dir = ComparisonStore("comparison_report");
   WriteReport(dir, dir / "report");

@@ -2,8 +2,10 @@
 #pragma once
 /// @file The controller comparison of a results store (docs/report.md, "Controller
 /// comparison"): per variant and κ the comparison metrics over initial conditions, and per
-/// non-reference variant the paired differences against the reference variant (the first
-/// ARS-LQR variant), runs paired by initial condition and κ.
+/// non-ARS-LQR variant the paired differences against its reference — the nearest ARS-LQR
+/// variant before it in the campaign file (so a file can hold several flights, each an
+/// ARS-LQR variant followed by the variants compared with it) — runs paired by initial
+/// condition and κ.
 
 #include <string>
 #include <vector>
@@ -48,14 +50,15 @@ struct PairedDifference {
 };
 
 struct ControllerComparison {
-  std::string reference;  ///< empty when the store has one closed-loop variant or fewer
+  /// The reference variant; "per variant" when they differ; empty when nothing is compared.
+  std::string reference;
   std::vector<VariantSummary> summaries;
   std::vector<PairedDifference> pairs;
   bool applies() const { return !pairs.empty(); }
 };
 
-/// Pairs every closed-loop variant with the reference on (initial condition, κ); where the
-/// reference variant has several N, its runs at its first N are used.
+/// Pairs every non-ARS-LQR closed-loop variant with its reference on (initial condition, κ);
+/// where a variant has several N, its runs at its first N are used.
 ControllerComparison CompareControllers(const std::vector<RunRow>& runs);
 
 }  // namespace icestab
