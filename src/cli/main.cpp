@@ -174,18 +174,35 @@ int RunPlan(const std::string& file, int threads) {
     std::printf("  %s\n", DescribeSpec(c, icestab::DescribeRun(c, id)).c_str());
     last = id;
   }
-  // Estimate from timing the first and the last run here.
-  double sum = 0.0;
+  // Estimate: one run (initial condition 0, the first κ) of each variant and N — controllers
+  // and N differ in cost by 10× and more — each timed as the faster of two executions and
+  // weighted by its group's run count; up to 64 groups, the rest at the mean of the timed ones.
+  double total = 0.0, timed_sum = 0.0;
+  std::int64_t timed_runs = 0;
   int timed = 0;
-  for (std::int64_t id : {std::int64_t{0}, c.run_count - 1}) {
-    if (id < 0 || (timed > 0 && id == 0)) continue;
-    sum += icestab::ExecuteRun(c, icestab::DescribeRun(c, id)).wall_s;
-    ++timed;
+  const int n_ic = c.initial_conditions.count;
+  for (std::size_t v = 0; v < c.variants.size() && timed < 64; ++v) {
+    const int n_steps = static_cast<int>(c.variants[v].steps.size());
+    const std::int64_t per_group = c.RunsOfVariant(static_cast<int>(v)) / n_steps;
+    for (int si = 0; si < n_steps && timed < 64; ++si) {
+      const icestab::RunSpec spec =
+          icestab::DescribeRun(c, c.variant_offsets[v] + static_cast<std::int64_t>(si) * n_ic);
+      const double w =
+          std::min(icestab::ExecuteRun(c, spec).wall_s, icestab::ExecuteRun(c, spec).wall_s);
+      total += w * static_cast<double>(per_group);
+      timed_sum += w;
+      timed_runs += per_group;
+      ++timed;
+    }
+  }
+  if (timed_runs < c.run_count && timed > 0) {
+    total += timed_sum / timed * static_cast<double>(c.run_count - timed_runs);
   }
   const int t = threads > 0 ? threads : static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN));
-  const double per_run = timed > 0 ? sum / timed : 0.0;
-  std::printf("  estimate: %.3g ms per run (timed %d runs), about %s on %d threads\n",
-              per_run * 1e3, timed, Duration(per_run * c.run_count / t).c_str(), t);
+  const double per_run = c.run_count > 0 ? total / static_cast<double>(c.run_count) : 0.0;
+  std::printf("  estimate: %.3g ms per run on average (timed %d runs: one per variant and N), "
+              "about %s on %d threads\n",
+              per_run * 1e3, timed, Duration(total / t).c_str(), t);
   return 0;
 }
 
