@@ -19,7 +19,7 @@ target_include_directories(icestab_alloc_counter PUBLIC "${CMAKE_CURRENT_SOURCE_
 # The shipped aircraft, loaded once, for tests of every layer.
 add_library(icestab_test_support STATIC support/test_aircraft.cpp)
 target_include_directories(icestab_test_support PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
-target_link_libraries(icestab_test_support PUBLIC icestab_model)
+target_link_libraries(icestab_test_support PUBLIC icestab_sim icestab_model)
 target_compile_definitions(icestab_test_support PRIVATE ICESTAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 foreach(layer IN ITEMS model sim control campaign analysis report cli)

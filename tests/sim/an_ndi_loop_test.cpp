@@ -18,21 +18,11 @@ namespace {
 
 using testing::TwinOtter;
 
-struct Start {
-  TrimResult trim = Trim(TwinOtter(), TwinOtter().aero, TrimOptions{});
-  FullState x0 = [this] {
-    FullState x;
-    x << trim.x, 0.0;
-    return x;
-  }();
-};
-
 IcingModel Ice(double kappa, IcingConfiguration c = IcingConfiguration::kWingAndTail) {
-  IcingSchedule s;
-  s.kappa = kappa;
-  s.configuration = c;
-  return IcingModel(TwinOtter(), s);
+  return testing::TwinOtterIce(kappa, c);
 }
+
+using Start = testing::TrimStart;
 
 TEST(AnNdiLoop, WithoutIceOrEstimateItIsPlainNdiAndTracksAnAltitudeStep) {
   const Start s;

@@ -14,26 +14,17 @@ namespace {
 
 using testing::TwinOtter;
 
-struct Plant {
-  TrimResult trim = Trim(TwinOtter(), TwinOtter().aero, TrimOptions{});
+IcingModel Ice(double kappa, IcingConfiguration c = IcingConfiguration::kWingAndTail) {
+  return testing::TwinOtterIce(kappa, c);
+}
+
+struct Plant : testing::TrimStart {
   Linearization clean = [this] {
     Linearization l;
     Linearize(TwinOtter(), TwinOtter().aero, trim.x, trim.u, &l);
     return l;
   }();
-  FullState x0 = [this] {
-    FullState x;
-    x << trim.x, 0.0;
-    return x;
-  }();
 };
-
-IcingModel Ice(double kappa, IcingConfiguration c = IcingConfiguration::kWingAndTail) {
-  IcingSchedule s;
-  s.kappa = kappa;
-  s.configuration = c;
-  return IcingModel(TwinOtter(), s);
-}
 
 TEST(ClosedLoop, CleanTrimAtReferenceStaysPut) {
   const Plant s;

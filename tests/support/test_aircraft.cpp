@@ -9,4 +9,10 @@ const Aircraft& TwinOtter() {
   static const Aircraft ac = LoadAircraft(AircraftFile());
   return ac;
 }
+IcingModel TwinOtterIce(double kappa, IcingConfiguration c) {
+  IcingSchedule s;
+  s.kappa = kappa;
+  s.configuration = c;
+  return IcingModel(TwinOtter(), s);
+}
 }  // namespace icestab::testing
