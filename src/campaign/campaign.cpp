@@ -64,6 +64,8 @@ void ReadController(TomlSection s, Scenario* sc) {
   a.weights.outer_r = s.Number("outer_r", NumberRule::NonNegative(), a.weights.outer_r);
   a.outer_uses_w = s.Bool("outer_uses_w", a.outer_uses_w);
   a.warm_start = s.Bool("warm_start", a.warm_start);
+  a.warm_start_extrapolation = static_cast<int>(
+      s.Integer("warm_start_extrapolation", 0, 2, a.warm_start_extrapolation));
   c.update = s.String("control_update", kUpdates, "continuous") == "discrete"
                  ? ControlUpdate::kDiscrete
                  : ControlUpdate::kContinuous;

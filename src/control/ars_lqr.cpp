@@ -94,6 +94,9 @@ ServoWeights TunedSequentialWeights() {
 }
 
 std::string ArsLqrOptions::Validate() const {
+  if (warm_start_extrapolation < 0 || warm_start_extrapolation > 2) {
+    return "warm_start_extrapolation must be 0, 1 or 2";
+  }
   for (double q : weights.q) {
     if (!std::isfinite(q) || q < 0.0) return "every Q weight must be finite and >= 0";
   }
@@ -125,8 +128,7 @@ ArsLqrController::ArsLqrController(const ArsLqrOptions& options, const StateMatr
         block(i, j) = clean_A(s.mode_states[i], s.mode_states[j]);
       }
     }
-    eig_.compute(block, false);
-    clean_modes_[l] = eig_.eigenvalues();
+    Eigenvalues(block, &clean_modes_[l]);
     SortByModulus(&clean_modes_[l]);
   }
 }
@@ -194,6 +196,22 @@ void ArsLqrController::Configure() {
   in.r = {w.r[0]};
 }
 
+void ArsLqrController::Eigenvalues(const LoopMatrix& M, LoopEigenvalues* out) {
+  // Real Schur form without vectors by the CARE solver's own Hessenberg + double-shift QR
+  // kernel (Eigen's RealSchur algorithm, several times cheaper than an EigenSolver at these
+  // orders), eigenvalues read off the diagonal blocks. Eigen's EigenSolver only if the QR
+  // iteration did not converge.
+  const int n = static_cast<int>(M.rows());
+  out->resize(n);
+  schur_T_ = M;
+  if (RealSchurInPlace(schur_T_, schur_Z_, false)) {
+    QuasiTriangularEigenvalues(schur_T_, *out);
+    return;
+  }
+  eig_.compute(M, false);
+  *out = eig_.eigenvalues();
+}
+
 void ArsLqrController::ExtractPlant(int loop, const StateMatrix& A, const InputMatrix& B,
                                     LoopMatrix* Ap, LoopInputMatrix* Bp) const {
   const LoopSpec& s = specs_[loop];
@@ -222,8 +240,8 @@ double ArsLqrController::ComputeLambda(int loop, LoopDesign* d) {
       block(i, j) = d->Abar(s.n_outputs + ri, s.n_outputs + cj);
     }
   }
-  eig_.compute(block, false);
-  LoopEigenvalues modes = eig_.eigenvalues();
+  LoopEigenvalues modes;
+  Eigenvalues(block, &modes);
   SortByModulus(&modes);
   d->n_modes = static_cast<int>(modes.size());
   double max_shift = -std::numeric_limits<double>::infinity();
@@ -282,8 +300,7 @@ bool ArsLqrController::DesignLoop(int loop, const StateMatrix& A, const InputMat
   for (int i = 0; i < s.n_inputs; ++i) d.R(i, i) = s.r[i];
 
   // λ(Ā) = λ(A) ∪ {0 × n_out}: Ā is block upper triangular.
-  eig_.compute(Ap, false);
-  d.eig_plant = eig_.eigenvalues();
+  Eigenvalues(Ap, &d.eig_plant);
   d.eig_abar.resize(n);
   for (int i = 0; i < s.n_outputs; ++i) d.eig_abar[i] = 0.0;
   d.eig_abar.tail(s.n_states) = d.eig_plant;
@@ -291,13 +308,26 @@ bool ArsLqrController::DesignLoop(int loop, const StateMatrix& A, const InputMat
   d.lambda = ComputeLambda(loop, &d);
   shifted_ = d.Abar;
   shifted_.diagonal().array() += d.lambda;
-  const CareResult& r = (options_.warm_start && has_gain_[loop])
-                            ? care_.SolveWarm(shifted_, d.Bbar, d.Q, d.R, d.K)
-                            : care_.Solve(shifted_, d.Bbar, d.Q, d.R);
+  const bool warm = options_.warm_start && has_gain_[loop];
+  if (warm) {
+    // The warm-start gain, extrapolated from the last designs (d.K is the latest).
+    const int order = std::min(options_.warm_start_extrapolation, n_older_[loop]);
+    const auto& older = older_gain_[loop];
+    if (order >= 2) {
+      k0_ = 3.0 * d.K - 3.0 * older[0] + older[1];
+    } else if (order == 1) {
+      k0_ = 2.0 * d.K - older[0];
+    } else {
+      k0_ = d.K;
+    }
+  }
+  const CareResult& r = warm ? care_.SolveWarm(shifted_, d.Bbar, d.Q, d.R, k0_)
+                             : care_.Solve(shifted_, d.Bbar, d.Q, d.R);
   d.care_status = r.status;
   d.care_path = r.path;
   d.care_residual = r.relative_residual;
   d.care_condition = r.condition_estimate;
+  d.newton_iterations = r.newton_iterations;
   // An ill-conditioned CARE still returns P and K; the design is used because its closed
   // loop is certified below from the gain actually applied (docs/controller.md).
   if (!(r.ok() || r.status == CareStatus::kIllConditioned)) {
@@ -307,6 +337,11 @@ bool ArsLqrController::DesignLoop(int loop, const StateMatrix& A, const InputMat
     failure_ += ": ";
     failure_ += r.message;
     return false;
+  }
+  if (has_gain_[loop]) {
+    older_gain_[loop][1] = older_gain_[loop][0];
+    older_gain_[loop][0] = d.K;
+    n_older_[loop] = std::min(n_older_[loop] + 1, 2);
   }
   d.K = r.K;
   d.P = r.P;

@@ -7,7 +7,6 @@
 #include <limits>
 #include <utility>
 
-#include <Eigen/QR>
 
 namespace icestab {
 namespace {
@@ -16,7 +15,6 @@ constexpr double kEps = std::numeric_limits<double>::epsilon();
 constexpr double kSafeMin = std::numeric_limits<double>::min();
 constexpr double kSwapTolerance = 100.0;
 
-using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 4, 4>;
 
 // x' = c·x + s·y, y' = c·y − s·x on two rows/columns (BLAS drot).
 template <typename X, typename Y>
@@ -31,19 +29,20 @@ void Rotate(X&& x, Y&& y, double c, double s) {
 // Solves T11·X − X·T22 = T12 (n1×n2, n1, n2 ≤ 2) through its Kronecker form with complete
 // pivoting (SolveCompletePivoting, defined below).
 double SolveCompletePivoting(double (&M)[4][4], double (&rhs)[4], int dim, double (&x)[4]);
-void SolveSmallSylvester(const Small& D, int n1, int n2, Small& X) {
+void SolveSmallSylvester(const double (&D)[4][4], int n1, int n2, double (&X)[2][2]) {
+  // D[r][c] holds the k×k diagonal part being swapped (row r, column c).
   const int dim = n1 * n2;
   double M[4][4] = {}, rhs[4] = {};
   double mnorm = 0.0;
   for (int b = 0; b < n2; ++b) {
     for (int a = 0; a < n1; ++a) {
       const int row = a + n1 * b;
-      rhs[row] = D(a, n1 + b);
+      rhs[row] = D[a][n1 + b];
       for (int d = 0; d < n2; ++d) {
         for (int c = 0; c < n1; ++c) {
           double v = 0.0;
-          if (b == d) v += D(a, c);            // (I ⊗ T11)
-          if (a == c) v -= D(n1 + d, n1 + b);  // (T22' ⊗ I)
+          if (b == d) v += D[a][c];            // (I ⊗ T11)
+          if (a == c) v -= D[n1 + d][n1 + b];  // (T22' ⊗ I)
           M[row][c + n1 * d] = v;
           mnorm = std::max(mnorm, std::abs(v));
         }
@@ -60,9 +59,8 @@ void SolveSmallSylvester(const Small& D, int n1, int n2, Small& X) {
     for (int i = 0; i < dim; ++i) M[i][i] += kEps * std::max(mnorm, kSafeMin);
     SolveCompletePivoting(M, rhs, dim, x);
   }
-  X.resize(n1, n2);
   for (int b = 0; b < n2; ++b)
-    for (int a = 0; a < n1; ++a) X(a, b) = x[a + n1 * b];
+    for (int a = 0; a < n1; ++a) X[a][b] = x[a + n1 * b];
 }
 
 // Solves M·x = rhs (dim ≤ 4, M and rhs destroyed) by Gaussian elimination with complete
@@ -427,40 +425,106 @@ bool SwapSchurBlocks(SchurMatrix& T, SchurMatrix& U, int j, int n1, int n2) {
     return true;
   }
   const int k = n1 + n2;
-  // Everything below works on 4×4 fixed-size matrices, padded with the identity.
-  Small Dk = T.block(j, j, k, k);
-  Eigen::Matrix4d D = Eigen::Matrix4d::Identity();
-  D.topLeftCorner(k, k) = Dk;
-  const double dnorm = Dk.cwiseAbs().maxCoeff();
+  // Everything below works on k×k stack arrays (k ≤ 4), A[r][c] = row r, column c; no Eigen
+  // decomposition objects (a 4×2 HouseholderQR and its 4×4 Q cost more than the rest).
+  double D[4][4];
+  double dnorm = 0.0;
+  for (int r = 0; r < k; ++r) {
+    for (int c = 0; c < k; ++c) {
+      D[r][c] = T(j + r, j + c);
+      dnorm = std::max(dnorm, std::abs(D[r][c]));
+    }
+  }
   // LAPACK dlaexc uses 10·eps·‖D‖ for its weak test; our strong test re-forms Z·D̃·Z' with two
   // more 4×4 products, whose own rounding reaches ~2e1·eps·‖D‖ (measured on random
   // Hamiltonians), so both tests use 100·eps·‖D‖.
   const double thresh = std::max(kSwapTolerance * kEps * dnorm, kSafeMin / kEps);
 
-  Small X;
-  SolveSmallSylvester(Dk, n1, n2, X);
-  // The columns of [−X; I] span the invariant subspace of D belonging to T22; rows k..3 of
-  // the padded Z are zero, so its Q is the identity there.
-  Eigen::Matrix<double, 4, 2> Z = Eigen::Matrix<double, 4, 2>::Zero();
-  Z.block(0, 0, n1, n2) = -X;
-  for (int i = 0; i < n2; ++i) Z(n1 + i, i) = 1.0;
-  const Eigen::HouseholderQR<Eigen::Matrix<double, 4, 2>> qr(Z);
-  const Eigen::Matrix4d Qz = qr.householderQ();
+  double X[2][2] = {{0.0, 0.0}, {0.0, 0.0}};
+  SolveSmallSylvester(D, n1, n2, X);
+  // The columns of [−X; I] (k×n2) span the invariant subspace of D belonging to T22; its
+  // Householder QR (Eigen's makeHouseholder convention) gives Qz = H_0·…·H_{n2−1} (k×k).
+  double Zm[4][2] = {};
+  for (int c = 0; c < n2; ++c) {
+    for (int r = 0; r < n1; ++r) Zm[r][c] = -X[r][c];
+    Zm[n1 + c][c] = 1.0;
+  }
+  double ess[2][3] = {}, tau[2] = {0.0, 0.0};
+  for (int c = 0; c < n2; ++c) {
+    const int len = k - c - 1;
+    double tail[3], beta;
+    for (int r = 0; r < len; ++r) tail[r] = Zm[c + 1 + r][c];
+    MakeHouseholder(Zm[c][c], tail, len, ess[c], tau[c], beta);
+    Zm[c][c] = beta;
+    for (int cc = c + 1; cc < n2; ++cc) {  // apply H_c to the remaining column
+      double s = Zm[c][cc];
+      for (int r = 0; r < len; ++r) s += ess[c][r] * Zm[c + 1 + r][cc];
+      s *= tau[c];
+      Zm[c][cc] -= s;
+      for (int r = 0; r < len; ++r) Zm[c + 1 + r][cc] -= s * ess[c][r];
+    }
+  }
+  double Qz[4][4];
+  for (int r = 0; r < k; ++r)
+    for (int c = 0; c < k; ++c) Qz[r][c] = r == c ? 1.0 : 0.0;
+  for (int h = n2 - 1; h >= 0; --h) {  // Qz ← H_h·Qz
+    const int len = k - h - 1;
+    for (int c = 0; c < k; ++c) {
+      double s = Qz[h][c];
+      for (int r = 0; r < len; ++r) s += ess[h][r] * Qz[h + 1 + r][c];
+      s *= tau[h];
+      Qz[h][c] -= s;
+      for (int r = 0; r < len; ++r) Qz[h + 1 + r][c] -= s * ess[h][r];
+    }
+  }
 
-  Eigen::Matrix4d Ds = Qz.transpose() * D * Qz;
+  // Ds = Qz'·D·Qz.
+  double W[4][4], Ds[4][4];
+  for (int r = 0; r < k; ++r) {
+    for (int c = 0; c < k; ++c) {
+      double v = 0.0;
+      for (int i = 0; i < k; ++i) v += D[r][i] * Qz[i][c];
+      W[r][c] = v;
+    }
+  }
+  for (int r = 0; r < k; ++r) {
+    for (int c = 0; c < k; ++c) {
+      double v = 0.0;
+      for (int i = 0; i < k; ++i) v += Qz[i][r] * W[i][c];
+      Ds[r][c] = v;
+    }
+  }
   // Weak stability test: the new lower-left block must vanish to working precision.
-  if (Ds.block(n2, 0, n1, n2).cwiseAbs().maxCoeff() > thresh) return false;
-  Ds.block(n2, 0, n1, n2).setZero();
+  double lower = 0.0;
+  for (int r = n2; r < k; ++r)
+    for (int c = 0; c < n2; ++c) lower = std::max(lower, std::abs(Ds[r][c]));
+  if (lower > thresh) return false;
+  for (int r = n2; r < k; ++r)
+    for (int c = 0; c < n2; ++c) Ds[r][c] = 0.0;
   // Strong stability test: the swapped block must be similar to D to working precision.
-  const Eigen::Matrix4d back = Qz * Ds * Qz.transpose();
-  if ((back - D).topLeftCorner(k, k).cwiseAbs().maxCoeff() > thresh) return false;
+  for (int r = 0; r < k; ++r) {
+    for (int c = 0; c < k; ++c) {
+      double v = 0.0;
+      for (int i = 0; i < k; ++i) v += Qz[r][i] * Ds[i][c];
+      W[r][c] = v;
+    }
+  }
+  double strong = 0.0;
+  for (int r = 0; r < k; ++r) {
+    for (int c = 0; c < k; ++c) {
+      double v = 0.0;
+      for (int i = 0; i < k; ++i) v += W[r][i] * Qz[c][i];
+      strong = std::max(strong, std::abs(v - D[r][c]));
+    }
+  }
+  if (strong > thresh) return false;
 
   // T(j:j+k, j:N) ← Qz'·T(j:j+k, j:N);  T(0:j+k, j:j+k) ← T(0:j+k, j:j+k)·Qz;  U ← U·Qz.
   double tmp[4];
   for (int c = j; c < N; ++c) {
     for (int a = 0; a < k; ++a) {
       double v = 0.0;
-      for (int b = 0; b < k; ++b) v += Qz(b, a) * T(j + b, c);
+      for (int b = 0; b < k; ++b) v += Qz[b][a] * T(j + b, c);
       tmp[a] = v;
     }
     for (int a = 0; a < k; ++a) T(j + a, c) = tmp[a];
@@ -469,7 +533,7 @@ bool SwapSchurBlocks(SchurMatrix& T, SchurMatrix& U, int j, int n1, int n2) {
     for (int r = 0; r < rows; ++r) {
       for (int a = 0; a < k; ++a) {
         double v = 0.0;
-        for (int b = 0; b < k; ++b) v += M(r, j + b) * Qz(b, a);
+        for (int b = 0; b < k; ++b) v += M(r, j + b) * Qz[b][a];
         tmp[a] = v;
       }
       for (int a = 0; a < k; ++a) M(r, j + a) = tmp[a];
@@ -501,6 +565,51 @@ int ReorderSchurStableFirst(SchurMatrix& T, SchurMatrix& U) {
   return ks;
 }
 
+namespace {
+
+// One block equation T_kk'·Y + Y·T_ll = F of SolveQuasiTriangularLyapunov, T_kk SK×SK at k0,
+// T_ll SL×SL at l0, through its Kronecker form with complete pivoting (block sizes known at
+// compile time; same operations in the same order as the former run-time-size code, so the
+// same bytes). A compile-time-dimension copy of SolveCompletePivoting was measured slower.
+template <int SK, int SL>
+inline void SolveLyapunovBlock(const double* t, int ld, int k0, int l0, const double (&F)[2][2],
+                               double smin, double (&Y)[2][2]) {
+  if constexpr (SK == 1 && SL == 1) {
+    double den = t[k0 + k0 * ld] + t[l0 + l0 * ld];
+    if (std::abs(den) < smin) den = den < 0.0 ? -smin : smin;
+    Y[0][0] = F[0][0] / den;
+  } else {
+    // vec(T_kk'·Y) = (I ⊗ T_kk') vec Y, vec(Y·T_ll) = (T_ll' ⊗ I) vec Y.
+    constexpr int dim = SK * SL;
+    double M[4][4] = {}, rhs[4] = {};
+    for (int b = 0; b < SL; ++b) {
+      for (int a = 0; a < SK; ++a) {
+        const int row = a + SK * b;
+        rhs[row] = F[a][b];
+        for (int d = 0; d < SL; ++d) {
+          for (int c = 0; c < SK; ++c) {
+            double v = 0.0;
+            if (b == d) v += t[(k0 + c) + (k0 + a) * ld];  // (I ⊗ T_kk'): T_kk(c,a)
+            if (a == c) v += t[(l0 + d) + (l0 + b) * ld];  // (T_ll' ⊗ I): T_ll(d,b)
+            M[row][c + SK * d] = v;
+          }
+        }
+      }
+    }
+    double Mw[4][4], rw[4], y[4] = {0.0, 0.0, 0.0, 0.0};
+    std::copy(&M[0][0], &M[0][0] + 16, &Mw[0][0]);
+    std::copy(rhs, rhs + 4, rw);
+    if (SolveCompletePivoting(Mw, rw, dim, y) < smin) {
+      for (int i = 0; i < dim; ++i) M[i][i] += smin;
+      SolveCompletePivoting(M, rhs, dim, y);
+    }
+    for (int b = 0; b < SL; ++b)
+      for (int a = 0; a < SK; ++a) Y[a][b] = y[a + SK * b];
+  }
+}
+
+}  // namespace
+
 void SolveQuasiTriangularLyapunov(const LyapunovMatrix& T, LyapunovMatrix& C) {
   const int n = static_cast<int>(T.rows());
   assert(n <= kMaxLyapunovOrder && C.rows() == n && C.cols() == n);
@@ -517,65 +626,67 @@ void SolveQuasiTriangularLyapunov(const LyapunovMatrix& T, LyapunovMatrix& C) {
   }
   start[nb] = n;
   const double smin = std::max(kEps * T.cwiseAbs().maxCoeff(), kSafeMin);
+  const double* t = T.data();
+  double* c = C.data();
+  const int ld = n;  // both are n×n, column-major, contiguous
 
   // Column block l, row blocks k ≥ l; Y(k,l) = F / (T_kk' ⊗ · + · ⊗ T_ll), then mirrored.
-  //   T_kk'·Y_kl + Y_kl·T_ll = C_kl − Σ_{i<k} T_ik'·Y_il − Σ_{j<l} Y_kj·T_jl
+  //   T_kk'·Y_kl + Y_kl·T_ll = C_kl − Σ_{i<k0} T_ik'·Y_il − Σ_{j<l0} Y_kj·T_jl
+  // The terms with i < l0 and all j < l0 involve blocks of earlier columns only: they are
+  // subtracted first, for every k at once (independent dot products). The terms with
+  // l0 ≤ i < k0 are subtracted as soon as Y_il is known (column updates, LAPACK's order),
+  // so that the chain from one block solve to the next is one update, not a dot product.
+  // Y_kj (j < l0) is read from its mirror Y_jk' (the same bytes): columns, not rows.
   for (int l = 0; l < nb; ++l) {
     const int l0 = start[l], sl = size[l];
+    for (int b = 0; b < sl; ++b) {
+      double* cl = c + (l0 + b) * ld;         // column l0+b of C
+      const double* tl = t + (l0 + b) * ld;   // column l0+b of T
+      for (int r = l0; r < n; ++r) {
+        const double* tr = t + r * ld;        // column r of T
+        const double* cr = c + r * ld;        // column r of C = row r (mirror)
+        double v = cl[r];
+        for (int i = 0; i < l0; ++i) v -= tr[i] * cl[i];
+        for (int jj = 0; jj < l0; ++jj) v -= cr[jj] * tl[jj];
+        cl[r] = v;
+      }
+    }
     for (int k = l; k < nb; ++k) {
       const int k0 = start[k], sk = size[k];
-      Eigen::Matrix2d F = Eigen::Matrix2d::Zero();
+      double F[2][2] = {{0.0, 0.0}, {0.0, 0.0}};
+      for (int b = 0; b < sl; ++b)
+        for (int a = 0; a < sk; ++a) F[a][b] = c[(k0 + a) + (l0 + b) * ld];
+      double Y[2][2] = {{0.0, 0.0}, {0.0, 0.0}};
+      if (sk == 1 && sl == 1)
+        SolveLyapunovBlock<1, 1>(t, ld, k0, l0, F, smin, Y);
+      else if (sk == 2 && sl == 1)
+        SolveLyapunovBlock<2, 1>(t, ld, k0, l0, F, smin, Y);
+      else if (sk == 1)
+        SolveLyapunovBlock<1, 2>(t, ld, k0, l0, F, smin, Y);
+      else
+        SolveLyapunovBlock<2, 2>(t, ld, k0, l0, F, smin, Y);
       for (int b = 0; b < sl; ++b) {
         for (int a = 0; a < sk; ++a) {
-          double v = C(k0 + a, l0 + b);
-          for (int i = 0; i < k0; ++i) v -= T(i, k0 + a) * C(i, l0 + b);
-          for (int jj = 0; jj < l0; ++jj) v -= C(k0 + a, jj) * T(jj, l0 + b);
-          F(a, b) = v;
-        }
-      }
-      Eigen::Matrix2d Y = Eigen::Matrix2d::Zero();
-      if (sk == 1 && sl == 1) {
-        double den = T(k0, k0) + T(l0, l0);
-        if (std::abs(den) < smin) den = den < 0.0 ? -smin : smin;
-        Y(0, 0) = F(0, 0) / den;
-      } else {
-        // vec(T_kk'·Y) = (I ⊗ T_kk') vec Y, vec(Y·T_ll) = (T_ll' ⊗ I) vec Y.
-        const int dim = sk * sl;
-        double M[4][4] = {}, rhs[4] = {};
-        for (int b = 0; b < sl; ++b) {
-          for (int a = 0; a < sk; ++a) {
-            const int row = a + sk * b;
-            rhs[row] = F(a, b);
-            for (int d = 0; d < sl; ++d) {
-              for (int c = 0; c < sk; ++c) {
-                double v = 0.0;
-                if (b == d) v += T(k0 + c, k0 + a);  // (I ⊗ T_kk'): T_kk(c,a)
-                if (a == c) v += T(l0 + d, l0 + b);  // (T_ll' ⊗ I): T_ll(d,b)
-                M[row][c + sk * d] = v;
-              }
-            }
-          }
-        }
-        double Mw[4][4], rw[4], y[4] = {0.0, 0.0, 0.0, 0.0};
-        std::copy(&M[0][0], &M[0][0] + 16, &Mw[0][0]);
-        std::copy(rhs, rhs + 4, rw);
-        if (SolveCompletePivoting(Mw, rw, dim, y) < smin) {
-          for (int i = 0; i < dim; ++i) M[i][i] += smin;
-          SolveCompletePivoting(M, rhs, dim, y);
-        }
-        for (int b = 0; b < sl; ++b)
-          for (int a = 0; a < sk; ++a) Y(a, b) = y[a + sk * b];
-      }
-      for (int b = 0; b < sl; ++b) {
-        for (int a = 0; a < sk; ++a) {
-          C(k0 + a, l0 + b) = Y(a, b);
-          C(l0 + b, k0 + a) = Y(a, b);
+          c[(k0 + a) + (l0 + b) * ld] = Y[a][b];
+          c[(l0 + b) + (k0 + a) * ld] = Y[a][b];
         }
       }
       if (k == l && sk == 2) {  // a diagonal 2×2 block is symmetric in exact arithmetic
-        const double s = 0.5 * (C(k0, k0 + 1) + C(k0 + 1, k0));
-        C(k0, k0 + 1) = s;
-        C(k0 + 1, k0) = s;
+        const double s = 0.5 * (c[k0 + (k0 + 1) * ld] + c[(k0 + 1) + k0 * ld]);
+        c[k0 + (k0 + 1) * ld] = s;
+        c[(k0 + 1) + k0 * ld] = s;
+        Y[0][1] = s;
+        Y[1][0] = s;
+      }
+      // C(r, l) −= Σ_a T(k0+a, r)·Y(a, ·) for the rows r of the blocks below k.
+      for (int b = 0; b < sl; ++b) {
+        double* cl = c + (l0 + b) * ld;
+        for (int r = k0 + sk; r < n; ++r) {
+          const double* tr = t + r * ld;  // column r of T: T(k0+a, r) = tr[k0+a]
+          double v = cl[r];
+          for (int a = 0; a < sk; ++a) v -= tr[k0 + a] * Y[a][b];
+          cl[r] = v;
+        }
       }
     }
   }

@@ -72,6 +72,40 @@ double MaxRealPart(const M& T) {
   return worst;
 }
 
+// C = op(A)·op(B) (op = transpose when TA/TB) for n×n bounded matrices. At n = 7, the servo
+// loop's order, through fixed-size maps: Eigen then unrolls the coefficient-based product
+// (measured 60–65 ns against 90–105 ns for the run-time-size lazyProduct). kMinus: C −= ….
+enum class Accumulate { kAssign, kMinus };
+template <bool Transposed, typename M>
+decltype(auto) Op(const M& X) {
+  if constexpr (Transposed)
+    return X.transpose();
+  else
+    return (X);
+}
+template <Accumulate Acc, typename L, typename R, typename D>
+void Assign(const L& lhs, const R& rhs, D& dst) {
+  if constexpr (Acc == Accumulate::kAssign)
+    dst.noalias() = lhs.lazyProduct(rhs);
+  else
+    dst.noalias() -= lhs.lazyProduct(rhs);
+}
+template <bool TA, bool TB, Accumulate Acc = Accumulate::kAssign, typename MA, typename MB,
+          typename MC>
+void SquareProduct(const MA& A, const MB& B, MC& C) {
+  if (A.rows() == 7) {
+    using F7 = Eigen::Matrix<double, 7, 7>;
+    using Stride = Eigen::OuterStride<>;
+    const Eigen::Map<const F7, 0, Stride> a(A.data(), Stride(A.outerStride()));
+    const Eigen::Map<const F7, 0, Stride> b(B.data(), Stride(B.outerStride()));
+    if constexpr (Acc == Accumulate::kAssign) C.resize(7, 7);
+    Eigen::Map<F7, 0, Stride> c(C.data(), Stride(C.outerStride()));
+    Assign<Acc>(Op<TA>(a), Op<TB>(b), c);
+    return;
+  }
+  Assign<Acc>(Op<TA>(A), Op<TB>(B), C);
+}
+
 }  // namespace
 
 std::string CareOptions::Validate() const {
@@ -149,6 +183,7 @@ void CareSolver::ResetResult() {
   result_.newton_iterations = 0;
   result_.final_schur_reused = false;
   tc_valid_ = false;
+  pieces_of_ps_ = false;
 }
 
 void CareSolver::Fail(CareStatus status, const char* format, ...) {
@@ -231,9 +266,17 @@ bool CareSolver::Prepare(const Eigen::Ref<const Eigen::MatrixXd>& A,
     return false;
   }
   // W = B·L⁻ᵀ, so that G = B·R⁻¹·B' = W·W'.
-  work_mn_ = B_.transpose();
-  llt_.matrixL().solveInPlace(work_mn_);
-  W_ = work_mn_.transpose();
+  // Column by column (W·L' = B, L lower triangular, m ≤ 4): Eigen's general triangular solve
+  // costs more than the rest of Prepare at these sizes.
+  const auto& L = llt_.matrixLLT();
+  W_.resize(n, m_in);
+  for (int j = 0; j < m_in; ++j) {
+    for (int i = 0; i < n; ++i) {
+      double v = B_(i, j);
+      for (int k = 0; k < j; ++k) v -= W_(i, k) * L(j, k);
+      W_(i, j) = v / L(j, j);
+    }
+  }
   if (K0 != nullptr) K0_ = *K0;
   return true;
 }
@@ -322,9 +365,9 @@ void CareSolver::ApplyPreviousScaling() {
 }
 
 double CareSolver::BalancedResidual(const CareStateMatrix& P, CareStateMatrix& residual) {
-  // lazyProduct throughout: at these sizes Eigen's blocked GEMM (chosen once rows + columns +
-  // depth ≥ 20, i.e. already at n = 7) spends most of its time packing.
-  work1_.noalias() = As_.transpose().lazyProduct(P);
+  // Coefficient-based (lazy) products throughout: at these sizes Eigen's blocked GEMM (chosen
+  // once rows + columns + depth ≥ 20, i.e. already at n = 7) spends most of its time packing.
+  SquareProduct<true, false>(As_, P, work1_);
   work_nm_.noalias() = P.lazyProduct(Ws_);
   work2_.noalias() = work_nm_.lazyProduct(work_nm_.transpose());
   residual = work1_ + work1_.transpose() - work2_ + Qs_;
@@ -348,7 +391,7 @@ int CareSolver::FinalSchurOfClosedLoop() {
   // i.e. of A − BK within the same backward error as a fresh QR plus at most that much more,
   // and the eigenvalues and κ are taken from it.
   work1_ = As_;
-  work1_.noalias() -= Gs_.lazyProduct(Ps_);
+  SquareProduct<false, false, Accumulate::kMinus>(Gs_, Ps_, work1_);
   if (options_.schur_reuse_tolerance > 0.0 && tc_valid_ && Ac_.rows() == n_) {
     double diff_sq = 0.0, norm_sq = 0.0;
     for (int j = 0; j < n_; ++j) {
@@ -370,11 +413,11 @@ int CareSolver::FinalSchurOfClosedLoop() {
 
 void CareSolver::SolveLyapunovInPlace(LyapunovMatrix& C) {
   // Ac = Uc·Tc·Uc':  Tc'(Uc'XUc) + (Uc'XUc)Tc = Uc'CUc.
-  Y_.noalias() = Uc_.transpose().lazyProduct(C);
-  C.noalias() = Y_.lazyProduct(Uc_);
+  SquareProduct<true, false>(Uc_, C, Y_);
+  SquareProduct<false, false>(Y_, Uc_, C);
   SolveQuasiTriangularLyapunov(Tc_, C);
-  Y_.noalias() = Uc_.lazyProduct(C);
-  C.noalias() = Y_.lazyProduct(Uc_.transpose());
+  SquareProduct<false, false>(Uc_, C, Y_);
+  SquareProduct<false, true>(Y_, Uc_, C);
   Symmetrize(C);
 }
 
@@ -393,12 +436,13 @@ CareSolver::NewtonOutcome CareSolver::NewtonSteps(int max_steps, bool from_gain)
     ++result_.newton_iterations;
   }
   balanced_residual_ = BalancedResidual(Ps_, residual_);
+  pieces_of_ps_ = true;
   for (;;) {
     if (balanced_residual_ <= options_.residual_tolerance) return NewtonOutcome::kConverged;
     if (steps >= max_steps) return NewtonOutcome::kMaxIterations;
     // Newton step in correction form: Ac'Δ + ΔAc = −Res(P), Ac = As − Gs·P.
     Ac_ = As_;
-    Ac_.noalias() -= Gs_.lazyProduct(Ps_);
+    SquareProduct<false, false, Accumulate::kMinus>(Gs_, Ps_, Ac_);
     const int s = SchurOfClosedLoop(true);
     if (s != 0) return s == 1 ? NewtonOutcome::kUnstable : NewtonOutcome::kSchurFailed;
     P_new_ = -residual_;
@@ -406,7 +450,9 @@ CareSolver::NewtonOutcome CareSolver::NewtonSteps(int max_steps, bool from_gain)
     P_new_ += Ps_;
     ++steps;
     const double r_new = BalancedResidual(P_new_, residual_new_);
+    pieces_of_ps_ = false;
     if (!(r_new < balanced_residual_)) return NewtonOutcome::kStagnated;  // rounding floor
+    pieces_of_ps_ = true;
     Ps_.swap(P_new_);
     residual_.swap(residual_new_);
     balanced_residual_ = r_new;
@@ -557,17 +603,36 @@ void CareSolver::UnscaleAndGain() {
   const CareStateMatrix& P = result_.P;
   // K = R⁻¹B'P = L⁻ᵀ·W'·P.
   work_mn_.noalias() = W_.transpose().lazyProduct(P);
-  llt_.matrixU().solveInPlace(work_mn_);
-  result_.K = work_mn_;
+  // L'·K = W'P by back substitution (m ≤ 4 rows).
+  const auto& L = llt_.matrixLLT();
+  const int m = m_;
+  result_.K.resize(m, n);
+  for (int i = m - 1; i >= 0; --i) {
+    for (int j = 0; j < n; ++j) {
+      double v = work_mn_(i, j);
+      for (int k = i + 1; k < m; ++k) v -= L(k, i) * result_.K(k, j);
+      result_.K(i, j) = v / L(i, i);
+    }
+  }
   // Both relative residuals from one evaluation: with P = σ·D⁻¹·Ps·D⁻¹ every term of entry
   // (i, j) of A'P, PGP and Q is the balanced one times σ/(dᵢdⱼ), a power of two, so the
   // caller's pieces are the balanced ones scaled entrywise, exactly (as for P above).
-  result_.balanced_residual = BalancedResidual(Ps_, residual_new_);
+  // The last residual evaluation of NewtonSteps was for Ps_ unless its last step was
+  // rejected (pieces_of_ps_): then work1_ = As'Ps, work2_ = Ps·Gs·Ps and residual_ are the
+  // pieces of Ps_ already (the same bytes a new evaluation would give).
+  const CareStateMatrix* residual = &residual_;
+  if (pieces_of_ps_) {
+    result_.balanced_residual = balanced_residual_;
+  } else {
+    result_.balanced_residual = BalancedResidual(Ps_, residual_new_);
+    residual = &residual_new_;
+  }
+  pieces_of_ps_ = false;  // work1_ is scratch from here on
   double atp_sq = 0.0, pgp_sq = 0.0, res_sq = 0.0;
   for (int j = 0; j < n; ++j) {
     for (int i = 0; i < n; ++i) {
       const double f = sigma_ / (d_[i] * d_[j]);
-      const double a = f * work1_(i, j), g = f * work2_(i, j), r = f * residual_new_(i, j);
+      const double a = f * work1_(i, j), g = f * work2_(i, j), r = f * (*residual)(i, j);
       atp_sq += a * a;
       pgp_sq += g * g;
       res_sq += r * r;
@@ -685,16 +750,34 @@ const CareResult& CareSolver::SolveWarm(const Eigen::Ref<const Eigen::MatrixXd>&
     ComputeScaling();
   }
   // V = L'·K0·D/√σ, so that Bs·K0s = Ws·V and K0s'·R·K0s/σ = V'V in balanced coordinates.
-  V_.noalias() = llt_.matrixU() * K0_;
+  const auto& L = llt_.matrixLLT();
   const double root_sigma = std::sqrt(sigma_);
-  for (int j = 0; j < n_; ++j) V_.col(j) *= d_[j] / root_sigma;
-  const NewtonOutcome outcome = NewtonSteps(options_.max_newton_iterations, true);
+  V_.resize(m_, n_);
+  for (int j = 0; j < n_; ++j) {
+    const double f = d_[j] / root_sigma;
+    for (int i = 0; i < m_; ++i) {
+      double v = 0.0;
+      for (int k = i; k < m_; ++k) v += L(k, i) * K0_(k, j);  // (L'·K0)(i, j)
+      V_(i, j) = v * f;
+    }
+  }
+  NewtonOutcome outcome = NewtonSteps(options_.max_newton_iterations, true);
+  // A step that does not lower the residual is the rounding floor only near the solution: far
+  // from it (a poor warm start, where Newton–Kleinman's residual need not fall monotonically)
+  // it is a failed warm start.
+  if (outcome == NewtonOutcome::kStagnated &&
+      !(balanced_residual_ <= options_.acceptable_residual)) {
+    outcome = NewtonOutcome::kMaxIterations;
+  }
   if (outcome == NewtonOutcome::kConverged || outcome == NewtonOutcome::kStagnated) {
     result_.path = CarePath::kWarm;
     Finish();
-    scaling_reusable_ = options_.balance && result_.ok();
-    scaled_n_ = n_;
-    return result_;
+    if (result_.status != CareStatus::kNotConverged || !options_.warm_fallback_to_cold) {
+      scaling_reusable_ = options_.balance && result_.ok();
+      scaled_n_ = n_;
+      return result_;
+    }
+    outcome = NewtonOutcome::kMaxIterations;  // not accepted after all: solve cold
   }
   if (!options_.warm_fallback_to_cold) {
     result_.path = CarePath::kWarm;

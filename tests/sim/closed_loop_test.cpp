@@ -94,6 +94,43 @@ TEST(ClosedLoop, RunAllocatesOnlyItsRecordBuffers) {
   EXPECT_LE(counts[1], 8u);
 }
 
+TEST(ClosedLoop, ExtrapolatedWarmStartGivesTheSameDesignsInFewerNewtonSteps) {
+  // The fig11 climb at κ = 3 with the previous gain as the warm start (order 0) and with the
+  // quadratic extrapolation of the last three (order 2, the default): the same run to rounding,
+  // every design certified, and fewer Newton–Kleinman steps.
+  const Plant s;
+  ClosedLoopOptions o;
+  o.h_ref_m = 1800.0;
+  ClosedLoopResult r[2];
+  long newton[2] = {0, 0};
+  for (int i = 0; i < 2; ++i) {
+    ArsLqrOptions a;
+    a.warm_start_extrapolation = i == 0 ? 0 : 2;
+    ArsLqrController c(a, s.clean.A, s.clean.B);
+    r[i] = SimulateArsLqr(TwinOtter(), Ice(3.0), s.x0, s.trim.u, &c, o);
+    ASSERT_EQ(r[i].summary.status, ClosedLoopStatus::kOk) << r[i].summary.message;
+    for (const FrozenRecord& f : r[i].frozen) {
+      newton[i] += f.design.newton_iterations;
+      ASSERT_LE(f.design.care_residual, 1e-12);
+      ASSERT_GT(f.design.certificate_margin, 0.0);
+    }
+  }
+  ASSERT_EQ(r[0].frozen.size(), r[1].frozen.size());
+  double worst_k = 0.0, worst_h = 0.0;
+  for (std::size_t k = 0; k < r[0].frozen.size(); ++k) {
+    const LoopGainMatrix& a = r[0].frozen[k].design.K;
+    const LoopGainMatrix& b = r[1].frozen[k].design.K;
+    worst_k = std::max(worst_k, (a - b).norm() / a.norm());
+  }
+  for (std::size_t k = 0; k < r[0].samples.size(); ++k) {
+    worst_h = std::max(worst_h, std::abs(r[0].samples[k].base.h - r[1].samples[k].base.h));
+  }
+  // Measured: 1,064 vs 691 steps, max relative ΔK 2e-13, max Δh 2e-12 m.
+  EXPECT_LT(worst_k, 1e-11);
+  EXPECT_LT(worst_h, 1e-9);
+  EXPECT_LT(newton[1], 0.8 * newton[0]) << newton[0] << " vs " << newton[1];
+}
+
 TEST(ClosedLoop, SubstepsFollowTheFastestClosedLoopPole) {
   const Plant s;
   ArsLqrController c(ArsLqrOptions{}, s.clean.A, s.clean.B);

@@ -87,6 +87,12 @@ struct ArsLqrOptions {
   CareOptions care;
   /// Solve each redesign warm from the previous gain (falls back to cold).
   bool warm_start = true;
+  /// Order of the polynomial extrapolation of the warm-start gain from the last designs of the
+  /// loop (0: the previous gain; 1: 2K₁ − K₂; 2: 3K₁ − 3K₂ + K₃), for redesigns at equal
+  /// intervals. A better initial gain for Newton–Kleinman, nothing more: the solution is still
+  /// accepted only at the residual tolerance, and a non-stabilizing guess falls back to cold
+  /// (docs/riccati.md). 2 cuts the Newton steps of a climb by a third.
+  int warm_start_extrapolation = 2;
   std::string Validate() const;
 };
 
@@ -131,6 +137,7 @@ struct LoopDesign {
   CarePath care_path = CarePath::kNone;
   double care_residual = 0.0;
   double care_condition = 0.0;
+  int newton_iterations = 0;    ///< Newton–Kleinman steps of this solve
 };
 
 /// Signals the controller needs at one instant (a RK4 stage).
@@ -181,6 +188,8 @@ class ArsLqrController {
   void ExtractPlant(int loop, const StateMatrix& A, const InputMatrix& B, LoopMatrix* Ap,
                     LoopInputMatrix* Bp) const;
   double ComputeLambda(int loop, LoopDesign* d);
+  // λ(M) of a loop-sized matrix (order ≤ kMaxLoopStates), no allocation.
+  void Eigenvalues(const LoopMatrix& M, LoopEigenvalues* out);
 
   struct LoopSpec {
     std::array<int, 5> states{};   ///< plant state indices into x
@@ -201,12 +210,18 @@ class ArsLqrController {
   std::array<LoopSpec, kMaxLoops> specs_;
   std::array<LoopDesign, kMaxLoops> designs_;
   std::array<bool, kMaxLoops> has_gain_{};
+  // The gains of the two designs before the current one, per loop, for the extrapolated warm
+  // start (ArsLqrOptions::warm_start_extrapolation); counts of how many are valid.
+  std::array<std::array<LoopGainMatrix, 2>, kMaxLoops> older_gain_{};
+  std::array<int, kMaxLoops> n_older_{};
+  LoopGainMatrix k0_;
   std::array<LoopEigenvalues, kMaxLoops> clean_modes_;  // sorted by |λ|
   StateMatrix clean_A_;
   InputMatrix clean_B_;
   CareSolver care_;
   LoopMatrix shifted_;
-  Eigen::EigenSolver<LoopMatrix> eig_;
+  Eigen::EigenSolver<LoopMatrix> eig_;  // fallback of Eigenvalues()
+  LyapunovMatrix schur_T_, schur_Z_;     // Eigenvalues() workspace
   std::string failure_;
 };
 

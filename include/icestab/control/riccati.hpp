@@ -225,6 +225,9 @@ class CareSolver {
   bool tc_valid_ = false;  // Tc_ is the Schur form of Ac_ (this solve)
   CareInputMatrix work_nm_;
   double balanced_residual_ = 0.0;
+  // work1_ = As'·Ps_, work2_ = Ps_·Gs·Ps_, residual_ = Res(Ps_) and balanced_residual_ belong
+  // to the current Ps_ (set by NewtonSteps; UnscaleAndGain then needs no new evaluation).
+  bool pieces_of_ps_ = false;
 
   Eigen::EigenSolver<CareStateMatrix> diagnosis_eigen_;
 };

@@ -130,6 +130,76 @@ void BM_LapackeOrderedSchur(benchmark::State& state) {
 }
 BENCHMARK(BM_LapackeOrderedSchur);
 
+// Kernels of the solver on the same system, for the cost model of docs/riccati.md
+// ("Performance work"): a 7×7 closed-loop Schur form with and without vectors, the 14×14
+// Hamiltonian's, the reordering of the latter, and a 7×7 quasi-triangular Lyapunov solve.
+struct KernelInputs {
+  LyapunovMatrix Ac;     // A − BK of the cold solution (n = 7)
+  SchurMatrix H;         // the unbalanced Hamiltonian (2n = 14)
+  LyapunovMatrix Tc;     // Schur form of Ac
+  LyapunovMatrix C;      // symmetric right-hand side
+};
+
+KernelInputs MakeKernelInputs() {
+  const ServoInputs in = MakeInputs();
+  CareSolver solver;
+  const CareResult& r = solver.Solve(in.A_next, in.B, in.Q, in.R);
+  KernelInputs k;
+  k.Ac = in.A_next - in.B * r.K;
+  const Mat7 G = in.B * in.R.llt().solve(in.B.transpose());
+  k.H.resize(14, 14);
+  k.H << in.A_next, -G, -in.Q, -in.A_next.transpose();
+  k.Tc = k.Ac;
+  LyapunovMatrix Z;
+  RealSchurInPlace(k.Tc, Z, false);
+  k.C = -(in.Q + r.K.transpose() * in.R * r.K);
+  return k;
+}
+
+void BM_KernelSchur7(benchmark::State& state) {
+  const KernelInputs k = MakeKernelInputs();
+  const bool vectors = state.range(0) != 0;
+  LyapunovMatrix T, Z;
+  for (auto _ : state) {
+    T = k.Ac;
+    benchmark::DoNotOptimize(RealSchurInPlace(T, Z, vectors));
+  }
+}
+BENCHMARK(BM_KernelSchur7)->Arg(0)->Arg(1);
+
+void BM_KernelSchur14(benchmark::State& state) {
+  const KernelInputs k = MakeKernelInputs();
+  SchurMatrix T, Z;
+  for (auto _ : state) {
+    T = k.H;
+    benchmark::DoNotOptimize(RealSchurInPlace(T, Z, true));
+  }
+}
+BENCHMARK(BM_KernelSchur14);
+
+void BM_KernelReorder14(benchmark::State& state) {
+  const KernelInputs k = MakeKernelInputs();
+  SchurMatrix T0 = k.H, Z0, T, Z;
+  RealSchurInPlace(T0, Z0, true);
+  for (auto _ : state) {
+    T = T0;
+    Z = Z0;
+    benchmark::DoNotOptimize(ReorderSchurStableFirst(T, Z));
+  }
+}
+BENCHMARK(BM_KernelReorder14);
+
+void BM_KernelLyapunov7(benchmark::State& state) {
+  const KernelInputs k = MakeKernelInputs();
+  LyapunovMatrix C;
+  for (auto _ : state) {
+    C = k.C;
+    SolveQuasiTriangularLyapunov(k.Tc, C);
+    benchmark::DoNotOptimize(C.data());
+  }
+}
+BENCHMARK(BM_KernelLyapunov7);
+
 void BM_CareColdLargest(benchmark::State& state) {
   // n = 16, m = 4 (the bound): a random system, for scale.
   std::mt19937_64 rng(3);
