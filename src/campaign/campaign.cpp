@@ -509,6 +509,8 @@ Campaign LoadCampaign(const std::filesystem::path& path) {
         static_cast<int>(sim.Integer("max_substeps", 1, 1000, sc.closed_loop.max_substeps));
     sc.closed_loop.saturation_limit_s = sim.Number(
         "saturation_limit_s", NumberRule::Positive("s"), sc.closed_loop.saturation_limit_s);
+    sc.closed_loop.coupled_spectrum =
+        sim.Bool("coupled_spectrum", sc.closed_loop.coupled_spectrum);
     sc.closed_loop.simulation = sc.simulation;
     c.variants.push_back(std::move(v));
   }

@@ -164,7 +164,8 @@ std::string RunsCsvHeader() {
          "status,message,cost_J,cost_lqr,lambda_min,lambda_max,max_cl_abscissa,"
          "min_certificate_margin,max_abs_h_err_m,max_abs_u_err_mps,settling_time_s,"
          "saturated_steps,n_redesigns,controller,iae_h,iae_u,effort_e,effort_t,"
-         "q_sign_changes,tv_delta_e,tv_delta_t,max_alpha_dev_deg,max_weight_norm\n";
+         "q_sign_changes,tv_delta_e,tv_delta_t,max_alpha_dev_deg,max_weight_norm,"
+         "max_coupled_abscissa\n";
 }
 
 std::string FormatRunRow(const RunRow& r) {
@@ -191,7 +192,8 @@ std::string FormatRunRow(const RunRow& r) {
     AppendExact(v, &s);
   }
   s += "," + std::to_string(m.q_sign_changes);
-  for (double v : {m.tv_e, m.tv_t, m.max_alpha_dev_deg, r.max_weight_norm}) {
+  for (double v : {m.tv_e, m.tv_t, m.max_alpha_dev_deg, r.max_weight_norm,
+                   r.max_coupled_abscissa}) {
     s += ',';
     AppendExact(v, &s);
   }
@@ -201,7 +203,7 @@ std::string FormatRunRow(const RunRow& r) {
 
 bool ParseRunRow(const std::string& line, RunRow* r) {
   const std::vector<std::string> c = SplitCsv(line);
-  if (c.size() != 33) return false;
+  if (c.size() != 34) return false;
   r->run_id = std::stoll(c[0]);
   r->ic_index = std::stoi(c[1]);
   r->variant = c[2];
@@ -227,6 +229,7 @@ bool ParseRunRow(const std::string& line, RunRow* r) {
   m.tv_t = ToDouble(c[30]);
   m.max_alpha_dev_deg = ToDouble(c[31]);
   r->max_weight_norm = ToDouble(c[32]);
+  r->max_coupled_abscissa = ToDouble(c[33]);
   return true;
 }
 
@@ -284,6 +287,7 @@ RunOutput ExecuteRun(const Campaign& c, const RunSpec& run) {
     row.controller = sc.controller;
     constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
     row.max_weight_norm = kNaN;
+    row.max_coupled_abscissa = kNaN;
     if (sc.controller == "an_ndi") {
       ClosedLoopOptions o = sc.closed_loop;
       o.record_time_series = record_ts;
@@ -331,6 +335,7 @@ RunOutput ExecuteRun(const Campaign& c, const RunSpec& run) {
       row.saturated_steps = m.saturated_steps;
       row.n_redesigns = m.n_redesigns;
       row.metrics = m.metrics;
+      row.max_coupled_abscissa = m.max_coupled_abscissa;
       EncodeFrozen(r.frozen, c.record.frozen, &out.frozen_blob);
       if (record_ts) out.timeseries_csv = ClosedLoopTimeSeriesCsv(r.samples);
     } else {

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "icestab/campaign/scenario_run.hpp"
 
+#include <cmath>
 #include <numbers>
 
 #include "icestab/common/text.hpp"
@@ -122,6 +123,10 @@ std::string FrozenCsv(const Scenario& scenario, const std::vector<FrozenRecord>&
              std::to_string(i);
     }
   }
+  csv += ",coupled_abscissa";
+  for (int i = 1; i <= 9; ++i) {
+    csv += ",eig_coupled_re_" + std::to_string(i) + ",eig_coupled_im_" + std::to_string(i);
+  }
   csv += '\n';
   for (const FrozenRecord& r : frozen) {
     const LoopDesign& d = r.design;
@@ -151,6 +156,14 @@ std::string FrozenCsv(const Scenario& scenario, const std::vector<FrozenRecord>&
     AppendEigenvalues(d.eig_plant, &csv);
     AppendEigenvalues(d.eig_abar, &csv);
     AppendEigenvalues(d.eig_closed, &csv);
+    csv += ',';
+    if (!std::isnan(r.coupled_abscissa)) AppendExact(r.coupled_abscissa, &csv);
+    for (int i = 0; i < 9; ++i) {
+      csv += ',';
+      if (i < r.coupled_eigenvalues.size()) AppendExact(r.coupled_eigenvalues[i].real(), &csv);
+      csv += ',';
+      if (i < r.coupled_eigenvalues.size()) AppendExact(r.coupled_eigenvalues[i].imag(), &csv);
+    }
     csv += '\n';
   }
   return csv;
@@ -298,6 +311,7 @@ void WriteScenarioOutputs(const std::filesystem::path& dir, const Scenario& scen
       field("cost_lqr", JsonNumber(m.cost_lqr));
       field("max_cl_abscissa", JsonNumber(m.max_cl_abscissa));
       field("min_certificate_margin", JsonNumber(m.min_certificate_margin));
+      field("max_coupled_abscissa", JsonNumber(m.max_coupled_abscissa));
       field("lambda_min", JsonNumber(m.lambda_min));
       field("lambda_max", JsonNumber(m.lambda_max));
       field("n_redesigns", JsonNumber(m.n_redesigns));

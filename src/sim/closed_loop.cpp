@@ -7,6 +7,8 @@
 #include <limits>
 #include <sstream>
 
+#include <Eigen/Eigenvalues>
+
 #include "icestab/sim/rk4.hpp"
 #include "run_bookkeeping.hpp"
 
@@ -155,15 +157,55 @@ ClosedLoopResult SimulateArsLqr(const Aircraft& ac, const IcingModel& icing, con
     sum.max_substeps_used = std::max(sum.max_substeps_used, substeps);
   };
 
+  // The coupled closed loop at t: central differences of the closed-loop field over every state
+  // but the ground distance, icing frozen at t; states with an identically zero rate dropped.
+  auto coupled_spectrum = [&](double t, CoupledEigenvalues* eig) {
+    constexpr int kIdx[9] = {kH, kW, kQ, kTheta, kU, kDe, kDt, kWcmd, kQcmd};
+    Eigen::Matrix<double, 9, 9> J;
+    for (int j = 0; j < 9; ++j) {
+      const double step = 1e-6 * std::max(1.0, std::abs(y[kIdx[j]]));
+      Y yp = y, ym = y;
+      yp[kIdx[j]] += step;
+      ym[kIdx[j]] -= step;
+      const Y fp = derivative(t, yp, nullptr), fm = derivative(t, ym, nullptr);
+      for (int i = 0; i < 9; ++i) J(i, j) = (fp[kIdx[i]] - fm[kIdx[i]]) / (2.0 * step);
+    }
+    int keep[9], n = 0;
+    for (int i = 0; i < 9; ++i) {
+      if (J.row(i).cwiseAbs().maxCoeff() > 0.0) keep[n++] = i;
+    }
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 9, 9> Jr(n, n);
+    for (int a = 0; a < n; ++a) {
+      for (int b = 0; b < n; ++b) Jr(a, b) = J(keep[a], keep[b]);
+    }
+    Eigen::EigenSolver<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 9, 9>> es(Jr, false);
+    if (es.info() != Eigen::Success) {
+      eig->resize(0);
+      return std::numeric_limits<double>::quiet_NaN();
+    }
+    *eig = es.eigenvalues();
+    double abscissa = -std::numeric_limits<double>::infinity();
+    for (int i = 0; i < n; ++i) abscissa = std::max(abscissa, (*eig)[i].real());
+    return abscissa;
+  };
+
   auto redesign = [&](double t) {
     const ControlVector u = Clamp(y, lim);
     Linearization lin;
     Linearize(ac, icing.At(t), y.head<kNumStates>(), u, &lin);
     const bool ok = controller->Redesign(lin.A, lin.B);
     ++sum.n_redesigns;
+    CoupledEigenvalues coupled_eig;
+    double coupled = std::numeric_limits<double>::quiet_NaN();
+    if (ok && o.coupled_spectrum) {
+      coupled = coupled_spectrum(t, &coupled_eig);
+      sum.max_coupled_abscissa = std::isnan(sum.max_coupled_abscissa)
+                                     ? coupled
+                                     : std::max(sum.max_coupled_abscissa, coupled);
+    }
     for (int l = 0; l < loops; ++l) {
       const LoopDesign& d = controller->design(l);
-      if (o.record_frozen) result.frozen.push_back(FrozenRecord{t, l, d});
+      if (o.record_frozen) result.frozen.push_back(FrozenRecord{t, l, d, coupled, coupled_eig});
       // Ill-conditioned designs are used (their closed loop is certified from K): count them.
       if (d.care_status != CareStatus::kOk && d.care_status != CareStatus::kIllConditioned) {
         continue;

@@ -128,6 +128,26 @@ TEST(Engine, TwoControllersArePairedDeterministicAndKeepTheirDiagnostics) {
   }
 }
 
+TEST(Engine, CoupledSpectrumReachesTheRunsTable) {
+  std::string text = Slurp(kSource / "campaigns/smoke.toml");
+  text.replace(text.find("t_end = 30.0"), 12, "t_end = 30.0\ncoupled_spectrum = true");
+  text.replace(text.find("campaigns/aircraft"), 18, (kSource / "campaigns/aircraft").string());
+  const fs::path file = Fresh("coupled.toml");
+  std::ofstream(file) << text;
+  const Campaign c = LoadCampaign(file);
+  const fs::path dir = Fresh("coupled");
+  ASSERT_TRUE(RunInto(c, dir, 2).complete);
+  const ResultsReader store(dir);
+  for (const RunRow& r : store.runs()) {
+    ASSERT_EQ(r.status, "ok") << r.run_id;
+    EXPECT_TRUE(std::isfinite(r.max_coupled_abscissa)) << r.run_id;
+    EXPECT_LT(r.max_coupled_abscissa, 0.0) << r.run_id;  // the smoke climbs are stable
+  }
+  // Off (the default): not computed, nan.
+  const Campaign plain = LoadCampaign(kSource / "campaigns/smoke.toml");
+  EXPECT_TRUE(std::isnan(ExecuteRun(plain, DescribeRun(plain, 0)).row.max_coupled_abscissa));
+}
+
 TEST(Engine, ARunReplayedAloneReproducesItsRow) {
   const Campaign c = LoadCampaign(kSource / "campaigns/smoke.toml");
   const fs::path a = Fresh("replay");

@@ -2,6 +2,9 @@
 // The paper's closed-loop scenarios (campaigns/paper/fig11_climb.toml, fig12_cruise.toml,
 // table9_steps.toml) against the acceptance numbers, and the certificate of every
 // frozen-time design (Fig. 13's claim).
+#include <algorithm>
+#include <complex>
+#include <vector>
 #include <cmath>
 #include <filesystem>
 #include <sstream>
@@ -154,6 +157,55 @@ TEST(PaperScenarios, AnNdiClimbsAndHoldsUnderSevereIce) {
   }
   EXPECT_LE(m.max_abs_u_err_mps, 0.3);
   EXPECT_EQ(m.saturated_steps, 0);
+}
+
+// The coupled closed-loop spectrum (ClosedLoopOptions::coupled_spectrum, central differences
+// of the whole closed-loop field). Full structure: a similarity of Ā − B̄K̄, so the recorded
+// design eigenvalues are recovered (an independent check of them). Sequential: the loop-wise
+// certificates do not certify the coupled loop — with the Table 8 climb weights every loop is
+// certified while the coupled closed loop is unstable from t = 0 (the stall at 11.1 s).
+std::vector<std::complex<double>> Sorted(const auto& v) {
+  std::vector<std::complex<double>> out(v.data(), v.data() + v.size());
+  std::sort(out.begin(), out.end(), [](auto a, auto b) {
+    return a.real() != b.real() ? a.real() < b.real() : a.imag() < b.imag();
+  });
+  return out;
+}
+
+TEST(PaperScenarios, CoupledSpectrumOfTheFullStructureIsTheDesignSpectrum) {
+  const ScenarioFile f = LoadScenarioFile(kPaper / "fig11_climb.toml");
+  Scenario s = Find(f, "full");
+  s.closed_loop.coupled_spectrum = true;
+  s.closed_loop.simulation.t_end_s = 30.0;
+  const ScenarioOutcome o = RunScenario(s);
+  ASSERT_EQ(o.status, "ok") << o.message;
+  double worst = 0.0;
+  for (const FrozenRecord& r : o.closed.frozen) {
+    const auto design = Sorted(r.design.eig_closed);
+    const auto coupled = Sorted(r.coupled_eigenvalues);
+    ASSERT_EQ(design.size(), coupled.size()) << "t = " << r.t;
+    for (std::size_t i = 0; i < design.size(); ++i) {
+      worst = std::max(worst, std::abs(design[i] - coupled[i]) / std::max(1.0, std::abs(design[i])));
+    }
+    EXPECT_LT(r.coupled_abscissa, 0.0);
+  }
+  EXPECT_LT(worst, 1e-5);  // central differences, step 1e-6: measured 2e-6
+}
+
+TEST(PaperScenarios, LoopCertificatesDoNotCertifyTheCoupledSequentialLoop) {
+  const ScenarioFile f = LoadScenarioFile(kPaper / "fig11_climb.toml");
+  Scenario paper = Find(f, "sequential");
+  paper.closed_loop.coupled_spectrum = true;
+  const ScenarioOutcome o = RunScenario(paper);
+  ASSERT_EQ(o.status, "stalled");
+  ASSERT_FALSE(o.closed.frozen.empty());
+  EXPECT_GT(o.closed.summary.min_certificate_margin, 0.0);  // every loop certified …
+  EXPECT_GT(o.closed.frozen.front().coupled_abscissa, 0.3);  // … the coupled loop unstable at t = 0
+  Scenario tuned = Find(f, "sequential_tuned");
+  tuned.closed_loop.coupled_spectrum = true;
+  const ScenarioOutcome t = RunScenario(tuned);
+  ASSERT_EQ(t.status, "ok") << t.message;
+  for (const FrozenRecord& r : t.closed.frozen) ASSERT_LT(r.coupled_abscissa, 0.0) << r.t;
 }
 
 }  // namespace

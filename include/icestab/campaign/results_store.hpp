@@ -50,6 +50,8 @@ struct RunRow {
   std::string controller;
   ComparisonMetrics metrics;     ///< sim/metrics.hpp
   double max_weight_norm = 0.0;  ///< AN-NDI's max ‖Ŵ_i‖; NaN for the others
+  /// ARS-LQR with simulation.coupled_spectrum: max coupled closed-loop abscissa; else NaN
+  double max_coupled_abscissa = 0.0;
 };
 
 /// The header and one row of runs.csv (numbers exact, message CSV-quoted).

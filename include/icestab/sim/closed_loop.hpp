@@ -9,6 +9,7 @@
 
 #include <limits>
 #include <array>
+#include <complex>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -48,6 +49,12 @@ struct ClosedLoopOptions {
   double settle_u_mps = 0.5;
   /// α of the trim the comparison metrics measure max |α − α_trim| from; NaN: α of x0.
   double alpha_trim_rad = std::numeric_limits<double>::quiet_NaN();
+  /// At every redesign, also the eigenvalues of the whole frozen closed loop: the Jacobian of
+  /// the closed-loop vector field (aircraft, controls, sequential commands; icing frozen at t)
+  /// by central differences. For `full` they equal λ(Ā − B̄K̄) (a similarity); for `sequential`
+  /// they are the coupled spectrum the loop-wise certificates do not cover. Off by default
+  /// (~6 µs per redesign). docs/controller.md, "Coupled closed-loop spectrum".
+  bool coupled_spectrum = false;
   bool record_time_series = true;
   bool record_frozen = true;
   std::string Validate() const;
@@ -69,11 +76,20 @@ struct ClosedLoopSample {
   double q_cmd = 0.0;
 };
 
+/// Eigenvalues of the coupled closed loop: at most 9 states (h, w, q, θ, u, δe, δt, w_cmd,
+/// q_cmd; states whose rate is identically zero, e.g. unused commands, are left out: each only
+/// adds an exact zero eigenvalue).
+using CoupledEigenvalues = Eigen::Matrix<std::complex<double>, Eigen::Dynamic, 1, 0, 9, 1>;
+
 /// One loop's design at one frozen time.
 struct FrozenRecord {
   double t = 0.0;
   int loop = 0;
   LoopDesign design;
+  /// With ClosedLoopOptions::coupled_spectrum: the coupled closed loop at t (the same for every
+  /// loop of that time); NaN and empty otherwise.
+  double coupled_abscissa = std::numeric_limits<double>::quiet_NaN();
+  CoupledEigenvalues coupled_eigenvalues;
 };
 
 struct ClosedLoopSummary {
@@ -90,6 +106,8 @@ struct ClosedLoopSummary {
   double max_climb_rate_mps = 0.0;   ///< max ḣ
   double max_cl_abscissa = 0.0;      ///< max over frozen times and loops
   double min_certificate_margin = 0.0;  ///< min of −Λ_i − abscissa_i
+  /// max over frozen times of the coupled closed loop's abscissa (coupled_spectrum; else NaN)
+  double max_coupled_abscissa = std::numeric_limits<double>::quiet_NaN();
   double lambda_min = 0.0;
   double lambda_max = 0.0;
   int n_redesigns = 0;
