@@ -10,24 +10,12 @@
 #include "icestab/model/trim.hpp"
 #include "icestab/sim/an_ndi_loop.hpp"
 #include "icestab/sim/closed_loop.hpp"
+#include "bench_flight.hpp"
 
 namespace icestab {
 namespace {
 
-struct Setup {
-  Aircraft ac = LoadAircraft(ICESTAB_SOURCE_DIR "/campaigns/aircraft/twin_otter.toml");
-  TrimResult trim = Trim(ac, ac.aero, TrimOptions{});
-  IcingModel icing{ac, [] {
-                     IcingSchedule s;
-                     s.kappa = 3.0;
-                     return s;
-                   }()};
-  FullState x0 = [this] {
-    FullState x;
-    x << trim.x, 0.0;
-    return x;
-  }();
-};
+using Setup = bench::Flight;
 
 const Setup& S() {
   static const Setup s;
@@ -74,12 +62,10 @@ BENCHMARK(BM_AnNdi100s)->Args({1, 1})->Args({0, 1})->Args({1, 0})->Unit(benchmar
 
 void BM_ArsLqr100sClimbBeside(benchmark::State& state) {
   const Setup& s = S();
-  Linearization clean;
-  Linearize(s.ac, s.ac.aero, s.trim.x, s.trim.u, &clean);
   ClosedLoopOptions o;
   o.h_ref_m = 1800.0;
   for (auto _ : state) {
-    ArsLqrController c(ArsLqrOptions{}, clean.A, clean.B);
+    ArsLqrController c(ArsLqrOptions{}, s.clean.A, s.clean.B);
     const ClosedLoopResult r = SimulateArsLqr(s.ac, s.icing, s.x0, s.trim.u, &c, o);
     if (r.summary.status != ClosedLoopStatus::kOk) state.SkipWithError("run failed");
     benchmark::DoNotOptimize(r.summary.cost_J);

@@ -8,28 +8,12 @@
 #include "icestab/control/ars_lqr.hpp"
 #include "icestab/model/trim.hpp"
 #include "icestab/sim/closed_loop.hpp"
+#include "bench_flight.hpp"
 
 namespace icestab {
 namespace {
 
-struct Setup {
-  Aircraft ac = LoadAircraft(ICESTAB_SOURCE_DIR "/campaigns/aircraft/twin_otter.toml");
-  TrimResult trim = Trim(ac, ac.aero, TrimOptions{});
-  Linearization clean = [this] {
-    Linearization l;
-    Linearize(ac, ac.aero, trim.x, trim.u, &l);
-    return l;
-  }();
-  IcingModel icing{ac, [] {
-                     IcingSchedule s;
-                     s.kappa = 3.0;
-                     return s;
-                   }()};
-  FullState x0 = [this] {
-    FullState x;
-    x << trim.x, 0.0;
-    return x;
-  }();
+struct Setup : bench::Flight {
   // States and times along the fig11 "full" climb, for redesigns at realistic points.
   std::vector<StateVector> states;
   std::vector<ControlVector> controls;
