@@ -128,14 +128,13 @@ AffineChannels NominalAffine(const Aircraft& ac, const StateVector& x) {
 }
 
 AnNdiController::AnNdiController(const Aircraft& ac, const AnNdiOptions& options,
-                                 const StateVector& x0, const ControlVector& u0)
+                                 const StateVector& x0)
     : ac_(&ac),
       options_(options),
       theta_trim_(x0[kTheta]),
       zscore_(RbfInput(options.zscore_floor.data())),
       kmeans_(DefaultInitialCentres()) {
   assert(options.Validate().empty());
-  (void)u0;
   for (int i = 0; i < kNdiChannels; ++i) state_.x_a[i] = x0[kChannelState[i]];
 }
 

@@ -47,7 +47,7 @@ AnNdiResult SimulateAnNdi(const Aircraft& ac, const IcingModel& icing, const Ful
   const double lo[2] = {ac.limits.elevator_min_rad, ac.limits.throttle_min};
   const double hi[2] = {ac.limits.elevator_max_rad, ac.limits.throttle_max};
 
-  AnNdiController ctl(ac, copt, x0.head<kNumStates>(), u0);
+  AnNdiController ctl(ac, copt, x0.head<kNumStates>());
   Y y = Y::Zero();
   y.head<kNa>() = x0;
   Pack(ctl.state(), &y);

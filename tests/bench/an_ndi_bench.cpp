@@ -24,7 +24,7 @@ const Setup& S() {
 
 void BM_AnNdiSample(benchmark::State& state) {
   const Setup& s = S();
-  AnNdiController c(s.ac, AnNdiOptions{}, s.trim.x, s.trim.u);
+  AnNdiController c(s.ac, AnNdiOptions{}, s.trim.x);
   StateVector x = s.trim.x;
   ControlVector u = s.trim.u;
   int k = 0;
@@ -37,7 +37,7 @@ BENCHMARK(BM_AnNdiSample);
 
 void BM_AnNdiRates(benchmark::State& state) {
   const Setup& s = S();
-  AnNdiController c(s.ac, AnNdiOptions{}, s.trim.x, s.trim.u);
+  AnNdiController c(s.ac, AnNdiOptions{}, s.trim.x);
   ControlVector u;
   c.Sample(s.trim.x, s.trim.u, 1800.0, 57.25, &u);
   for (auto _ : state) benchmark::DoNotOptimize(c.Rates(s.trim.x, u, c.state()));

@@ -107,7 +107,7 @@ double ObserverErrorAfter(bool adapt, ChannelVector* d_hat_end, ChannelVector* d
   AnNdiOptions o;
   o.adapt = adapt;
   o.sigma = 0.0;
-  AnNdiController ctl(ac, o, t.x, t.u);
+  AnNdiController ctl(ac, o, t.x);
   ControlVector u;
   EXPECT_TRUE(ctl.Sample(t.x, t.u, t.x[kH], t.x[kU], &u));
   u = t.u;  // hold the trim controls: the test is about the observer, not the loop
@@ -165,7 +165,7 @@ TEST(AnNdiController, SingularControlMatrixIsAStatusNotACrash) {
   Aircraft ac = TwinOtter();
   const TrimResult t = Trim(ac, ac.aero, TrimOptions{});
   ac.aero[Aero::kCmde] = 0.0;  // the elevator no longer moves q̇: g loses rank
-  AnNdiController ctl(ac, AnNdiOptions{}, t.x, t.u);
+  AnNdiController ctl(ac, AnNdiOptions{}, t.x);
   ControlVector u = ControlVector::Constant(-7.0);
   EXPECT_FALSE(ctl.Sample(t.x, t.u, t.x[kH] + 10.0, t.x[kU], &u));
   EXPECT_EQ(u, ControlVector::Constant(-7.0));

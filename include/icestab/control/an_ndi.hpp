@@ -156,10 +156,10 @@ struct AnNdiSample {
 
 class AnNdiController {
  public:
-  /// @param x0, u0 the initial state and controls (the observer starts at x0: e_a(0) = 0).
+  /// @param x0 the initial state: the observer starts there (e_a(0) = 0) and θ_trim of the
+  /// `pitch` altitude law is its θ.
   /// @pre options.Validate() is empty (asserted).
-  AnNdiController(const Aircraft& ac, const AnNdiOptions& options, const StateVector& x0,
-                  const ControlVector& u0);
+  AnNdiController(const Aircraft& ac, const AnNdiOptions& options, const StateVector& x0);
 
   /// One sample at the measured state x with the controls in force u_prev: updates the
   /// z-score statistics and the centres with X = [x, u_prev], forms Φ, and computes the new
