@@ -193,7 +193,6 @@ bool AnNdiController::Sample(const StateVector& x, const ControlVector& u_prev, 
   }
   const double r0 = rhs[kChannelU], r1 = rhs[kChannelQ];
   ControlVector cmd((g11 * r0 - g01 * r1) / det, (g00 * r1 - g10 * r0) / det);
-  last_.u_unclamped = cmd;
   if (!cmd.allFinite()) {
     failure_ = "Eq. 31 gave a non-finite control";
     return false;

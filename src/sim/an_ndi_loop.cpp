@@ -100,9 +100,7 @@ AnNdiResult SimulateAnNdi(const Aircraft& ac, const IcingModel& icing, const Ful
     Y dy;
     dy.head<kNumStates>() = LongitudinalDerivative<double>(ac, icing.At(tau), x, u);
     dy[kGroundDistance] = GroundSpeed(x);
-    Y packed = Y::Zero();
-    Pack(ctl.Rates(x, u, Unpack(yy)), &packed);
-    dy.tail<kNy - kNa>() = packed.tail<kNy - kNa>();
+    Pack(ctl.Rates(x, u, Unpack(yy)), &dy);
     return dy;
   };
 
@@ -146,8 +144,7 @@ AnNdiResult SimulateAnNdi(const Aircraft& ac, const IcingModel& icing, const Ful
           std::max(sum.max_observer_error[i], std::abs(x[kChannelState[i]] - st.x_a[i]));
       sum.max_weight_norm = std::max(sum.max_weight_norm, st.w.col(i).norm());
     }
-    const double climb = LongitudinalDerivative<double>(ac, icing.At(t_next), x, u)[kH];
-    if (const char* saturated = book.Step(dt, t_next, x, u, climb)) {
+    if (const char* saturated = book.Step(dt, t_next, x, u, ClimbRate(x))) {
       stop(ClosedLoopStatus::kSaturated, t_next, saturated);
       break;
     }

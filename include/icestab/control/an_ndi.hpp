@@ -151,7 +151,6 @@ struct AnNdiSample {
   double q_cmd = 0.0;
   double climb_cmd = 0.0;
   double g_condition = 0.0;  ///< |det g| / (‖g_u‖·‖g_q‖)
-  ControlVector u_unclamped = ControlVector::Zero();
 };
 
 class AnNdiController {

@@ -103,6 +103,11 @@ inline double GroundSpeed(const StateVector& x) {
   return x[kU] * std::cos(x[kTheta]) + x[kW] * std::sin(x[kTheta]);
 }
 
+/// Climb rate ḣ = u sinθ − w cosθ (m/s), the first row of LongitudinalDerivative.
+inline double ClimbRate(const StateVector& x) {
+  return x[kU] * std::sin(x[kTheta]) - x[kW] * std::cos(x[kTheta]);
+}
+
 /// Angle of attack α = atan2(w, u) (rad).
 inline double AngleOfAttack(const StateVector& x) { return std::atan2(x[kW], x[kU]); }
 /// True airspeed V = √(u² + w²) (m/s).

@@ -36,11 +36,11 @@ struct AnNdiResult {
   std::vector<AnNdiDiagnostic> diagnostics;  ///< when options.record_time_series
 };
 
-/// Runs AN-NDI from x0 with initial controls u0 (normally the trim). Uses of `options`: the
-/// simulation, the references, saturation limit, settling bands, alpha_trim_rad and the record
-/// switches (steps, control update and RK4 sub-stepping are ARS-LQR's). max_substeps is the
-/// number of RK4 sub-steps of each step when rk4_max_eig_step > 0 is not used: a step is
-/// integrated with `substeps` equal sub-steps. Allocates only the record buffers.
+/// Runs AN-NDI from x0 with initial controls u0 (normally the trim). Of `options` it uses the
+/// simulation settings, the references, the saturation limit, the settling bands,
+/// alpha_trim_rad and the record switches (steps, control update and the eigenvalue-based RK4
+/// sub-stepping are ARS-LQR's). Each 0.1 s step is integrated with `substeps` equal RK4
+/// sub-steps. Allocates only the record buffers.
 AnNdiResult SimulateAnNdi(const Aircraft& ac, const IcingModel& icing, const FullState& x0,
                           const ControlVector& u0, const AnNdiOptions& controller_options,
                           const ClosedLoopOptions& options, int substeps = 1);
