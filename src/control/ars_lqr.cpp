@@ -115,7 +115,11 @@ std::string ArsLqrOptions::Validate() const {
 
 ArsLqrController::ArsLqrController(const ArsLqrOptions& options, const StateMatrix& clean_A,
                                    const InputMatrix& clean_B)
-    : options_(options), clean_A_(clean_A), clean_B_(clean_B), care_(options.care) {
+    : options_(options),
+      clean_A_(clean_A),
+      clean_B_(clean_B),
+      care_{CareSolver(options.care), CareSolver(options.care), CareSolver(options.care)} {
+  static_assert(kMaxLoops == 3, "one CareSolver per loop in the initializer above");
   assert(options.Validate().empty());
   failure_.reserve(512);
   Configure();
@@ -196,7 +200,8 @@ void ArsLqrController::Configure() {
   in.r = {w.r[0]};
 }
 
-void ArsLqrController::Eigenvalues(const LoopMatrix& M, LoopEigenvalues* out) {
+void ArsLqrController::Eigenvalues(const LoopMatrix& M, LoopEigenvalues* out,
+                                   std::span<const std::complex<double>> hints) {
   // Real Schur form without vectors by the CARE solver's own Hessenberg + double-shift QR
   // kernel (Eigen's RealSchur algorithm, several times cheaper than an EigenSolver at these
   // orders), eigenvalues read off the diagonal blocks. Eigen's EigenSolver only if the QR
@@ -204,7 +209,7 @@ void ArsLqrController::Eigenvalues(const LoopMatrix& M, LoopEigenvalues* out) {
   const int n = static_cast<int>(M.rows());
   out->resize(n);
   schur_T_ = M;
-  if (RealSchurInPlace(schur_T_, schur_Z_, false)) {
+  if (RealSchurInPlace(schur_T_, schur_Z_, false, hints)) {
     QuasiTriangularEigenvalues(schur_T_, *out);
     return;
   }
@@ -300,7 +305,14 @@ bool ArsLqrController::DesignLoop(int loop, const StateMatrix& A, const InputMat
   for (int i = 0; i < s.n_inputs; ++i) d.R(i, i) = s.r[i];
 
   // λ(Ā) = λ(A) ∪ {0 × n_out}: Ā is block upper triangular.
-  Eigenvalues(Ap, &d.eig_plant);
+  // Shift hints: the loop plant's eigenvalues at the previous design of this run (0.3 s
+  // earlier at N = 3), which only speed the QR iteration up.
+  std::span<const std::complex<double>> hints;
+  if (has_gain_[loop] && d.eig_plant.size() == s.n_states) {
+    plant_hints_ = d.eig_plant;
+    hints = std::span<const std::complex<double>>(plant_hints_.data(), plant_hints_.size());
+  }
+  Eigenvalues(Ap, &d.eig_plant, hints);
   d.eig_abar.resize(n);
   for (int i = 0; i < s.n_outputs; ++i) d.eig_abar[i] = 0.0;
   d.eig_abar.tail(s.n_states) = d.eig_plant;
@@ -321,8 +333,9 @@ bool ArsLqrController::DesignLoop(int loop, const StateMatrix& A, const InputMat
       k0_ = d.K;
     }
   }
-  const CareResult& r = warm ? care_.SolveWarm(shifted_, d.Bbar, d.Q, d.R, k0_)
-                             : care_.Solve(shifted_, d.Bbar, d.Q, d.R);
+  CareSolver& care = care_[loop];
+  const CareResult& r = warm ? care.SolveWarm(shifted_, d.Bbar, d.Q, d.R, k0_)
+                             : care.Solve(shifted_, d.Bbar, d.Q, d.R);
   d.care_status = r.status;
   d.care_path = r.path;
   d.care_residual = r.relative_residual;

@@ -5,6 +5,8 @@
 #include <cassert>
 #include <cmath>
 #include <limits>
+#include <memory>
+#include <span>
 #include <utility>
 
 
@@ -108,6 +110,73 @@ double SolveCompletePivoting(double (&M)[4][4], double (&rhs)[4], int dim, doubl
   return std::abs(M[dim - 1][dim - 1]);
 }
 
+// SolveCompletePivoting split in two: the elimination of M once (row swaps, multipliers and
+// the triangular factor recorded), then any number of right-hand sides replaying exactly the
+// operations SolveCompletePivoting applies to rhs — the same bytes.
+struct PivotedFactor {
+  double U[4][4];     // M after elimination (upper triangle used)
+  double mult[4][4];  // mult[k][r]: multiplier of row r at step k (r > k)
+  int row_swap[4];    // step k swapped rows k and row_swap[k]
+  int col_of[4];
+  int dim;
+  bool exact_zero;    // elimination met an exactly zero block (x is left 0)
+};
+
+double FactorCompletePivoting(double (&M)[4][4], int dim, PivotedFactor& f) {
+  f.dim = dim;
+  f.exact_zero = false;
+  for (int k = 0; k < 4; ++k) f.col_of[k] = k;
+  for (int k = 0; k < dim; ++k) {
+    int pr = k, pc = k;
+    double best = 0.0;
+    for (int c = k; c < dim; ++c) {
+      for (int r = k; r < dim; ++r) {
+        const double v = std::abs(M[r][c]);
+        if (v > best) {
+          best = v;
+          pr = r;
+          pc = c;
+        }
+      }
+    }
+    if (best == 0.0) {
+      f.exact_zero = true;
+      return 0.0;
+    }
+    f.row_swap[k] = pr;
+    if (pr != k)
+      for (int c = 0; c < dim; ++c) std::swap(M[k][c], M[pr][c]);
+    if (pc != k) {
+      for (int r = 0; r < dim; ++r) std::swap(M[r][k], M[r][pc]);
+      std::swap(f.col_of[k], f.col_of[pc]);
+    }
+    const double inv = 1.0 / M[k][k];
+    for (int r = k + 1; r < dim; ++r) {
+      const double m = M[r][k] * inv;
+      f.mult[k][r] = m;
+      for (int c = k + 1; c < dim; ++c) M[r][c] -= m * M[k][c];
+    }
+  }
+  std::copy(&M[0][0], &M[0][0] + 16, &f.U[0][0]);
+  return std::abs(M[dim - 1][dim - 1]);
+}
+
+void SolveFactored(const PivotedFactor& f, double (&rhs)[4], double (&x)[4]) {
+  if (f.exact_zero) return;
+  const int dim = f.dim;
+  for (int k = 0; k < dim; ++k) {
+    if (f.row_swap[k] != k) std::swap(rhs[k], rhs[f.row_swap[k]]);
+    for (int r = k + 1; r < dim; ++r) rhs[r] -= f.mult[k][r] * rhs[k];
+  }
+  double y[4];
+  for (int k = dim - 1; k >= 0; --k) {
+    double v = rhs[k];
+    for (int c = k + 1; c < dim; ++c) v -= f.U[k][c] * y[c];
+    y[k] = v / f.U[k][k];
+  }
+  for (int k = 0; k < dim; ++k) x[f.col_of[k]] = y[k];
+}
+
 // Householder reflector H = I − τ·v·v', v = [1; ess], with H·[c0; tail] = [β; 0] (Eigen's
 // makeHouseholder). Returns false (H = I) when the tail is zero.
 inline bool MakeHouseholder(double c0, const double* tail, int len, double* ess, double& tau,
@@ -207,7 +276,7 @@ inline void ReflectColsFixed(M& X, int r1, int c0, const double* ess, double tau
 }
 
 template <typename M>
-bool RealSchurImpl(M& T, M& Z, bool want_z) {
+bool RealSchurImpl(M& T, M& Z, bool want_z, std::span<const std::complex<double>> hints) {
   const int n = static_cast<int>(T.rows());
   assert(T.cols() == n && n <= kMaxSchurOrder);
   if (want_z) Z.setIdentity(n, n);
@@ -309,6 +378,35 @@ bool RealSchurImpl(M& T, M& Z, bool want_z) {
     } else {
       // Shift (with the exceptional shifts at iterations 10 and 30).
       double sh0 = T(iu, iu), sh1 = T(iu - 1, iu - 1), sh2 = T(iu, iu - 1) * T(iu - 1, iu);
+      if (iter == 0 && !hints.empty()) {
+        // Shift hints (approximate eigenvalues, e.g. of a nearby matrix): the first sweep on
+        // a new active window uses the hint nearest the eigenvalue of the trailing 2×2 block
+        // closest to T(iu, iu), as a double shift (λ, λ̄) or (λ, λ) — the Francis shift of
+        // a window is only accurate after a sweep or two, a good hint is from the start.
+        const double half = 0.5 * (sh1 + sh0), p = 0.5 * (sh1 - sh0);
+        const double disc = p * p + sh2;
+        double mu_re = half, mu_im = 0.0;
+        if (disc >= 0.0) {
+          const double r = std::sqrt(disc);
+          mu_re = p >= 0.0 ? half - r : half + r;
+        } else {
+          mu_im = std::sqrt(-disc);
+        }
+        double best = std::numeric_limits<double>::infinity(), h_re = 0.0, h_im = 0.0;
+        for (const std::complex<double>& h : hints) {
+          const double re = h.real() / scale - exshift, im = std::abs(h.imag()) / scale;
+          const double d = (re - mu_re) * (re - mu_re) + (im - mu_im) * (im - mu_im);
+          if (d < best) {
+            best = d;
+            h_re = re;
+            h_im = im;
+          }
+        }
+        if (best < std::numeric_limits<double>::infinity()) {
+          sh0 = sh1 = h_re;
+          sh2 = -h_im * h_im;
+        }
+      }
       if (iter == 10) {
         exshift += sh0;
         for (int i = 0; i <= iu; ++i) T(i, i) -= sh0;
@@ -400,11 +498,13 @@ bool RealSchurImpl(M& T, M& Z, bool want_z) {
 
 }  // namespace
 
-bool RealSchurInPlace(SchurMatrix& T, SchurMatrix& Z, bool want_z) {
-  return RealSchurImpl(T, Z, want_z);
+bool RealSchurInPlace(SchurMatrix& T, SchurMatrix& Z, bool want_z,
+                      std::span<const std::complex<double>> shift_hints) {
+  return RealSchurImpl(T, Z, want_z, shift_hints);
 }
-bool RealSchurInPlace(LyapunovMatrix& T, LyapunovMatrix& Z, bool want_z) {
-  return RealSchurImpl(T, Z, want_z);
+bool RealSchurInPlace(LyapunovMatrix& T, LyapunovMatrix& Z, bool want_z,
+                      std::span<const std::complex<double>> shift_hints) {
+  return RealSchurImpl(T, Z, want_z, shift_hints);
 }
 
 bool SwapSchurBlocks(SchurMatrix& T, SchurMatrix& U, int j, int n1, int n2) {
@@ -571,46 +671,64 @@ namespace {
 // T_ll SL×SL at l0, through its Kronecker form with complete pivoting (block sizes known at
 // compile time; same operations in the same order as the former run-time-size code, so the
 // same bytes). A compile-time-dimension copy of SolveCompletePivoting was measured slower.
-template <int SK, int SL>
+enum class BlockMode { kOneShot, kFactor, kReuse };
+
+template <int SK, int SL, BlockMode Mode>
 inline void SolveLyapunovBlock(const double* t, int ld, int k0, int l0, const double (&F)[2][2],
-                               double smin, double (&Y)[2][2]) {
+                               double smin, double (&Y)[2][2], PivotedFactor* factor) {
   if constexpr (SK == 1 && SL == 1) {
     double den = t[k0 + k0 * ld] + t[l0 + l0 * ld];
     if (std::abs(den) < smin) den = den < 0.0 ? -smin : smin;
     Y[0][0] = F[0][0] / den;
   } else {
-    // vec(T_kk'·Y) = (I ⊗ T_kk') vec Y, vec(Y·T_ll) = (T_ll' ⊗ I) vec Y.
     constexpr int dim = SK * SL;
-    double M[4][4] = {}, rhs[4] = {};
-    for (int b = 0; b < SL; ++b) {
-      for (int a = 0; a < SK; ++a) {
-        const int row = a + SK * b;
-        rhs[row] = F[a][b];
-        for (int d = 0; d < SL; ++d) {
-          for (int c = 0; c < SK; ++c) {
-            double v = 0.0;
-            if (b == d) v += t[(k0 + c) + (k0 + a) * ld];  // (I ⊗ T_kk'): T_kk(c,a)
-            if (a == c) v += t[(l0 + d) + (l0 + b) * ld];  // (T_ll' ⊗ I): T_ll(d,b)
-            M[row][c + SK * d] = v;
+    double rhs[4] = {}, y[4] = {0.0, 0.0, 0.0, 0.0};
+    for (int b = 0; b < SL; ++b)
+      for (int a = 0; a < SK; ++a) rhs[a + SK * b] = F[a][b];
+    if constexpr (Mode == BlockMode::kReuse) {
+      SolveFactored(*factor, rhs, y);
+    } else {
+      // vec(T_kk'·Y) = (I ⊗ T_kk') vec Y, vec(Y·T_ll) = (T_ll' ⊗ I) vec Y.
+      double M[4][4] = {};
+      for (int b = 0; b < SL; ++b) {
+        for (int a = 0; a < SK; ++a) {
+          const int row = a + SK * b;
+          for (int d = 0; d < SL; ++d) {
+            for (int c = 0; c < SK; ++c) {
+              double v = 0.0;
+              if (b == d) v += t[(k0 + c) + (k0 + a) * ld];  // (I ⊗ T_kk'): T_kk(c,a)
+              if (a == c) v += t[(l0 + d) + (l0 + b) * ld];  // (T_ll' ⊗ I): T_ll(d,b)
+              M[row][c + SK * d] = v;
+            }
           }
         }
       }
-    }
-    double Mw[4][4], rw[4], y[4] = {0.0, 0.0, 0.0, 0.0};
-    std::copy(&M[0][0], &M[0][0] + 16, &Mw[0][0]);
-    std::copy(rhs, rhs + 4, rw);
-    if (SolveCompletePivoting(Mw, rw, dim, y) < smin) {
-      for (int i = 0; i < dim; ++i) M[i][i] += smin;
-      SolveCompletePivoting(M, rhs, dim, y);
+      if constexpr (Mode == BlockMode::kOneShot) {
+        double Mw[4][4], rw[4];
+        std::copy(&M[0][0], &M[0][0] + 16, &Mw[0][0]);
+        std::copy(rhs, rhs + 4, rw);
+        if (SolveCompletePivoting(Mw, rw, dim, y) < smin) {
+          for (int i = 0; i < dim; ++i) M[i][i] += smin;
+          SolveCompletePivoting(M, rhs, dim, y);
+        }
+      } else {
+        double Mw[4][4];
+        std::copy(&M[0][0], &M[0][0] + 16, &Mw[0][0]);
+        if (FactorCompletePivoting(Mw, dim, *factor) < smin) {
+          for (int i = 0; i < dim; ++i) M[i][i] += smin;
+          FactorCompletePivoting(M, dim, *factor);
+        }
+        SolveFactored(*factor, rhs, y);
+      }
     }
     for (int b = 0; b < SL; ++b)
       for (int a = 0; a < SK; ++a) Y[a][b] = y[a + SK * b];
   }
 }
 
-}  // namespace
 
-void SolveQuasiTriangularLyapunov(const LyapunovMatrix& T, LyapunovMatrix& C) {
+template <BlockMode Mode>
+void LyapunovKernel(const LyapunovMatrix& T, LyapunovMatrix& C, PivotedFactor* factors) {
   const int n = static_cast<int>(T.rows());
   assert(n <= kMaxLyapunovOrder && C.rows() == n && C.cols() == n);
   // Block starts: start[b], size[b].
@@ -637,6 +755,7 @@ void SolveQuasiTriangularLyapunov(const LyapunovMatrix& T, LyapunovMatrix& C) {
   // l0 ≤ i < k0 are subtracted as soon as Y_il is known (column updates, LAPACK's order),
   // so that the chain from one block solve to the next is one update, not a dot product.
   // Y_kj (j < l0) is read from its mirror Y_jk' (the same bytes): columns, not rows.
+  int pair = 0;
   for (int l = 0; l < nb; ++l) {
     const int l0 = start[l], sl = size[l];
     for (int b = 0; b < sl; ++b) {
@@ -657,14 +776,15 @@ void SolveQuasiTriangularLyapunov(const LyapunovMatrix& T, LyapunovMatrix& C) {
       for (int b = 0; b < sl; ++b)
         for (int a = 0; a < sk; ++a) F[a][b] = c[(k0 + a) + (l0 + b) * ld];
       double Y[2][2] = {{0.0, 0.0}, {0.0, 0.0}};
+      PivotedFactor* factor = Mode == BlockMode::kOneShot ? nullptr : factors + (pair++);
       if (sk == 1 && sl == 1)
-        SolveLyapunovBlock<1, 1>(t, ld, k0, l0, F, smin, Y);
+        SolveLyapunovBlock<1, 1, Mode>(t, ld, k0, l0, F, smin, Y, factor);
       else if (sk == 2 && sl == 1)
-        SolveLyapunovBlock<2, 1>(t, ld, k0, l0, F, smin, Y);
+        SolveLyapunovBlock<2, 1, Mode>(t, ld, k0, l0, F, smin, Y, factor);
       else if (sk == 1)
-        SolveLyapunovBlock<1, 2>(t, ld, k0, l0, F, smin, Y);
+        SolveLyapunovBlock<1, 2, Mode>(t, ld, k0, l0, F, smin, Y, factor);
       else
-        SolveLyapunovBlock<2, 2>(t, ld, k0, l0, F, smin, Y);
+        SolveLyapunovBlock<2, 2, Mode>(t, ld, k0, l0, F, smin, Y, factor);
       for (int b = 0; b < sl; ++b) {
         for (int a = 0; a < sk; ++a) {
           c[(k0 + a) + (l0 + b) * ld] = Y[a][b];
@@ -690,6 +810,31 @@ void SolveQuasiTriangularLyapunov(const LyapunovMatrix& T, LyapunovMatrix& C) {
       }
     }
   }
+}
+
+}  // namespace
+
+void SolveQuasiTriangularLyapunov(const LyapunovMatrix& T, LyapunovMatrix& C) {
+  LyapunovKernel<BlockMode::kOneShot>(T, C, nullptr);
+}
+
+struct LyapunovFactors::Pairs {
+  PivotedFactor pair[kMaxLyapunovOrder * (kMaxLyapunovOrder + 1) / 2];
+};
+
+LyapunovFactors::LyapunovFactors() : pairs_(std::make_unique<Pairs>()) {}
+LyapunovFactors::~LyapunovFactors() = default;
+LyapunovFactors::LyapunovFactors(LyapunovFactors&&) noexcept = default;
+LyapunovFactors& LyapunovFactors::operator=(LyapunovFactors&&) noexcept = default;
+
+void SolveQuasiTriangularLyapunov(const LyapunovMatrix& T, LyapunovMatrix& C,
+                                  LyapunovFactors& factors) {
+  LyapunovKernel<BlockMode::kFactor>(T, C, factors.pairs_->pair);
+}
+
+void SolveQuasiTriangularLyapunovAgain(const LyapunovMatrix& T, const LyapunovFactors& factors,
+                                       LyapunovMatrix& C) {
+  LyapunovKernel<BlockMode::kReuse>(T, C, factors.pairs_->pair);
 }
 
 }  // namespace icestab

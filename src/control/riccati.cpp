@@ -20,6 +20,8 @@ constexpr int kMaxScaleExponent = 400;
 constexpr int kMaxBalancingSweeps = 60;
 // Polish on the caller's data when its residual exceeds the balanced one by this factor.
 constexpr double kPolishRatio = 100.0;
+// A chord step must lower the residual this much for the next step to be a chord step too.
+constexpr double kChordContraction = 1e-2;
 
 // Appends printf-formatted text to a fixed buffer (no allocation).
 struct MessageBuffer {
@@ -125,6 +127,8 @@ std::string CareOptions::Validate() const {
     m.Add("max_refinement_iterations = %d must be ≥ 0; ", max_refinement_iterations);
   if (!(schur_reuse_tolerance >= 0.0) || !(schur_reuse_tolerance <= 1e-12))
     m.Add("schur_reuse_tolerance = %g must lie in [0, 1e-12]; ", schur_reuse_tolerance);
+  if (!(chord_residual >= 0.0) || !(chord_residual <= 1e-2))
+    m.Add("chord_residual = %g must lie in [0, 1e-2]; ", chord_residual);
   if (max_newton_iterations < 1)
     m.Add("max_newton_iterations = %d must be ≥ 1; ", max_newton_iterations);
   if (residual_tolerance > acceptable_residual)
@@ -181,8 +185,11 @@ void CareSolver::ResetResult() {
   result_.condition_estimate = nan;
   result_.u11_condition = nan;
   result_.newton_iterations = 0;
+  result_.chord_iterations = 0;
   result_.final_schur_reused = false;
   tc_valid_ = false;
+  chord_basis_ = false;
+  basis_orthogonal_ = true;
   pieces_of_ps_ = false;
 }
 
@@ -282,6 +289,7 @@ bool CareSolver::Prepare(const Eigen::Ref<const Eigen::MatrixXd>& A,
 }
 
 void CareSolver::ComputeScaling() {
+  qs_norm_valid_ = false;
   const int n = n_;
   Gs_.noalias() = W_.lazyProduct(W_.transpose());
   As_ = A_;
@@ -346,6 +354,7 @@ void CareSolver::ComputeScaling() {
 }
 
 void CareSolver::ApplyPreviousScaling() {
+  qs_norm_valid_ = false;
   // The previous solve's σ and D, applied as they are (exact: powers of two):
   // As = D⁻¹AD, Gs = σ·D⁻¹GD⁻¹, Qs = DQD/σ, Ws = √σ·D⁻¹W.
   const int n = n_;
@@ -353,35 +362,111 @@ void CareSolver::ApplyPreviousScaling() {
   As_ = A_;
   Qs_ = Q_;
   Ws_ = W_;
-  const double root_sigma = std::sqrt(sigma_);
+  // σ and the dᵢ are powers of two: products with their reciprocals are exact, the same
+  // values as the quotients (which cost a division per entry).
+  const double root_sigma = std::sqrt(sigma_), inv_sigma = 1.0 / sigma_;
+  double inv_d[kMaxCareStates];
+  for (int i = 0; i < n; ++i) inv_d[i] = 1.0 / d_[i];
   for (int j = 0; j < n; ++j) {
+    const double gj = sigma_ * inv_d[j], qj = d_[j] * inv_sigma;
     for (int i = 0; i < n; ++i) {
-      As_(i, j) *= d_[j] / d_[i];
-      Gs_(i, j) *= sigma_ / (d_[i] * d_[j]);
-      Qs_(i, j) *= d_[i] * d_[j] / sigma_;
+      As_(i, j) *= d_[j] * inv_d[i];
+      Gs_(i, j) *= gj * inv_d[i];
+      Qs_(i, j) *= qj * d_[i];
     }
   }
-  for (int i = 0; i < n; ++i) Ws_.row(i) *= root_sigma / d_[i];
+  for (int i = 0; i < n; ++i) Ws_.row(i) *= root_sigma * inv_d[i];
+}
+
+double CareSolver::ResidualOf(const CareStateMatrix& A, const CareInputMatrix& W,
+                              const CareStateMatrix& Q, double q_norm, const CareStateMatrix& P,
+                              CareStateMatrix& residual) {
+  // Coefficient-based (lazy) products throughout: at these sizes Eigen's blocked GEMM (chosen
+  // once rows + columns + depth ≥ 20, i.e. already at n = 7) spends most of its time packing.
+  SquareProduct<true, false>(A, P, work1_);
+  work_nm_.noalias() = P.lazyProduct(W);
+  work2_.noalias() = work_nm_.lazyProduct(work_nm_.transpose());
+  residual = work1_ + work1_.transpose() - work2_ + Q;
+  const double den = 2.0 * work1_.norm() + work2_.norm() + q_norm;
+  return den > 0.0 ? residual.norm() / den : 0.0;
 }
 
 double CareSolver::BalancedResidual(const CareStateMatrix& P, CareStateMatrix& residual) {
-  // Coefficient-based (lazy) products throughout: at these sizes Eigen's blocked GEMM (chosen
-  // once rows + columns + depth ≥ 20, i.e. already at n = 7) spends most of its time packing.
-  SquareProduct<true, false>(As_, P, work1_);
-  work_nm_.noalias() = P.lazyProduct(Ws_);
-  work2_.noalias() = work_nm_.lazyProduct(work_nm_.transpose());
-  residual = work1_ + work1_.transpose() - work2_ + Qs_;
-  const double den = 2.0 * work1_.norm() + work2_.norm() + Qs_.norm();
-  return den > 0.0 ? residual.norm() / den : 0.0;
+  // ‖Qs‖_F once per scaling (the same bytes as evaluating it each time).
+  if (!qs_norm_valid_) {
+    qs_norm_ = Qs_.norm();
+    qs_norm_valid_ = true;
+  }
+  return ResidualOf(As_, Ws_, Qs_, qs_norm_, P, residual);
+}
+
+bool CareSolver::KleinmanInSchurCoordinates(int max_steps, int& steps) {
+  // Kleinman's step and the chord steps that follow it, all with the Schur basis of
+  // Ac₀ = As − Ws·V = Uc·Tc·Uc', worked in its coordinates: with Â = Uc'·As·Uc, Ŵ = Uc'·Ws,
+  // V̂ = V·Uc, Q̂ = Uc'·Qs·Uc and P̂ = Uc'·P·Uc the equation and the Frobenius norms of its
+  // residual are those of the balanced problem, and each step is one quasi-triangular
+  // Lyapunov solve and one residual — no transformation of right-hand sides and corrections.
+  // Â is formed by its two products, not as Tc + Ŵ·V̂: that differs from Uc'·As·Uc by the
+  // QR's backward error (~eps·‖Ac‖), and for the paper's nearly uncontrollable integrators
+  // (κ ~ 1e17) its solution had balanced residuals of 1e-11 in the real problem (measured).
+  // Returns true if the residual reached residual_tolerance; Ps_ is set either way.
+  SquareProduct<true, false>(Uc_, Qs_, Y_);
+  SquareProduct<false, false>(Y_, Uc_, Qh_);
+  Wh_.noalias() = Uc_.transpose().lazyProduct(Ws_);
+  Vh_.noalias() = V_.lazyProduct(Uc_);
+  Ph_ = -Qh_;
+  Ph_.noalias() -= Vh_.transpose().lazyProduct(Vh_);
+  SolveQuasiTriangularLyapunov(Tc_, Ph_, lyapunov_factors_);
+  Symmetrize(Ph_);
+  ++steps;
+  ++result_.newton_iterations;
+  SquareProduct<true, false>(Uc_, As_, Y_);
+  SquareProduct<false, false>(Y_, Uc_, Ah_);
+  const double qh_norm = Qh_.norm();
+  double r = ResidualOf(Ah_, Wh_, Qh_, qh_norm, Ph_, Rh_);
+  bool chord = options_.chord_residual > 0.0 && r <= options_.chord_residual;
+  while (chord && r > options_.residual_tolerance && steps < max_steps) {
+    // Chord step: Tc'Δ + ΔTc = −R̂(P̂) (Tc = Â − Ĝ·P̂ of Kleinman's gain, not of P̂).
+    P_new_ = -Rh_;
+    SolveQuasiTriangularLyapunovAgain(Tc_, lyapunov_factors_, P_new_);
+    Symmetrize(P_new_);
+    P_new_ += Ph_;
+    const double r_new = ResidualOf(Ah_, Wh_, Qh_, qh_norm, P_new_, residual_new_);
+    if (!(r_new < r)) break;  // discarded: Newton steps from P̂ take over
+    chord = r_new <= kChordContraction * r;
+    Ph_.swap(P_new_);
+    Rh_.swap(residual_new_);
+    r = r_new;
+    ++steps;
+    ++result_.newton_iterations;
+    ++result_.chord_iterations;
+  }
+  // Back to balanced coordinates: Ps = Uc·P̂·Uc'.
+  SquareProduct<false, false>(Uc_, Ph_, Y_);
+  SquareProduct<false, true>(Y_, Uc_, Ps_);
+  Symmetrize(Ps_);
+  return r <= options_.residual_tolerance;
 }
 
 int CareSolver::SchurOfClosedLoop(bool want_vectors) {
   Tc_ = Ac_;
   tc_valid_ = false;
-  if (!RealSchurInPlace(Tc_, Uc_, want_vectors)) return 2;
+  chord_basis_ = false;
+  const std::span<const std::complex<double>> hints =
+      options_.shift_hints ? std::span<const std::complex<double>>(hints_.data(), hints_.size())
+                           : std::span<const std::complex<double>>();
+  if (!RealSchurInPlace(Tc_, Uc_, want_vectors, hints)) return 2;
   tc_valid_ = true;
+  chord_basis_ = want_vectors;
+  basis_orthogonal_ = true;
+  UpdateShiftHints();
   closed_loop_max_real_ = MaxRealPart(Tc_);
   return closed_loop_max_real_ < 0.0 ? 0 : 1;
+}
+
+void CareSolver::UpdateShiftHints() {
+  hints_.resize(Tc_.rows());
+  QuasiTriangularEigenvalues(Tc_, hints_);
 }
 
 int CareSolver::FinalSchurOfClosedLoop() {
@@ -412,12 +497,18 @@ int CareSolver::FinalSchurOfClosedLoop() {
 }
 
 void CareSolver::SolveLyapunovInPlace(LyapunovMatrix& C) {
-  // Ac = Uc·Tc·Uc':  Tc'(Uc'XUc) + (Uc'XUc)Tc = Uc'CUc.
+  // Ac = Uc·Tc·Uc':  Tc'(Uc'XUc) + (Uc'XUc)Tc = Uc'CUc, X = Uc·Y·Uc'; for the Hamiltonian
+  // basis Uc = U11 and X = U11⁻ᵀ·Y·U11⁻¹.
   SquareProduct<true, false>(Uc_, C, Y_);
   SquareProduct<false, false>(Y_, Uc_, C);
   SolveQuasiTriangularLyapunov(Tc_, C);
-  SquareProduct<false, false>(Uc_, C, Y_);
-  SquareProduct<false, true>(Y_, Uc_, C);
+  if (basis_orthogonal_) {
+    SquareProduct<false, false>(Uc_, C, Y_);
+    SquareProduct<false, true>(Y_, Uc_, C);
+  } else {
+    SquareProduct<true, false>(Wc_, C, Y_);
+    SquareProduct<false, false>(Y_, Wc_, C);
+  }
   Symmetrize(C);
 }
 
@@ -429,29 +520,48 @@ CareSolver::NewtonOutcome CareSolver::NewtonSteps(int max_steps, bool from_gain)
     Ac_.noalias() -= Ws_.lazyProduct(V_);
     const int s = SchurOfClosedLoop(true);
     if (s != 0) return s == 1 ? NewtonOutcome::kUnstable : NewtonOutcome::kSchurFailed;
-    Ps_ = -Qs_;
-    Ps_.noalias() -= V_.transpose().lazyProduct(V_);
-    SolveLyapunovInPlace(Ps_);
-    ++steps;
-    ++result_.newton_iterations;
+    const bool converged = KleinmanInSchurCoordinates(max_steps, steps);
+    balanced_residual_ = BalancedResidual(Ps_, residual_);
+    pieces_of_ps_ = true;
+    // Converged in Schur coordinates: the balanced residual differs from that one by the
+    // rounding of the transformation only, and is what the result reports.
+    if (converged) return NewtonOutcome::kConverged;
+    chord_basis_ = false;  // chord steps with this basis were had or not worth it: Newton next
+  } else {
+    balanced_residual_ = BalancedResidual(Ps_, residual_);
+    pieces_of_ps_ = true;
   }
-  balanced_residual_ = BalancedResidual(Ps_, residual_);
-  pieces_of_ps_ = true;
+  // The Hamiltonian basis factors Ac of the Schur solution itself (not of an earlier P):
+  // its chord step is a Newton step up to the QR's backward error, whatever the residual.
+  bool chord = chord_basis_ && (!basis_orthogonal_ || balanced_residual_ <= options_.chord_residual);
   for (;;) {
     if (balanced_residual_ <= options_.residual_tolerance) return NewtonOutcome::kConverged;
     if (steps >= max_steps) return NewtonOutcome::kMaxIterations;
-    // Newton step in correction form: Ac'Δ + ΔAc = −Res(P), Ac = As − Gs·P.
-    Ac_ = As_;
-    SquareProduct<false, false, Accumulate::kMinus>(Gs_, Ps_, Ac_);
-    const int s = SchurOfClosedLoop(true);
-    if (s != 0) return s == 1 ? NewtonOutcome::kUnstable : NewtonOutcome::kSchurFailed;
+    // Newton step in correction form: Ac'Δ + ΔAc = −Res(P), Ac = As − Gs·P; a chord step
+    // solves it with the basis at hand, which factors Ac of an earlier P (or, for the
+    // Hamiltonian basis, of the Schur solution up to the QR's backward error).
+    if (!chord) {
+      Ac_ = As_;
+      SquareProduct<false, false, Accumulate::kMinus>(Gs_, Ps_, Ac_);
+      const int s = SchurOfClosedLoop(true);
+      if (s != 0) return s == 1 ? NewtonOutcome::kUnstable : NewtonOutcome::kSchurFailed;
+    }
     P_new_ = -residual_;
     SolveLyapunovInPlace(P_new_);
     P_new_ += Ps_;
-    ++steps;
     const double r_new = BalancedResidual(P_new_, residual_new_);
     pieces_of_ps_ = false;
-    if (!(r_new < balanced_residual_)) return NewtonOutcome::kStagnated;  // rounding floor
+    if (chord) {
+      // The chord's convergence is linear; keep chording only while it contracts strongly.
+      // A chord step that does not lower the residual is discarded (a full step follows).
+      chord = r_new <= kChordContraction * balanced_residual_;
+      if (!(r_new < balanced_residual_)) continue;
+      ++result_.chord_iterations;
+    } else {
+      if (!(r_new < balanced_residual_)) return NewtonOutcome::kStagnated;  // rounding floor
+      chord = r_new <= options_.chord_residual;
+    }
+    ++steps;
     pieces_of_ps_ = true;
     Ps_.swap(P_new_);
     residual_.swap(residual_new_);
@@ -583,6 +693,17 @@ void CareSolver::SolveCold() {
   }
   Ps_.noalias() = U_.bottomLeftCorner(n, n).lazyProduct(work2_);
   Symmetrize(Ps_);
+  // A − GP = U11·T11·U11⁻¹ up to the QR's backward error (the first block row of
+  // H·[U11; U21] = [U11; U21]·T11): the basis of the refinement's chord steps, and T11's
+  // eigenvalues (those of A − GP) the shift hints of the closed-loop QRs.
+  Tc_ = T_.topLeftCorner(n, n);
+  UpdateShiftHints();
+  if (options_.chord_residual > 0.0) {
+    Uc_ = work1_;
+    Wc_ = work2_;
+    chord_basis_ = true;
+    basis_orthogonal_ = false;
+  }
 
   const NewtonOutcome outcome = NewtonSteps(options_.max_refinement_iterations, false);
   if (outcome == NewtonOutcome::kSchurFailed) {
@@ -597,9 +718,14 @@ void CareSolver::SolveCold() {
 void CareSolver::UnscaleAndGain() {
   const int n = n_;
   // Back to the caller's coordinates: P = σ·D⁻¹·Ps·D⁻¹ (exact, powers of two).
+  // f_ij = σ/(dᵢdⱼ), a power of two, formed by products with exact reciprocals.
+  double inv_d[kMaxCareStates];
+  for (int i = 0; i < n; ++i) inv_d[i] = 1.0 / d_[i];
   result_.P.resize(n, n);
-  for (int j = 0; j < n; ++j)
-    for (int i = 0; i < n; ++i) result_.P(i, j) = sigma_ * Ps_(i, j) / (d_[i] * d_[j]);
+  for (int j = 0; j < n; ++j) {
+    const double fj = sigma_ * inv_d[j];
+    for (int i = 0; i < n; ++i) result_.P(i, j) = Ps_(i, j) * (fj * inv_d[i]);
+  }
   const CareStateMatrix& P = result_.P;
   // K = R⁻¹B'P = L⁻ᵀ·W'·P.
   work_mn_.noalias() = W_.transpose().lazyProduct(P);
@@ -631,7 +757,7 @@ void CareSolver::UnscaleAndGain() {
   double atp_sq = 0.0, pgp_sq = 0.0, res_sq = 0.0;
   for (int j = 0; j < n; ++j) {
     for (int i = 0; i < n; ++i) {
-      const double f = sigma_ / (d_[i] * d_[j]);
+      const double f = sigma_ * inv_d[j] * inv_d[i];
       const double a = f * work1_(i, j), g = f * work2_(i, j), r = f * (*residual)(i, j);
       atp_sq += a * a;
       pgp_sq += g * g;
@@ -648,11 +774,13 @@ bool CareSolver::PolishInOriginalCoordinates() {
   // it (CAREX 2.7: 2e-11 → 1e-15). The κ estimate stays the balanced one.
   As_ = A_;
   Qs_ = Q_;
+  qs_norm_valid_ = false;
   Ws_ = W_;
   Gs_.noalias() = W_.lazyProduct(W_.transpose());
   sigma_ = 1.0;
   d_.setOnes(n_);
   Ps_ = result_.P;
+  chord_basis_ = false;  // the basis at hand is of the balanced problem
   const NewtonOutcome outcome = NewtonSteps(options_.max_refinement_iterations, false);
   if (outcome == NewtonOutcome::kSchurFailed) return false;
   UnscaleAndGain();
@@ -726,6 +854,7 @@ const CareResult& CareSolver::Solve(const Eigen::Ref<const Eigen::MatrixXd>& A,
                                     const Eigen::Ref<const Eigen::MatrixXd>& B,
                                     const Eigen::Ref<const Eigen::MatrixXd>& Q,
                                     const Eigen::Ref<const Eigen::MatrixXd>& R) {
+  hints_.resize(0);  // a cold solve uses no hint from an earlier solve
   if (!Prepare(A, B, Q, R, nullptr)) return result_;
   ComputeScaling();
   SolveCold();
@@ -739,6 +868,11 @@ const CareResult& CareSolver::SolveWarm(const Eigen::Ref<const Eigen::MatrixXd>&
                                         const Eigen::Ref<const Eigen::MatrixXd>& Q,
                                         const Eigen::Ref<const Eigen::MatrixXd>& R,
                                         const Eigen::Ref<const Eigen::MatrixXd>& K0) {
+  // The previous solve's closed loop is the nearest Schur form at hand for Kleinman's QR.
+  if (result_.ok())
+    hints_ = result_.closed_loop_eigenvalues;
+  else
+    hints_.resize(0);
   if (!Prepare(A, B, Q, R, &K0)) return result_;
   // The warm path follows a sequence of slowly varying problems (the frozen times of a run):
   // the previous solve's balancing serves again, which saves the balancing sweeps. The cold

@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <complex>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <random>
@@ -838,6 +840,162 @@ TEST(Lyapunov, QuasiTriangularSolveHasSmallResidual) {
     const double res = (A.transpose() * X + X * A - C).norm();
     EXPECT_LE(res, 1e-13 * (2 * A.norm() * X.norm() + C.norm())) << "n = " << n;
   }
+}
+
+TEST(Lyapunov, RecordedFactorisationsGiveTheSameBytesAsTheOneShotSolve) {
+  // The chord steps' solve with the block factorisations of an earlier solve must be the
+  // one-shot solve, bit for bit, for every right-hand side (same operations on C).
+  std::mt19937_64 rng(23);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  LyapunovFactors factors;
+  for (int trial = 0; trial < 100; ++trial) {
+    const int n = 1 + trial % kMaxLyapunovOrder;
+    LyapunovMatrix A(n, n);
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) A(i, j) = normal(rng);
+    if (trial % 10 == 0) A(0, 0) = 0.0;  // some blocks with λi + λj near 0 (the guard)
+    Eigen::RealSchur<LyapunovMatrix> schur(A);
+    const LyapunovMatrix T = schur.matrixT();
+    for (int rhs = 0; rhs < 3; ++rhs) {
+      LyapunovMatrix C(n, n);
+      for (int j = 0; j < n; ++j)
+        for (int i = 0; i <= j; ++i) C(i, j) = C(j, i) = normal(rng);
+      LyapunovMatrix one_shot = C, again = C;
+      SolveQuasiTriangularLyapunov(T, one_shot);
+      if (rhs == 0) {
+        SolveQuasiTriangularLyapunov(T, again, factors);
+      } else {
+        SolveQuasiTriangularLyapunovAgain(T, factors, again);
+      }
+      ASSERT_EQ(std::memcmp(one_shot.data(), again.data(), sizeof(double) * n * n), 0)
+          << "n = " << n << ", right-hand side " << rhs;
+    }
+  }
+}
+
+TEST(RealSchur, ShiftHintsChangeOnlyTheSpeed) {
+  // Whatever the hints — exact eigenvalues, perturbed ones, unrelated numbers, NaN, huge —
+  // the result is a real Schur form of A with the same eigenvalues.
+  std::mt19937_64 rng(29);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    const int N = 1 + trial % kMaxLyapunovOrder;
+    LyapunovMatrix A(N, N);
+    for (int j = 0; j < N; ++j)
+      for (int i = 0; i < N; ++i) A(i, j) = normal(rng);
+    const Eigen::VectorXcd ref = Eigen::EigenSolver<MatrixXd>(MatrixXd(A), false).eigenvalues();
+    std::vector<std::complex<double>> hints;
+    switch (trial % 5) {
+      case 0:
+        for (int i = 0; i < N; ++i) hints.push_back(ref[i]);
+        break;
+      case 1:
+        for (int i = 0; i < N; ++i) hints.push_back(ref[i] * (1.0 + 0.01 * normal(rng)));
+        break;
+      case 2:
+        for (int i = 0; i < 3; ++i) hints.push_back({normal(rng), normal(rng)});
+        break;
+      case 3:
+        hints.push_back({std::numeric_limits<double>::quiet_NaN(), 0.0});
+        hints.push_back({1e300, -1e300});
+        break;
+      default:
+        hints.push_back({0.0, 0.0});
+        break;
+    }
+    LyapunovMatrix T = A, Z;
+    ASSERT_TRUE(RealSchurInPlace(T, Z, true, hints)) << "trial " << trial;
+    EXPECT_LE((Z * T * Z.transpose() - A).norm(), 1e-13 * N * A.norm()) << "trial " << trial;
+    EXPECT_LE((Z.transpose() * Z - LyapunovMatrix::Identity(N, N)).norm(), 1e-14 * N);
+    for (int i = 0; i < N; ++i)
+      for (int j = 0; j + 1 < i; ++j) EXPECT_EQ(T(i, j), 0.0);
+    CareEigenvalues ours(N);
+    QuasiTriangularEigenvalues(T, ours);
+    EXPECT_LE(EigenvalueSetDistance(ours, ref), 1e-10 * A.norm()) << "trial " << trial;
+  }
+}
+
+// Chord steps (docs/riccati.md "Fourth round") against the solver without them: the same
+// solutions on the random, badly scaled, servo and CAREX families, and the chord path taken.
+CareOptions WithoutChordsOrHints() {
+  CareOptions o;
+  o.chord_residual = 0.0;
+  o.shift_hints = false;
+  return o;
+}
+
+TEST(Care, ChordStepsGiveTheSolutionsOfFullNewtonSteps) {
+  std::mt19937_64 rng(31);
+  CareSolver with, without(WithoutChordsOrHints());
+  int chords = 0, problems = 0;
+  auto compare = [&](const CareProblem& p) {
+    const CareResult& rw = with.Solve(p.A, p.B, p.Q, p.R);
+    ASSERT_TRUE(rw.ok()) << p.name << ": " << rw.message;
+    const MatrixXd P = rw.P, K = rw.K;
+    chords += rw.chord_iterations > 0;
+    ++problems;
+    const CareResult& ro = without.Solve(p.A, p.B, p.Q, p.R);
+    ASSERT_TRUE(ro.ok()) << p.name;
+    EXPECT_EQ(ro.chord_iterations, 0);
+    // Residuals checked independently (care_test::Check). The family holds problems with
+    // κ ~ 1e17…1e18 where no P is determined in double precision and evaluating the
+    // residual itself errs by ~1e-11 (measured: #51 of this seed, 1.3e-11 with chords,
+    // 1.7e-12 reported without): there the bound is ten times the full-Newton solver's.
+    const SolutionCheck cw = Check(p, P, K), co = Check(p, ro.P, ro.K);
+    EXPECT_LE(cw.relative_residual, std::max(kResidualTolerance, 10 * co.relative_residual))
+        << p.name << ", κ " << ro.condition_estimate;
+    EXPECT_LT(cw.max_real_closed_loop, 0.0) << p.name;
+    EXPECT_GE(cw.min_eigenvalue, -kPsdTolerance) << p.name;
+    const double tol = std::max(kWarmColdTolerance,
+                                10 * ro.condition_estimate * std::numeric_limits<double>::epsilon());
+    EXPECT_LE(RelativeDifference(P, ro.P), tol) << p.name << ", κ " << ro.condition_estimate;
+  };
+  for (int k = 0; k < 300; ++k) {
+    const auto [n, m] = RandomDimensions(rng);
+    CareProblem p = RandomProblem(rng, n, m);
+    if (k % 2 == 1) p = BadlyScaled(rng, p);
+    p.name = "random #" + std::to_string(k);
+    compare(p);
+  }
+  for (std::uint64_t seed = 1; seed <= 50; ++seed) compare(care_test::ServoProblem(seed));
+  RecordProperty("solves_with_chord_steps", chords);
+  RecordProperty("solves", problems);
+  // The Schur method's P is refined by chord steps on most problems (a measured share, not a
+  // tuned one: 1 - chords/problems is where the full Newton step was still needed).
+  EXPECT_GT(chords, problems / 2);
+}
+
+TEST(Care, WarmChordStepsFollowKleinmanAndAgreeWithTheColdPath) {
+  // A near warm start (0.01 % drift): Kleinman's step lands within chord_residual, and the
+  // chord steps in Schur coordinates finish; the result is the cold path's P.
+  std::mt19937_64 rng(37);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  CareSolver cold, warm;
+  int chord_solves = 0;
+  for (std::uint64_t seed = 1; seed <= 50; ++seed) {
+    const CareProblem p0 = care_test::ServoProblem(seed);
+    const MatrixXd K0 = cold.Solve(p0.A, p0.B, p0.Q, p0.R).K;
+    CareProblem p1 = p0;
+    for (int j = 2; j < 7; ++j)
+      for (int i = 2; i < 7; ++i) p1.A(i, j) *= 1.0 + 1e-4 * normal(rng);
+    const CareResult& rw = warm.SolveWarm(p1.A, p1.B, p1.Q, p1.R, K0);
+    ExpectStabilizingSolution(p1, rw);
+    EXPECT_EQ(rw.path, CarePath::kWarm);
+    chord_solves += rw.chord_iterations > 0;
+    const MatrixXd P = rw.P;
+    const CareResult& rc = cold.Solve(p1.A, p1.B, p1.Q, p1.R);
+    ASSERT_TRUE(rc.ok());
+    EXPECT_LE(RelativeDifference(P, rc.P), kWarmColdTolerance) << "seed " << seed;
+  }
+  EXPECT_GE(chord_solves, 40);
+}
+
+TEST(CareOptions, ChordResidualOutsideItsRangeIsReported) {
+  CareOptions o;
+  o.chord_residual = 0.5;
+  EXPECT_THAT(o.Validate(), HasSubstr("chord_residual = 0.5 must lie in [0, 1e-2]"));
+  o.chord_residual = -1.0;
+  EXPECT_THAT(o.Validate(), HasSubstr("chord_residual = -1"));
 }
 
 }  // namespace

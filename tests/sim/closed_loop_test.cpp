@@ -129,6 +129,8 @@ TEST(ClosedLoop, ExtrapolatedWarmStartGivesTheSameDesignsInFewerNewtonSteps) {
   EXPECT_LT(worst_k, 1e-11);
   EXPECT_LT(worst_h, 1e-9);
   EXPECT_LT(newton[1], 0.8 * newton[0]) << newton[0] << " vs " << newton[1];
+  RecordProperty("newton_steps_previous_gain", std::to_string(newton[0]));
+  RecordProperty("newton_steps_extrapolated", std::to_string(newton[1]));
 }
 
 TEST(ClosedLoop, SubstepsFollowTheFastestClosedLoopPole) {

@@ -14,6 +14,7 @@
 /// The design object is a per-thread workspace: Redesign and Rate allocate nothing.
 
 #include <array>
+#include <span>
 #include <complex>
 #include <string>
 #include <optional>
@@ -189,7 +190,8 @@ class ArsLqrController {
                     LoopInputMatrix* Bp) const;
   double ComputeLambda(int loop, LoopDesign* d);
   // λ(M) of a loop-sized matrix (order ≤ kMaxLoopStates), no allocation.
-  void Eigenvalues(const LoopMatrix& M, LoopEigenvalues* out);
+  void Eigenvalues(const LoopMatrix& M, LoopEigenvalues* out,
+                   std::span<const std::complex<double>> hints = {});
 
   struct LoopSpec {
     std::array<int, 5> states{};   ///< plant state indices into x
@@ -218,10 +220,13 @@ class ArsLqrController {
   std::array<LoopEigenvalues, kMaxLoops> clean_modes_;  // sorted by |λ|
   StateMatrix clean_A_;
   InputMatrix clean_B_;
-  CareSolver care_;
+  // One solver per loop: a warm solve reuses the balancing and the closed-loop eigenvalues
+  // (shift hints) of the loop's previous design.
+  std::array<CareSolver, kMaxLoops> care_;
   LoopMatrix shifted_;
   Eigen::EigenSolver<LoopMatrix> eig_;  // fallback of Eigenvalues()
   LyapunovMatrix schur_T_, schur_Z_;     // Eigenvalues() workspace
+  LoopEigenvalues plant_hints_;          // the previous design's λ(A_i), for DesignLoop
   std::string failure_;
 };
 

@@ -8,6 +8,8 @@
 
 #include <cmath>
 #include <complex>
+#include <memory>
+#include <span>
 
 #include <Eigen/Core>
 
@@ -30,9 +32,17 @@ using LyapunovMatrix =
 /// at these sizes (a 14×14 Hamiltonian: 19 µs there). Real eigenvalue pairs are split (a 2×2
 /// block always holds a complex pair); every entry below the blocks is exactly zero.
 /// @param T in: A (N×N); out: T.  @param Z out: Z if want_z (resized), untouched otherwise.
+/// @param shift_hints approximate eigenvalues of A (any number, any order, conjugates
+///   optional; e.g. those of a nearby matrix): the first double-shift sweep on each new
+///   active window uses the hint nearest the trailing 2×2 block's eigenvalue instead of the
+///   Francis shift. Only the number of sweeps depends on them (hints within 1e-8 relative
+///   halve it on the servo closed loops, docs/riccati.md); the result is a backward-stable
+///   Schur form whatever they are. Empty: the plain algorithm.
 /// @returns false if the QR iteration needed more than 40·N iterations.
-bool RealSchurInPlace(SchurMatrix& T, SchurMatrix& Z, bool want_z);
-bool RealSchurInPlace(LyapunovMatrix& T, LyapunovMatrix& Z, bool want_z);
+bool RealSchurInPlace(SchurMatrix& T, SchurMatrix& Z, bool want_z,
+                      std::span<const std::complex<double>> shift_hints = {});
+bool RealSchurInPlace(LyapunovMatrix& T, LyapunovMatrix& Z, bool want_z,
+                      std::span<const std::complex<double>> shift_hints = {});
 
 /// Swaps the adjacent diagonal blocks T11 (n1×n1, starting at row/column j) and T22 (n2×n2,
 /// starting at j + n1) of the upper quasi-triangular T (N×N real Schur form, 2×2 blocks hold
@@ -82,5 +92,34 @@ void QuasiTriangularEigenvalues(const Matrix& T, Vector& out) {
 /// only guards against division by zero.
 /// @pre n ≤ kMaxLyapunovOrder.
 void SolveQuasiTriangularLyapunov(const LyapunovMatrix& T, LyapunovMatrix& C);
+
+/// The block factorisations of SolveQuasiTriangularLyapunov for one T (the complete-pivoting
+/// eliminations of its 2×2-block equations), so that further right-hand sides with the same
+/// T skip them (the chord steps of the CARE solver). Its storage (~40 kB, for n = 16) is
+/// allocated once, by the constructor; the solves allocate nothing.
+class LyapunovFactors {
+ public:
+  LyapunovFactors();
+  ~LyapunovFactors();
+  LyapunovFactors(LyapunovFactors&&) noexcept;
+  LyapunovFactors& operator=(LyapunovFactors&&) noexcept;
+
+ private:
+  struct Pairs;
+  std::unique_ptr<Pairs> pairs_;
+  friend void SolveQuasiTriangularLyapunov(const LyapunovMatrix&, LyapunovMatrix&,
+                                           LyapunovFactors&);
+  friend void SolveQuasiTriangularLyapunovAgain(const LyapunovMatrix&, const LyapunovFactors&,
+                                                LyapunovMatrix&);
+};
+
+/// SolveQuasiTriangularLyapunov that also records T's block factorisations in `factors`.
+void SolveQuasiTriangularLyapunov(const LyapunovMatrix& T, LyapunovMatrix& C,
+                                  LyapunovFactors& factors);
+/// The same solve for another C with the factorisations recorded for this T by the call
+/// above: the same operations on C, so the same bytes as SolveQuasiTriangularLyapunov(T, C).
+/// @pre `factors` were recorded for this T (same entries) and not for another since.
+void SolveQuasiTriangularLyapunovAgain(const LyapunovMatrix& T, const LyapunovFactors& factors,
+                                       LyapunovMatrix& C);
 
 }  // namespace icestab

@@ -7,8 +7,9 @@
 ///
 /// for small dense systems (n ≤ kMaxCareStates, m ≤ kMaxCareInputs). Cold path: Laub's
 /// Schur method on the balanced Hamiltonian, then Newton–Kleinman refinement; warm path:
-/// Newton–Kleinman from a previous gain. Method, scaling, tolerances and measured accuracy
-/// are in docs/riccati.md.
+/// Newton–Kleinman from a previous gain. Steps reuse a factorisation already at hand where
+/// it contracts (chord steps: the Hamiltonian's stable block, Kleinman's Schur form). Method,
+/// scaling, tolerances and measured accuracy are in docs/riccati.md.
 
 #include <complex>
 #include <limits>
@@ -64,6 +65,20 @@ struct CareOptions {
   /// plus a perturbation of at most this relative size on top of the QR's own backward error
   /// (docs/riccati.md). eps; 0 always recomputes. At most 1e-12.
   double schur_reuse_tolerance = std::numeric_limits<double>::epsilon();
+  /// Chord steps (docs/riccati.md "Fourth round"): a Newton correction may be solved with
+  /// the Schur basis the solver already has instead of a new QR of A − GP — the reordered
+  /// Hamiltonian's stable block T11 (similar to A − GP through U11) after the Schur method,
+  /// the last linearisation's Schur form after a Newton step — when the balanced residual is
+  /// at most this. A chord step is kept only if it lowers the residual, and the next step is
+  /// a chord step only if it lowered it at least 100-fold; otherwise full Newton steps take
+  /// over. Acceptance (residual_tolerance, certification from the returned K) is unchanged.
+  /// 0 disables chord steps.
+  double chord_residual = 1e-6;
+  /// Seed the QR iteration of each closed-loop Schur form with the eigenvalues of the
+  /// nearest Schur form at hand (the previous solve's closed loop for Kleinman's step, the
+  /// previous step's form, T11 for the cold path): fewer sweeps, the same backward-stable
+  /// result (RealSchurInPlace's shift_hints).
+  bool shift_hints = true;
   /// Newton steps after the Schur solution (cold path).
   int max_refinement_iterations = 4;
   /// Newton steps from the warm-start gain (warm path).
@@ -126,7 +141,8 @@ struct CareResult {
   double condition_estimate = std::numeric_limits<double>::quiet_NaN();
   /// cond₁(U11) of the stable Schur basis (cold path only, else NaN).
   double u11_condition = std::numeric_limits<double>::quiet_NaN();
-  int newton_iterations = 0;  ///< Newton–Kleinman steps taken (both paths)
+  int newton_iterations = 0;  ///< Newton–Kleinman steps taken (both paths), chord steps included
+  int chord_iterations = 0;   ///< of which chord steps (CareOptions::chord_residual)
   /// The eigenvalues and κ came from the last Newton linearisation's Schur form
   /// (CareOptions::schur_reuse_tolerance), not from a fresh QR of A − BK.
   bool final_schur_reused = false;
@@ -179,13 +195,23 @@ class CareSolver {
   void SolveCold();
   enum class NewtonOutcome { kConverged, kStagnated, kMaxIterations, kUnstable, kSchurFailed };
   NewtonOutcome NewtonSteps(int max_steps, bool from_gain);
+  // Relative residual of A'P + PA − PWW'P + Q (A, W, Q given; leaves A'P in work1_ and
+  // PWW'P in work2_); BalancedResidual is it for As, Ws, Qs.
+  double ResidualOf(const CareStateMatrix& A, const CareInputMatrix& W, const CareStateMatrix& Q,
+                    double q_norm, const CareStateMatrix& P, CareStateMatrix& residual);
   double BalancedResidual(const CareStateMatrix& P, CareStateMatrix& residual);
+  // Warm path: Kleinman's step and its chord steps in the Schur coordinates of A − BK0.
+  bool KleinmanInSchurCoordinates(int max_steps, int& steps);
   // Schur of Ac_ into Tc_ (and Uc_ if want_vectors): 0 stable, 1 unstable, 2 failed.
   int SchurOfClosedLoop(bool want_vectors);
   // Schur form of Ac(Ps_) for the eigenvalues and κ: reuses Tc_ when Ac_ is close enough
   // (CareOptions::schur_reuse_tolerance), else a fresh QR without vectors. Same returns.
   int FinalSchurOfClosedLoop();
-  void SolveLyapunovInPlace(LyapunovMatrix& C);  // Ac'X + XAc = C via Tc_, Uc_
+  // Ac'X + XAc = C via Tc_ and the basis: Ac = Uc·Tc·Uc' (Uc orthogonal), or for the
+  // Hamiltonian basis (basis_orthogonal_ false) Ac = U11·T11·U11⁻¹ with U11 in Uc_, U11⁻¹ in
+  // Wc_ (Ac'X + XAc = C ⇔ T11'(U11'XU11) + (U11'XU11)T11 = U11'CU11).
+  void SolveLyapunovInPlace(LyapunovMatrix& C);
+  void UpdateShiftHints();  // hints_ ← λ(Tc_)
   void Finish();
   void UnscaleAndGain();
   bool PolishInOriginalCoordinates();
@@ -212,6 +238,8 @@ class CareSolver {
   int scaled_n_ = 0;
   Vec d_;
   CareStateMatrix As_, Gs_, Qs_, Ps_;
+  double qs_norm_ = 0.0;       // ‖Qs‖_F, valid while qs_norm_valid_ (cleared where Qs_ is set)
+  bool qs_norm_valid_ = false;
   CareInputMatrix Ws_;
 
   // Hamiltonian and its ordered Schur form.
@@ -219,7 +247,18 @@ class CareSolver {
   Eigen::PartialPivLU<CareStateMatrix> u11_lu_;
 
   // Newton–Kleinman / Bartels–Stewart workspace.
-  LyapunovMatrix Ac_, Tc_, Uc_, Y_;
+  LyapunovMatrix Ac_, Tc_, Uc_, Wc_, Y_;
+  // Tc_ with Uc_ (and Wc_) is a basis for chord steps: Ac(Ps_) ≈ the matrix it factors.
+  bool chord_basis_ = false;
+  bool basis_orthogonal_ = true;
+  // Shift hints for the next closed-loop QR (CareOptions::shift_hints): eigenvalues of the
+  // last closed-loop Schur form, or of the previous solve's A − BK at the start of a solve.
+  CareEigenvalues hints_;
+  // KleinmanInSchurCoordinates: Â, Q̂, P̂, R̂(P̂), Ŵ, V̂.
+  CareStateMatrix Ah_, Qh_, Ph_, Rh_;
+  CareInputMatrix Wh_;
+  CareGainMatrix Vh_;
+  LyapunovFactors lyapunov_factors_;  // of Tc_ for the chord steps in Schur coordinates
   CareStateMatrix residual_, residual_new_, P_new_, work1_, work2_;
   double closed_loop_max_real_ = 0.0;  // of Tc_
   bool tc_valid_ = false;  // Tc_ is the Schur form of Ac_ (this solve)

@@ -7,6 +7,7 @@
 #include <benchmark/benchmark.h>
 #include <lapacke.h>
 
+#include <chrono>
 #include <vector>
 
 #include "care_test_support.hpp"
@@ -41,9 +42,24 @@ ServoInputs MakeInputs() {
   return in;
 }
 
+// Benchmark argument → solver options, to attribute the fourth round of docs/riccati.md:
+// 0 the defaults; 1 chord steps and shift hints off (the solver before that round);
+// 2 shift hints on, chord steps only from the Hamiltonian basis (chord_residual 1e-12 is
+// never reached by Kleinman's step here); 3 chord steps on, shift hints off.
+CareOptions Options(std::int64_t variant) {
+  CareOptions o;
+  if (variant == 1) {
+    o.chord_residual = 0.0;
+    o.shift_hints = false;
+  }
+  if (variant == 2) o.chord_residual = 1e-12;
+  if (variant == 3) o.shift_hints = false;
+  return o;
+}
+
 void BM_CareCold(benchmark::State& state) {
   const ServoInputs in = MakeInputs();
-  CareSolver solver;
+  CareSolver solver(Options(state.range(0)));
   for (auto _ : state) {
     const CareResult& r = solver.Solve(in.A_next, in.B, in.Q, in.R);
     benchmark::DoNotOptimize(r.P.data());
@@ -51,23 +67,35 @@ void BM_CareCold(benchmark::State& state) {
   const CareResult& r = solver.Solve(in.A_next, in.B, in.Q, in.R);
   if (!r.ok()) state.SkipWithError(r.message.c_str());
   state.counters["newton_steps"] = r.newton_iterations;
+  state.counters["chord_steps"] = r.chord_iterations;
   state.counters["residual"] = r.relative_residual;
 }
-BENCHMARK(BM_CareCold);
+BENCHMARK(BM_CareCold)->Arg(0)->Arg(1);
 
 void BM_CareWarm(benchmark::State& state) {
+  // The sequence of a run: the solver last solved the previous frozen time (A, whose
+  // solution is K_previous), whose balancing and closed-loop eigenvalues (the shift hints of
+  // Kleinman's QR) it keeps; the timed solve is the next frozen time from K_previous. The
+  // untimed solve at A restores that state before every timed one (manual timing, so that
+  // the timed solve never sees hints of its own solution).
   const ServoInputs in = MakeInputs();
-  CareSolver solver;
+  CareSolver solver(Options(state.range(0)));
   for (auto _ : state) {
+    benchmark::DoNotOptimize(solver.SolveWarm(in.A, in.B, in.Q, in.R, in.K_previous).P.data());
+    const auto start = std::chrono::steady_clock::now();
     const CareResult& r = solver.SolveWarm(in.A_next, in.B, in.Q, in.R, in.K_previous);
     benchmark::DoNotOptimize(r.P.data());
+    const auto stop = std::chrono::steady_clock::now();
+    state.SetIterationTime(std::chrono::duration<double>(stop - start).count());
   }
+  solver.SolveWarm(in.A, in.B, in.Q, in.R, in.K_previous);
   const CareResult& r = solver.SolveWarm(in.A_next, in.B, in.Q, in.R, in.K_previous);
   if (!r.ok() || r.path != CarePath::kWarm) state.SkipWithError("warm path not taken");
   state.counters["newton_steps"] = r.newton_iterations;
+  state.counters["chord_steps"] = r.chord_iterations;
   state.counters["residual"] = r.relative_residual;
 }
-BENCHMARK(BM_CareWarm);
+BENCHMARK(BM_CareWarm)->Arg(0)->Arg(1)->Arg(2)->Arg(3)->UseManualTime();
 
 void BM_SlicotSb02md(benchmark::State& state) {
   const ServoInputs in = MakeInputs();
