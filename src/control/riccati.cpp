@@ -25,7 +25,8 @@ constexpr double kChordContraction = 1e-2;
 
 // Appends printf-formatted text to a fixed buffer (no allocation).
 struct MessageBuffer {
-  char text[kMessageCapacity] = {};
+  MessageBuffer() { text[0] = '\0'; }  // not zero-filled: a solve builds one per call
+  char text[kMessageCapacity];
   int length = 0;
   void Add(const char* format, ...) __attribute__((format(printf, 2, 3))) {
     if (length >= kMessageCapacity - 1) return;
@@ -803,8 +804,12 @@ void CareSolver::Finish() {
     SolveQuasiTriangularLyapunov(Tc_, Y_);
     const double omega = Y_.norm();
     const double pn = Ps_.norm();
+    if (!qs_norm_valid_) {
+      qs_norm_ = Qs_.norm();
+      qs_norm_valid_ = true;
+    }
     result_.condition_estimate =
-        pn > 0.0 ? omega * (Qs_.norm() + 2.0 * As_.norm() * pn + Gs_.norm() * pn * pn) / pn
+        pn > 0.0 ? omega * (qs_norm_ + 2.0 * As_.norm() * pn + Gs_.norm() * pn * pn) / pn
                  : 0.0;
     if (options_.balance &&
         result_.relative_residual > kPolishRatio * result_.balanced_residual &&
