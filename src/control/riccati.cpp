@@ -50,6 +50,22 @@ void Symmetrize(M& X) {
   }
 }
 
+// dst ← X (resized); false if X has an infinite or NaN entry (x − x is 0 exactly for finite x).
+template <typename Dst>
+bool CopyFinite(const Eigen::Ref<const Eigen::MatrixXd>& X, Dst& dst) {
+  const Eigen::Index rows = X.rows(), cols = X.cols();
+  dst.resize(rows, cols);
+  double acc = 0.0;
+  for (Eigen::Index j = 0; j < cols; ++j) {
+    for (Eigen::Index i = 0; i < rows; ++i) {
+      const double v = X(i, j);
+      dst(i, j) = v;
+      acc += v - v;
+    }
+  }
+  return acc == 0.0;
+}
+
 template <typename M>
 double MaxAsymmetry(const M& X) {
   double a = 0.0;
@@ -93,6 +109,38 @@ void Assign(const L& lhs, const R& rhs, D& dst) {
   else
     dst.noalias() -= lhs.lazyProduct(rhs);
 }
+// C = op(A)·op(B) through fixed-size maps when op(A) is R×K and op(B) K×Cols; false (and
+// nothing done) otherwise.
+template <int R, int K, int Cols, bool TA, bool TB, Accumulate Acc, typename MA, typename MB,
+          typename MC>
+bool FixedProduct(const MA& A, const MB& B, MC& C) {
+  const Eigen::Index r = TA ? A.cols() : A.rows(), k = TA ? A.rows() : A.cols();
+  const Eigen::Index c = TB ? B.rows() : B.cols();
+  if (r != R || k != K || c != Cols) return false;
+  using FA = Eigen::Matrix<double, TA ? K : R, TA ? R : K>;
+  using FB = Eigen::Matrix<double, TB ? Cols : K, TB ? K : Cols>;
+  using FC = Eigen::Matrix<double, R, Cols>;
+  using Stride = Eigen::OuterStride<>;
+  const Eigen::Map<const FA, 0, Stride> a(A.data(), Stride(A.outerStride()));
+  const Eigen::Map<const FB, 0, Stride> b(B.data(), Stride(B.outerStride()));
+  if constexpr (Acc == Accumulate::kAssign) C.resize(R, Cols);
+  Eigen::Map<FC, 0, Stride> cm(C.data(), Stride(C.outerStride()));
+  Assign<Acc>(Op<TA>(a), Op<TB>(b), cm);
+  return true;
+}
+
+// C = op(A)·op(B) for the thin products of the solver (n×n by n×m, n×m by m×n, m×n by n×n):
+// fixed-size maps for the servo loop's n = 7, m = 2 (the run-time-size lazyProduct cost
+// 250–300 cycles each there, measured), run-time-size lazy products otherwise.
+template <bool TA, bool TB, Accumulate Acc = Accumulate::kAssign, typename MA, typename MB,
+          typename MC>
+void ThinProduct(const MA& A, const MB& B, MC& C) {
+  if (FixedProduct<7, 7, 2, TA, TB, Acc>(A, B, C)) return;
+  if (FixedProduct<7, 2, 7, TA, TB, Acc>(A, B, C)) return;
+  if (FixedProduct<2, 7, 7, TA, TB, Acc>(A, B, C)) return;
+  Assign<Acc>(Op<TA>(A), Op<TB>(B), C);
+}
+
 template <bool TA, bool TB, Accumulate Acc = Accumulate::kAssign, typename MA, typename MB,
           typename MC>
 void SquareProduct(const MA& A, const MB& B, MC& C) {
@@ -228,20 +276,22 @@ bool CareSolver::Prepare(const Eigen::Ref<const Eigen::MatrixXd>& A,
   if (K0 != nullptr && (K0->rows() != B.cols() || K0->cols() != A.rows()))
     m.Add("K0 is %d×%d, it must be m×n = %d×%d; ", static_cast<int>(K0->rows()),
           static_cast<int>(K0->cols()), m_in, n);
+  // The shapes fit the bounded members: copy, checking finiteness on the way (one pass per
+  // matrix; Eigen's allFinite and the copies were a third of a warm solve's input handling).
   if (m.length == 0) {
-    if (!A.allFinite()) m.Add("A has a non-finite entry; ");
-    if (!B.allFinite()) m.Add("B has a non-finite entry; ");
-    if (!Q.allFinite()) m.Add("Q has a non-finite entry; ");
-    if (!R.allFinite()) m.Add("R has a non-finite entry; ");
-    if (K0 != nullptr && !K0->allFinite()) m.Add("K0 has a non-finite entry; ");
+    if (!CopyFinite(A, A_)) m.Add("A has a non-finite entry; ");
+    if (!CopyFinite(B, B_)) m.Add("B has a non-finite entry; ");
+    if (!CopyFinite(Q, Q_)) m.Add("Q has a non-finite entry; ");
+    if (!CopyFinite(R, R_)) m.Add("R has a non-finite entry; ");
+    if (K0 != nullptr && !CopyFinite(*K0, K0_)) m.Add("K0 has a non-finite entry; ");
   }
   if (m.length == 0) {
-    const double qmax = Q.cwiseAbs().maxCoeff();
-    const double qasym = MaxAsymmetry(Q);
+    const double qmax = Q_.cwiseAbs().maxCoeff();
+    const double qasym = MaxAsymmetry(Q_);
     if (qasym > options_.symmetry_tolerance * qmax)
       m.Add("Q is not symmetric (max|Q − Q'| = %.3g, max|Q| = %.3g); ", qasym, qmax);
-    const double rmax = R.cwiseAbs().maxCoeff();
-    const double rasym = MaxAsymmetry(R);
+    const double rmax = R_.cwiseAbs().maxCoeff();
+    const double rasym = MaxAsymmetry(R_);
     if (rasym > options_.symmetry_tolerance * rmax)
       m.Add("R is not symmetric (max|R − R'| = %.3g, max|R| = %.3g); ", rasym, rmax);
   }
@@ -253,11 +303,7 @@ bool CareSolver::Prepare(const Eigen::Ref<const Eigen::MatrixXd>& A,
 
   n_ = n;
   m_ = m_in;
-  A_ = A;
-  B_ = B;
-  Q_ = Q;
   Symmetrize(Q_);
-  R_ = R;
   Symmetrize(R_);
   llt_.compute(R_);
   const double rmax = R_.cwiseAbs().maxCoeff();
@@ -285,14 +331,13 @@ bool CareSolver::Prepare(const Eigen::Ref<const Eigen::MatrixXd>& A,
       W_(i, j) = v / L(j, j);
     }
   }
-  if (K0 != nullptr) K0_ = *K0;
   return true;
 }
 
 void CareSolver::ComputeScaling() {
   qs_norm_valid_ = false;
   const int n = n_;
-  Gs_.noalias() = W_.lazyProduct(W_.transpose());
+  ThinProduct<false, true>(W_, W_, Gs_);
   As_ = A_;
   Qs_ = Q_;
   Ws_ = W_;
@@ -359,7 +404,7 @@ void CareSolver::ApplyPreviousScaling() {
   // The previous solve's σ and D, applied as they are (exact: powers of two):
   // As = D⁻¹AD, Gs = σ·D⁻¹GD⁻¹, Qs = DQD/σ, Ws = √σ·D⁻¹W.
   const int n = n_;
-  Gs_.noalias() = W_.lazyProduct(W_.transpose());
+  ThinProduct<false, true>(W_, W_, Gs_);
   As_ = A_;
   Qs_ = Q_;
   Ws_ = W_;
@@ -385,8 +430,8 @@ double CareSolver::ResidualOf(const CareStateMatrix& A, const CareInputMatrix& W
   // Coefficient-based (lazy) products throughout: at these sizes Eigen's blocked GEMM (chosen
   // once rows + columns + depth ≥ 20, i.e. already at n = 7) spends most of its time packing.
   SquareProduct<true, false>(A, P, work1_);
-  work_nm_.noalias() = P.lazyProduct(W);
-  work2_.noalias() = work_nm_.lazyProduct(work_nm_.transpose());
+  ThinProduct<false, false>(P, W, work_nm_);
+  ThinProduct<false, true>(work_nm_, work_nm_, work2_);
   residual = work1_ + work1_.transpose() - work2_ + Q;
   const double den = 2.0 * work1_.norm() + work2_.norm() + q_norm;
   return den > 0.0 ? residual.norm() / den : 0.0;
@@ -413,10 +458,10 @@ bool CareSolver::KleinmanInSchurCoordinates(int max_steps, int& steps) {
   // Returns true if the residual reached residual_tolerance; Ps_ is set either way.
   SquareProduct<true, false>(Uc_, Qs_, Y_);
   SquareProduct<false, false>(Y_, Uc_, Qh_);
-  Wh_.noalias() = Uc_.transpose().lazyProduct(Ws_);
-  Vh_.noalias() = V_.lazyProduct(Uc_);
+  ThinProduct<true, false>(Uc_, Ws_, Wh_);
+  ThinProduct<false, false>(V_, Uc_, Vh_);
   Ph_ = -Qh_;
-  Ph_.noalias() -= Vh_.transpose().lazyProduct(Vh_);
+  ThinProduct<true, false, Accumulate::kMinus>(Vh_, Vh_, Ph_);
   SolveQuasiTriangularLyapunov(Tc_, Ph_, lyapunov_factors_);
   Symmetrize(Ph_);
   ++steps;
@@ -518,7 +563,7 @@ CareSolver::NewtonOutcome CareSolver::NewtonSteps(int max_steps, bool from_gain)
   if (from_gain) {
     // Kleinman's first step from the gain: (As − Ws·V)'P + P(As − Ws·V) = −(Qs + V'V).
     Ac_ = As_;
-    Ac_.noalias() -= Ws_.lazyProduct(V_);
+    ThinProduct<false, false, Accumulate::kMinus>(Ws_, V_, Ac_);
     const int s = SchurOfClosedLoop(true);
     if (s != 0) return s == 1 ? NewtonOutcome::kUnstable : NewtonOutcome::kSchurFailed;
     const bool converged = KleinmanInSchurCoordinates(max_steps, steps);
@@ -729,7 +774,7 @@ void CareSolver::UnscaleAndGain() {
   }
   const CareStateMatrix& P = result_.P;
   // K = R⁻¹B'P = L⁻ᵀ·W'·P.
-  work_mn_.noalias() = W_.transpose().lazyProduct(P);
+  ThinProduct<true, false>(W_, P, work_mn_);
   // L'·K = W'P by back substitution (m ≤ 4 rows).
   const auto& L = llt_.matrixLLT();
   const int m = m_;
@@ -777,7 +822,7 @@ bool CareSolver::PolishInOriginalCoordinates() {
   Qs_ = Q_;
   qs_norm_valid_ = false;
   Ws_ = W_;
-  Gs_.noalias() = W_.lazyProduct(W_.transpose());
+  ThinProduct<false, true>(W_, W_, Gs_);
   sigma_ = 1.0;
   d_.setOnes(n_);
   Ps_ = result_.P;

@@ -600,6 +600,29 @@ TEST(Care, NonFiniteEntriesAreBadInput) {
   const CareResult& r2 =
       solver.Solve(MatrixXd::Identity(2, 2), MatrixXd::Ones(2, 1), MatrixXd::Identity(2, 2), R);
   EXPECT_THAT(r2.message, HasSubstr("R has a non-finite entry"));
+  // Every input, each kind of non-finite value, one bad entry anywhere (the finiteness check
+  // runs while the inputs are copied), and the finite problem afterwards still solved.
+  const double bad[] = {std::numeric_limits<double>::quiet_NaN(),
+                        std::numeric_limits<double>::infinity(),
+                        -std::numeric_limits<double>::infinity()};
+  const char* names[] = {"A", "B", "Q", "R", "K0"};
+  for (int which = 0; which < 5; ++which) {
+    for (const double v : bad) {
+      MatrixXd A3 = -MatrixXd::Identity(3, 3), B3 = MatrixXd::Ones(3, 2);
+      MatrixXd Q3 = MatrixXd::Identity(3, 3), R3 = MatrixXd::Identity(2, 2);
+      MatrixXd K3 = MatrixXd::Zero(2, 3);
+      MatrixXd* target[] = {&A3, &B3, &Q3, &R3, &K3};
+      MatrixXd& X = *target[which];
+      X(X.rows() - 1, X.cols() - 1) = v;
+      const CareResult& r3 = solver.SolveWarm(A3, B3, Q3, R3, K3);
+      EXPECT_EQ(r3.status, CareStatus::kBadInput) << names[which] << " = " << v;
+      EXPECT_THAT(r3.message, HasSubstr(std::string(names[which]) + " has a non-finite entry"));
+    }
+  }
+  const CareResult& ok = solver.SolveWarm(-MatrixXd::Identity(3, 3), MatrixXd::Ones(3, 2),
+                                          MatrixXd::Identity(3, 3), MatrixXd::Identity(2, 2),
+                                          MatrixXd::Zero(2, 3));
+  EXPECT_TRUE(ok.ok()) << ok.message;
 }
 
 TEST(Care, AsymmetricQIsBadInput) {
