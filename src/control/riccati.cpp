@@ -22,6 +22,10 @@ constexpr int kMaxBalancingSweeps = 60;
 constexpr double kPolishRatio = 100.0;
 // A chord step must lower the residual this much for the next step to be a chord step too.
 constexpr double kChordContraction = 1e-2;
+// A chord step whose predicted residual (the last contraction times the current residual) is
+// below this times residual_tolerance is not checked in Schur coordinates (the balanced
+// residual that follows is).
+constexpr double kUnverifiedChordFactor = 1e-2;
 
 // Appends printf-formatted text to a fixed buffer (no allocation).
 struct MessageBuffer {
@@ -455,7 +459,9 @@ bool CareSolver::KleinmanInSchurCoordinates(int max_steps, int& steps) {
   // Â is formed by its two products, not as Tc + Ŵ·V̂: that differs from Uc'·As·Uc by the
   // QR's backward error (~eps·‖Ac‖), and for the paper's nearly uncontrollable integrators
   // (κ ~ 1e17) its solution had balanced residuals of 1e-11 in the real problem (measured).
-  // Returns true if the residual reached residual_tolerance; Ps_ is set either way.
+  // Returns true if the residual, evaluated here, reached residual_tolerance; false also when
+  // the last chord step was left to the caller's balanced residual to check. Ps_ is set
+  // either way.
   SquareProduct<true, false>(Uc_, Qs_, Y_);
   SquareProduct<false, false>(Y_, Uc_, Qh_);
   ThinProduct<true, false>(Uc_, Ws_, Wh_);
@@ -471,27 +477,43 @@ bool CareSolver::KleinmanInSchurCoordinates(int max_steps, int& steps) {
   const double qh_norm = Qh_.norm();
   double r = ResidualOf(Ah_, Wh_, Qh_, qh_norm, Ph_, Rh_);
   bool chord = options_.chord_residual > 0.0 && r <= options_.chord_residual;
+  double contraction = 1.0;  // of the last chord step
+  bool verified = true;      // r is the residual of P̂
   while (chord && r > options_.residual_tolerance && steps < max_steps) {
     // Chord step: Tc'Δ + ΔTc = −R̂(P̂) (Tc = Â − Ĝ·P̂ of Kleinman's gain, not of P̂).
     P_new_ = -Rh_;
     SolveQuasiTriangularLyapunovAgain(Tc_, lyapunov_factors_, P_new_);
     Symmetrize(P_new_);
     P_new_ += Ph_;
-    const double r_new = ResidualOf(Ah_, Wh_, Qh_, qh_norm, P_new_, residual_new_);
-    if (!(r_new < r)) break;  // discarded: Newton steps from P̂ take over
-    chord = r_new <= kChordContraction * r;
-    Ph_.swap(P_new_);
-    Rh_.swap(residual_new_);
-    r = r_new;
     ++steps;
     ++result_.newton_iterations;
     ++result_.chord_iterations;
+    if (contraction * r <= kUnverifiedChordFactor * options_.residual_tolerance) {
+      // The last step's contraction puts this one a hundredfold below the tolerance: its
+      // residual is not evaluated here but in balanced coordinates by the caller, whose
+      // check decides (and continues with Newton steps if it fails).
+      Ph_.swap(P_new_);
+      verified = false;
+      break;
+    }
+    const double r_new = ResidualOf(Ah_, Wh_, Qh_, qh_norm, P_new_, residual_new_);
+    if (!(r_new < r)) {  // discarded: Newton steps from P̂ take over
+      --steps;
+      --result_.newton_iterations;
+      --result_.chord_iterations;
+      break;
+    }
+    contraction = r_new / r;
+    chord = contraction <= kChordContraction;
+    Ph_.swap(P_new_);
+    Rh_.swap(residual_new_);
+    r = r_new;
   }
   // Back to balanced coordinates: Ps = Uc·P̂·Uc'.
   SquareProduct<false, false>(Uc_, Ph_, Y_);
   SquareProduct<false, true>(Y_, Uc_, Ps_);
   Symmetrize(Ps_);
-  return r <= options_.residual_tolerance;
+  return verified && r <= options_.residual_tolerance;
 }
 
 int CareSolver::SchurOfClosedLoop(bool want_vectors) {
