@@ -281,7 +281,8 @@ bool CareSolver::Prepare(const Eigen::Ref<const Eigen::MatrixXd>& A,
     m.Add("K0 is %d×%d, it must be m×n = %d×%d; ", static_cast<int>(K0->rows()),
           static_cast<int>(K0->cols()), m_in, n);
   // The shapes fit the bounded members: copy, checking finiteness on the way (one pass per
-  // matrix; Eigen's allFinite and the copies were a third of a warm solve's input handling).
+  // matrix; Eigen's allFinite and the copies were more than half of a warm solve's input
+  // handling, measured).
   if (m.length == 0) {
     if (!CopyFinite(A, A_)) m.Add("A has a non-finite entry; ");
     if (!CopyFinite(B, B_)) m.Add("B has a non-finite entry; ");
@@ -480,7 +481,8 @@ bool CareSolver::KleinmanInSchurCoordinates(int max_steps, int& steps) {
   double contraction = 1.0;  // of the last chord step
   bool verified = true;      // r is the residual of P̂
   while (chord && r > options_.residual_tolerance && steps < max_steps) {
-    // Chord step: Tc'Δ + ΔTc = −R̂(P̂) (Tc = Â − Ĝ·P̂ of Kleinman's gain, not of P̂).
+    // Chord step: Tc'Δ + ΔTc = −R̂(P̂), Tc factoring Â − Ŵ·V̂ (Kleinman's closed loop), not
+    // Â − Ĝ·P̂.
     P_new_ = -Rh_;
     SolveQuasiTriangularLyapunovAgain(Tc_, lyapunov_factors_, P_new_);
     Symmetrize(P_new_);
