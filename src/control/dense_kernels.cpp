@@ -65,6 +65,23 @@ void SolveSmallSylvester(const double (&D)[4][4], int n1, int n2, double (&X)[2]
     for (int a = 0; a < n1; ++a) X[a][b] = x[a + n1 * b];
 }
 
+// The largest |M(r, c)| over r, c ≥ k (first in column-major order on ties): its modulus,
+// and its position in pr, pc (left at k, k when the block is zero).
+inline double FindPivot(const double (&M)[4][4], int k, int dim, int& pr, int& pc) {
+  double best = 0.0;
+  for (int c = k; c < dim; ++c) {
+    for (int r = k; r < dim; ++r) {
+      const double v = std::abs(M[r][c]);
+      if (v > best) {
+        best = v;
+        pr = r;
+        pc = c;
+      }
+    }
+  }
+  return best;
+}
+
 // Solves M·x = rhs (dim ≤ 4, M and rhs destroyed) by Gaussian elimination with complete
 // pivoting. Returns the modulus of the last pivot (0 if elimination met an exactly zero
 // remaining block; x is then not set). Allocation-free, no Eigen decomposition object (a
@@ -73,17 +90,7 @@ double SolveCompletePivoting(double (&M)[4][4], double (&rhs)[4], int dim, doubl
   int col_of[4] = {0, 1, 2, 3};
   for (int k = 0; k < dim; ++k) {
     int pr = k, pc = k;
-    double best = 0.0;
-    for (int c = k; c < dim; ++c) {
-      for (int r = k; r < dim; ++r) {
-        const double v = std::abs(M[r][c]);
-        if (v > best) {
-          best = v;
-          pr = r;
-          pc = c;
-        }
-      }
-    }
+    const double best = FindPivot(M, k, dim, pr, pc);
     if (best == 0.0) return 0.0;
     if (pr != k) {
       for (int c = 0; c < dim; ++c) std::swap(M[k][c], M[pr][c]);
@@ -128,17 +135,7 @@ double FactorCompletePivoting(double (&M)[4][4], int dim, PivotedFactor& f) {
   for (int k = 0; k < 4; ++k) f.col_of[k] = k;
   for (int k = 0; k < dim; ++k) {
     int pr = k, pc = k;
-    double best = 0.0;
-    for (int c = k; c < dim; ++c) {
-      for (int r = k; r < dim; ++r) {
-        const double v = std::abs(M[r][c]);
-        if (v > best) {
-          best = v;
-          pr = r;
-          pc = c;
-        }
-      }
-    }
+    const double best = FindPivot(M, k, dim, pr, pc);
     if (best == 0.0) {
       f.exact_zero = true;
       return 0.0;
