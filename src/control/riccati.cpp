@@ -487,27 +487,20 @@ bool CareSolver::KleinmanInSchurCoordinates(int max_steps, int& steps) {
     SolveQuasiTriangularLyapunovAgain(Tc_, lyapunov_factors_, P_new_);
     Symmetrize(P_new_);
     P_new_ += Ph_;
+    // The last step's contraction puts this one a hundredfold below the tolerance: its
+    // residual is not evaluated here but in balanced coordinates by the caller, whose check
+    // decides (and continues with Newton steps if it fails).
+    verified = contraction * r > kUnverifiedChordFactor * options_.residual_tolerance;
+    const double r_new =
+        verified ? ResidualOf(Ah_, Wh_, Qh_, qh_norm, P_new_, residual_new_) : 0.0;
+    if (!(r_new < r)) break;  // discarded: Newton steps from P̂ take over
     ++steps;
     ++result_.newton_iterations;
     ++result_.chord_iterations;
-    if (contraction * r <= kUnverifiedChordFactor * options_.residual_tolerance) {
-      // The last step's contraction puts this one a hundredfold below the tolerance: its
-      // residual is not evaluated here but in balanced coordinates by the caller, whose
-      // check decides (and continues with Newton steps if it fails).
-      Ph_.swap(P_new_);
-      verified = false;
-      break;
-    }
-    const double r_new = ResidualOf(Ah_, Wh_, Qh_, qh_norm, P_new_, residual_new_);
-    if (!(r_new < r)) {  // discarded: Newton steps from P̂ take over
-      --steps;
-      --result_.newton_iterations;
-      --result_.chord_iterations;
-      break;
-    }
+    Ph_.swap(P_new_);
+    if (!verified) break;
     contraction = r_new / r;
     chord = contraction <= kChordContraction;
-    Ph_.swap(P_new_);
     Rh_.swap(residual_new_);
     r = r_new;
   }
@@ -889,8 +882,7 @@ void CareSolver::Finish() {
       }
     }
   }
-  result_.closed_loop_eigenvalues.resize(n);
-  QuasiTriangularEigenvalues(Tc_, result_.closed_loop_eigenvalues);
+  result_.closed_loop_eigenvalues = hints_;  // λ(Tc_), extracted when Tc_ was set
   if (closed_loop_max_real_ >= 0.0) {
     char what[256];
     std::snprintf(what, sizeof what,

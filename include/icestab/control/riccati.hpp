@@ -251,8 +251,9 @@ class CareSolver {
   // Tc_ with Uc_ (and Wc_) is a basis for chord steps: Ac(Ps_) ≈ the matrix it factors.
   bool chord_basis_ = false;
   bool basis_orthogonal_ = true;
-  // Shift hints for the next closed-loop QR (CareOptions::shift_hints): eigenvalues of the
-  // last closed-loop Schur form, or of the previous solve's A − BK at the start of a solve.
+  // Shift hints for the next closed-loop QR (CareOptions::shift_hints): λ(Tc_) whenever Tc_
+  // holds a Schur form (set together with it; Finish reports them as the closed-loop
+  // eigenvalues), or the previous solve's λ(A − BK) at the start of a warm solve.
   CareEigenvalues hints_;
   // KleinmanInSchurCoordinates: Â, Q̂, P̂, R̂(P̂), Ŵ, V̂.
   CareStateMatrix Ah_, Qh_, Ph_, Rh_;
