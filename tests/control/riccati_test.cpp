@@ -806,8 +806,8 @@ TEST(RealSchur, FormIsAnOrthogonalSimilarityAndVectorsAreOptional) {
       }
     }
     // Eigenvalues against an independent solver.
-    CareEigenvalues ours(N);
-    if (N <= kMaxCareStates) {
+    if (N <= kMaxCareStates) {  // CareEigenvalues holds at most kMaxCareStates
+      CareEigenvalues ours(N);
       QuasiTriangularEigenvalues(T, ours);
       const Eigen::VectorXcd ref = Eigen::EigenSolver<MatrixXd>(MatrixXd(A), false).eigenvalues();
       EXPECT_LE(EigenvalueSetDistance(ours, ref), 1e-10 * A.norm()) << "N = " << N;
