@@ -88,6 +88,7 @@ inline double FindPivot(const double (&M)[4][4], int k, int dim, int& pr, int& p
 // 4×4 FullPivLU cost more than the rest of a 7×7 Lyapunov solve).
 double SolveCompletePivoting(double (&M)[4][4], double (&rhs)[4], int dim, double (&x)[4]) {
   int col_of[4] = {0, 1, 2, 3};
+  double inv_pivot[4];
   for (int k = 0; k < dim; ++k) {
     int pr = k, pc = k;
     const double best = FindPivot(M, k, dim, pr, pc);
@@ -101,17 +102,20 @@ double SolveCompletePivoting(double (&M)[4][4], double (&rhs)[4], int dim, doubl
       std::swap(col_of[k], col_of[pc]);
     }
     const double inv = 1.0 / M[k][k];
+    inv_pivot[k] = inv;
     for (int r = k + 1; r < dim; ++r) {
       const double f = M[r][k] * inv;
       for (int c = k + 1; c < dim; ++c) M[r][c] -= f * M[k][c];
       rhs[r] -= f * rhs[k];
     }
   }
+  // Back substitution by the pivots' reciprocals (known from M alone, so off the chain from
+  // the right-hand side: the Lyapunov kernel's latency).
   double y[4];
   for (int k = dim - 1; k >= 0; --k) {
     double v = rhs[k];
     for (int c = k + 1; c < dim; ++c) v -= M[k][c] * y[c];
-    y[k] = v / M[k][k];
+    y[k] = v * inv_pivot[k];
   }
   for (int k = 0; k < dim; ++k) x[col_of[k]] = y[k];
   return std::abs(M[dim - 1][dim - 1]);
@@ -123,6 +127,7 @@ double SolveCompletePivoting(double (&M)[4][4], double (&rhs)[4], int dim, doubl
 struct PivotedFactor {
   double U[4][4];     // M after elimination (upper triangle used)
   double mult[4][4];  // mult[k][r]: multiplier of row r at step k (r > k)
+  double inv_pivot[4];  // 1 / U[k][k]
   int row_swap[4];    // step k swapped rows k and row_swap[k]
   int col_of[4];
   int dim;
@@ -148,6 +153,7 @@ double FactorCompletePivoting(double (&M)[4][4], int dim, PivotedFactor& f) {
       std::swap(f.col_of[k], f.col_of[pc]);
     }
     const double inv = 1.0 / M[k][k];
+    f.inv_pivot[k] = inv;
     for (int r = k + 1; r < dim; ++r) {
       const double m = M[r][k] * inv;
       f.mult[k][r] = m;
@@ -158,9 +164,12 @@ double FactorCompletePivoting(double (&M)[4][4], int dim, PivotedFactor& f) {
   return std::abs(M[dim - 1][dim - 1]);
 }
 
+// Dim: the block's order when known at compile time (the Lyapunov kernel's blocks), else 0.
+template <int Dim = 0>
 void SolveFactored(const PivotedFactor& f, double (&rhs)[4], double (&x)[4]) {
   if (f.exact_zero) return;
-  const int dim = f.dim;
+  assert(Dim == 0 || f.dim == Dim);
+  const int dim = Dim > 0 ? Dim : f.dim;
   for (int k = 0; k < dim; ++k) {
     if (f.row_swap[k] != k) std::swap(rhs[k], rhs[f.row_swap[k]]);
     for (int r = k + 1; r < dim; ++r) rhs[r] -= f.mult[k][r] * rhs[k];
@@ -169,7 +178,7 @@ void SolveFactored(const PivotedFactor& f, double (&rhs)[4], double (&x)[4]) {
   for (int k = dim - 1; k >= 0; --k) {
     double v = rhs[k];
     for (int c = k + 1; c < dim; ++c) v -= f.U[k][c] * y[c];
-    y[k] = v / f.U[k][k];
+    y[k] = v * f.inv_pivot[k];
   }
   for (int k = 0; k < dim; ++k) x[f.col_of[k]] = y[k];
 }
@@ -178,8 +187,9 @@ void SolveFactored(const PivotedFactor& f, double (&rhs)[4], double (&x)[4]) {
 // makeHouseholder). Returns false (H = I) when the tail is zero.
 inline bool MakeHouseholder(double c0, const double* tail, int len, double* ess, double& tau,
                             double& beta) {
-  double tail_sq = 0.0;
-  for (int i = 0; i < len; ++i) tail_sq += tail[i] * tail[i];
+  assert(len >= 1);
+  double tail_sq = tail[0] * tail[0];  // not 0 + …: one addition less before the square root
+  for (int i = 1; i < len; ++i) tail_sq += tail[i] * tail[i];
   if (tail_sq <= kSafeMin) {
     tau = 0.0;
     beta = c0;
@@ -272,11 +282,13 @@ inline void ReflectColsFixed(M& X, int r1, int c0, const double* ess, double tau
     ReflectCols2(x0, x0 + ld, r1, ess[0], tau);
 }
 
-template <typename M>
+// NF > 0: T and Z are NF×NF fixed-size maps (compile-time order and strides, so the
+// Hessenberg reduction's loops unroll); NF = 0: run-time order.
+template <int NF, typename M>
 bool RealSchurImpl(M& T, M& Z, bool want_z, std::span<const std::complex<double>> hints) {
-  const int n = static_cast<int>(T.rows());
+  const int n = NF > 0 ? NF : static_cast<int>(T.rows());
   assert(T.cols() == n && n <= kMaxSchurOrder);
-  if (want_z) Z.setIdentity(n, n);
+  if (want_z) Z.setIdentity();
   if (n == 0) return true;
   const double scale = T.cwiseAbs().maxCoeff();
   if (scale < kSafeMin) {
@@ -290,8 +302,7 @@ bool RealSchurImpl(M& T, M& Z, bool want_z, std::span<const std::complex<double>
   for (int i = 0; i + 2 < n; ++i) {
     const int len = n - i - 2;  // tail below T(i+1, i)
     double tau = 0.0, beta = 0.0;
-    double tail[kMaxSchurOrder];
-    for (int k = 0; k < len; ++k) tail[k] = T(i + 2 + k, i);
+    const double* tail = &T(i + 2, i);  // contiguous: T is column-major
     if (!MakeHouseholder(T(i + 1, i), tail, len, ess, tau, beta)) continue;
     T(i + 1, i) = beta;
     for (int k = 0; k < len; ++k) T(i + 2 + k, i) = 0.0;
@@ -493,15 +504,27 @@ bool RealSchurImpl(M& T, M& Z, bool want_z, std::span<const std::complex<double>
   return converged;
 }
 
+template <typename M>
+bool RealSchurDispatch(M& T, M& Z, bool want_z, std::span<const std::complex<double>> hints) {
+  const Eigen::Index n = T.rows();
+  if (want_z) Z.resize(n, n);
+  if (n == 7) {  // the servo loop's order
+    using F7 = Eigen::Map<Eigen::Matrix<double, 7, 7>>;
+    F7 t(T.data()), z(want_z ? Z.data() : T.data());  // z is not touched without vectors
+    return RealSchurImpl<7>(t, z, want_z, hints);
+  }
+  return RealSchurImpl<0>(T, Z, want_z, hints);
+}
+
 }  // namespace
 
 bool RealSchurInPlace(SchurMatrix& T, SchurMatrix& Z, bool want_z,
                       std::span<const std::complex<double>> shift_hints) {
-  return RealSchurImpl(T, Z, want_z, shift_hints);
+  return RealSchurDispatch(T, Z, want_z, shift_hints);
 }
 bool RealSchurInPlace(LyapunovMatrix& T, LyapunovMatrix& Z, bool want_z,
                       std::span<const std::complex<double>> shift_hints) {
-  return RealSchurImpl(T, Z, want_z, shift_hints);
+  return RealSchurDispatch(T, Z, want_z, shift_hints);
 }
 
 bool SwapSchurBlocks(SchurMatrix& T, SchurMatrix& U, int j, int n1, int n2) {
@@ -549,7 +572,7 @@ bool SwapSchurBlocks(SchurMatrix& T, SchurMatrix& U, int j, int n1, int n2) {
   double ess[2][3] = {}, tau[2] = {0.0, 0.0};
   for (int c = 0; c < n2; ++c) {
     const int len = k - c - 1;
-    double tail[3], beta;
+    double tail[3] = {}, beta;
     for (int r = 0; r < len; ++r) tail[r] = Zm[c + 1 + r][c];
     MakeHouseholder(Zm[c][c], tail, len, ess[c], tau[c], beta);
     Zm[c][c] = beta;
@@ -676,14 +699,14 @@ inline void SolveLyapunovBlock(const double* t, int ld, int k0, int l0, const do
   if constexpr (SK == 1 && SL == 1) {
     double den = t[k0 + k0 * ld] + t[l0 + l0 * ld];
     if (std::abs(den) < smin) den = den < 0.0 ? -smin : smin;
-    Y[0][0] = F[0][0] / den;
+    Y[0][0] = F[0][0] * (1.0 / den);  // the reciprocal depends on T only: off the chain
   } else {
     constexpr int dim = SK * SL;
     double rhs[4] = {}, y[4] = {0.0, 0.0, 0.0, 0.0};
     for (int b = 0; b < SL; ++b)
       for (int a = 0; a < SK; ++a) rhs[a + SK * b] = F[a][b];
     if constexpr (Mode == BlockMode::kReuse) {
-      SolveFactored(*factor, rhs, y);
+      SolveFactored<dim>(*factor, rhs, y);
     } else {
       // vec(T_kk'·Y) = (I ⊗ T_kk') vec Y, vec(Y·T_ll) = (T_ll' ⊗ I) vec Y.
       double M[4][4] = {};
@@ -715,7 +738,7 @@ inline void SolveLyapunovBlock(const double* t, int ld, int k0, int l0, const do
           for (int i = 0; i < dim; ++i) M[i][i] += smin;
           FactorCompletePivoting(M, dim, *factor);
         }
-        SolveFactored(*factor, rhs, y);
+        SolveFactored<dim>(*factor, rhs, y);
       }
     }
     for (int b = 0; b < SL; ++b)
@@ -724,9 +747,52 @@ inline void SolveLyapunovBlock(const double* t, int ld, int k0, int l0, const do
 }
 
 
+// A diagonal 2×2 block, T_kk'·Y + Y·T_kk = F with Y = Y' (F symmetric up to rounding): the
+// three unknowns y = [Y00, Y10, Y11] of the symmetric solution (SLICOT sb03mv's reduction),
+//   [2t00   2t10     0  ] [Y00]   [F00            ]
+//   [ t01  t00+t11  t10 ] [Y10] = [(F10 + F01) / 2]
+//   [  0    2t01    2t11] [Y11]   [F11            ]
+// a 3×3 elimination instead of the 4×4 Kronecker form's.
 template <BlockMode Mode>
-void LyapunovKernel(const LyapunovMatrix& T, LyapunovMatrix& C, PivotedFactor* factors) {
-  const int n = static_cast<int>(T.rows());
+inline void SolveLyapunovDiagonalBlock(const double* t, int ld, int k0, const double (&F)[2][2],
+                                       double smin, double (&Y)[2][2], PivotedFactor* factor) {
+  double rhs[4] = {F[0][0], 0.5 * (F[1][0] + F[0][1]), F[1][1], 0.0}, y[4] = {0.0, 0.0, 0.0, 0.0};
+  if constexpr (Mode == BlockMode::kReuse) {
+    SolveFactored<3>(*factor, rhs, y);
+  } else {
+    const double t00 = t[k0 + k0 * ld], t10 = t[(k0 + 1) + k0 * ld];
+    const double t01 = t[k0 + (k0 + 1) * ld], t11 = t[(k0 + 1) + (k0 + 1) * ld];
+    double M[4][4] = {{2.0 * t00, 2.0 * t10, 0.0, 0.0},
+                      {t01, t00 + t11, t10, 0.0},
+                      {0.0, 2.0 * t01, 2.0 * t11, 0.0},
+                      {0.0, 0.0, 0.0, 0.0}};
+    if constexpr (Mode == BlockMode::kOneShot) {
+      double Mw[4][4], rw[4];
+      std::copy(&M[0][0], &M[0][0] + 16, &Mw[0][0]);
+      std::copy(rhs, rhs + 4, rw);
+      if (SolveCompletePivoting(Mw, rw, 3, y) < smin) {
+        for (int i = 0; i < 3; ++i) M[i][i] += smin;
+        SolveCompletePivoting(M, rhs, 3, y);
+      }
+    } else {
+      double Mw[4][4];
+      std::copy(&M[0][0], &M[0][0] + 16, &Mw[0][0]);
+      if (FactorCompletePivoting(Mw, 3, *factor) < smin) {
+        for (int i = 0; i < 3; ++i) M[i][i] += smin;
+        FactorCompletePivoting(M, 3, *factor);
+      }
+      SolveFactored<3>(*factor, rhs, y);
+    }
+  }
+  Y[0][0] = y[0];
+  Y[1][0] = Y[0][1] = y[1];
+  Y[1][1] = y[2];
+}
+
+// NF > 0: the order as a compile-time constant (strides and loop bounds known); 0: run time.
+template <BlockMode Mode, int NF>
+void LyapunovKernelOfOrder(const LyapunovMatrix& T, LyapunovMatrix& C, PivotedFactor* factors) {
+  const int n = NF > 0 ? NF : static_cast<int>(T.rows());
   assert(n <= kMaxLyapunovOrder && C.rows() == n && C.cols() == n);
   // Block starts: start[b], size[b].
   int start[kMaxLyapunovOrder + 1];
@@ -780,6 +846,8 @@ void LyapunovKernel(const LyapunovMatrix& T, LyapunovMatrix& C, PivotedFactor* f
         SolveLyapunovBlock<2, 1, Mode>(t, ld, k0, l0, F, smin, Y, factor);
       else if (sk == 1)
         SolveLyapunovBlock<1, 2, Mode>(t, ld, k0, l0, F, smin, Y, factor);
+      else if (k == l)
+        SolveLyapunovDiagonalBlock<Mode>(t, ld, k0, F, smin, Y, factor);
       else
         SolveLyapunovBlock<2, 2, Mode>(t, ld, k0, l0, F, smin, Y, factor);
       for (int b = 0; b < sl; ++b) {
@@ -787,13 +855,6 @@ void LyapunovKernel(const LyapunovMatrix& T, LyapunovMatrix& C, PivotedFactor* f
           c[(k0 + a) + (l0 + b) * ld] = Y[a][b];
           c[(l0 + b) + (k0 + a) * ld] = Y[a][b];
         }
-      }
-      if (k == l && sk == 2) {  // a diagonal 2×2 block is symmetric in exact arithmetic
-        const double s = 0.5 * (c[k0 + (k0 + 1) * ld] + c[(k0 + 1) + k0 * ld]);
-        c[k0 + (k0 + 1) * ld] = s;
-        c[(k0 + 1) + k0 * ld] = s;
-        Y[0][1] = s;
-        Y[1][0] = s;
       }
       // C(r, l) −= Σ_a T(k0+a, r)·Y(a, ·) for the rows r of the blocks below k.
       for (int b = 0; b < sl; ++b) {
@@ -807,6 +868,14 @@ void LyapunovKernel(const LyapunovMatrix& T, LyapunovMatrix& C, PivotedFactor* f
       }
     }
   }
+}
+
+template <BlockMode Mode>
+void LyapunovKernel(const LyapunovMatrix& T, LyapunovMatrix& C, PivotedFactor* factors) {
+  if (T.rows() == 7)  // the servo loop's order
+    LyapunovKernelOfOrder<Mode, 7>(T, C, factors);
+  else
+    LyapunovKernelOfOrder<Mode, 0>(T, C, factors);
 }
 
 }  // namespace

@@ -1,8 +1,10 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // ARS-LQR benchmarks (docs/performance.md): one full redesign (Jacobian + Λ + CARE + closed-loop
-// eigenvalues) along a run, and one 100 s closed-loop run at N = 3 (fig11 "full" and fig12).
+// eigenvalues) along a run, the warm CAREs of those redesigns alone, and one 100 s closed-loop
+// run at N = 3 (fig11 "full" and fig12).
 #include <benchmark/benchmark.h>
 
+#include <chrono>
 #include <vector>
 
 #include "icestab/control/ars_lqr.hpp"
@@ -59,6 +61,64 @@ void BM_FullRedesignAlongClimb(benchmark::State& state) { RedesignAlongClimb(sta
 BENCHMARK(BM_FullRedesignAlongClimb);
 void BM_FullRedesignCold(benchmark::State& state) { RedesignAlongClimb(state, false); }
 BENCHMARK(BM_FullRedesignCold);
+
+// The CAREs of those redesigns by themselves: (Ā_i + Λ_i·I, B̄_i, Q, R) of the 334 frozen times,
+// in order, each from the controller's extrapolated warm start K0_i = 3K_{i−1} − 3K_{i−2} +
+// K_{i−3} (ArsLqrOptions::warm_start_extrapolation = 2) and the solver state (balancing, shift
+// hints) the previous frozen time left — a warm solve as a run makes it, against BM_CareWarm's
+// synthetic 1 % step from an unextrapolated gain (riccati_bench).
+struct ClimbCares {
+  std::vector<LoopMatrix> A;
+  std::vector<LoopInputMatrix> B;
+  std::vector<LoopGainMatrix> K0;
+  LoopMatrix Q;
+  Eigen::MatrixXd R;
+  ClimbCares() {
+    const Setup& s = Get();
+    ArsLqrController c(ArsLqrOptions{}, s.clean.A, s.clean.B);
+    Linearization lin;
+    std::vector<LoopGainMatrix> K;
+    for (std::size_t i = 0; i < s.states.size(); ++i) {
+      Linearize(s.ac, s.icing.At(s.times[i]), s.states[i], s.controls[i], &lin);
+      c.Redesign(lin.A, lin.B);
+      const LoopDesign& d = c.design(kLoopFull);
+      LoopMatrix shifted = d.Abar;
+      shifted.diagonal().array() += d.lambda;
+      A.push_back(shifted);
+      B.push_back(d.Bbar);
+      K.push_back(d.K);
+      Q = d.Q;
+      R = d.R;
+    }
+    K0.resize(K.size());
+    for (std::size_t i = 3; i < K.size(); ++i) K0[i] = 3.0 * K[i - 1] - 3.0 * K[i - 2] + K[i - 3];
+  }
+};
+
+void BM_CareWarmAlongClimb(benchmark::State& state) {
+  static const ClimbCares cares;
+  const std::size_t n = cares.A.size();
+  CareSolver solver;
+  std::size_t i = n;
+  int warm = 0, solves = 0;
+  for (auto _ : state) {
+    if (i == n) {  // (re)start: a cold solve and two warm ones, untimed, fill the history
+      solver.Solve(cares.A[0], cares.B[0], cares.Q, cares.R);
+      for (i = 1; i < 3; ++i)
+        solver.SolveWarm(cares.A[i], cares.B[i], cares.Q, cares.R, solver.result().K);
+    }
+    const auto start = std::chrono::steady_clock::now();
+    const CareResult& r = solver.SolveWarm(cares.A[i], cares.B[i], cares.Q, cares.R, cares.K0[i]);
+    benchmark::DoNotOptimize(r.P.data());
+    const auto stop = std::chrono::steady_clock::now();
+    state.SetIterationTime(std::chrono::duration<double>(stop - start).count());
+    warm += r.ok() && r.path == CarePath::kWarm;
+    ++solves;
+    ++i;
+  }
+  state.counters["warm_share"] = solves > 0 ? static_cast<double>(warm) / solves : 0.0;
+}
+BENCHMARK(BM_CareWarmAlongClimb)->UseManualTime();
 
 void RunClosedLoop(benchmark::State& state, double h_ref, bool record) {
   const Setup& s = Get();

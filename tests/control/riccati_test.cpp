@@ -865,6 +865,39 @@ TEST(Lyapunov, QuasiTriangularSolveHasSmallResidual) {
   }
 }
 
+TEST(Lyapunov, DiagonalTwoByTwoBlocksOfEveryShapeAreSolved) {
+  // The diagonal 2×2 blocks are solved for the three unknowns of their symmetric solution
+  // (a 3×3 elimination): standardized blocks [[a, b], [c, a]], bc < 0, from normal (|b| = |c|)
+  // to strongly non-normal (|b/c| = 1e8), slow to fast, alone and inside a 7×7 form; the
+  // residual of the quasi-triangular equation decides, and the solution is symmetric.
+  std::mt19937_64 rng(31);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  for (const double a : {-1e-3, -1.0, -1e3}) {
+    for (const double ratio : {1.0, 1e2, 1e4, 1e8}) {
+      for (const int n : {2, 7}) {
+        LyapunovMatrix T = LyapunovMatrix::Zero(n, n), C(n, n);
+        for (int j = 0; j < n; ++j)
+          for (int i = 0; i < j; ++i) T(i, j) = normal(rng);
+        const double w = 0.7 * std::abs(a) + 0.1;  // |b·c| = w², b/c = −ratio
+        for (int k = 0; k + 1 < n; k += 2) {
+          T(k, k) = T(k + 1, k + 1) = a * (1.0 + k);
+          T(k, k + 1) = w * std::sqrt(ratio);
+          T(k + 1, k) = -w / std::sqrt(ratio);
+        }
+        if (n % 2 == 1) T(n - 1, n - 1) = -0.5;
+        for (int j = 0; j < n; ++j)
+          for (int i = 0; i <= j; ++i) C(i, j) = C(j, i) = normal(rng);
+        LyapunovMatrix Y = C;
+        SolveQuasiTriangularLyapunov(T, Y);
+        const double res = (T.transpose() * Y + Y * T - C).norm();
+        EXPECT_LE(res, 1e-13 * (2 * T.norm() * Y.norm() + C.norm()))
+            << "a = " << a << ", |b/c| = " << ratio << ", n = " << n;
+        EXPECT_EQ(Y, Y.transpose()) << "a = " << a << ", |b/c| = " << ratio << ", n = " << n;
+      }
+    }
+  }
+}
+
 TEST(Lyapunov, RecordedFactorisationsGiveTheSameBytesAsTheOneShotSolve) {
   // The chord steps' solve with the block factorisations of an earlier solve must be the
   // one-shot solve, bit for bit, for every right-hand side (same operations on C).
