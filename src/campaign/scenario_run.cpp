@@ -116,7 +116,7 @@ std::string FrozenCsv(const Scenario& scenario, const std::vector<FrozenRecord>&
   std::string csv =
       "t,loop,Lambda,lambda_bar,mode_shift_1,mode_shift_2,mode_shift_3,mode_shift_4,"
       "cl_abscissa,certificate_margin,riccati_status,riccati_path,riccati_rel_residual,"
-      "riccati_condition";
+      "riccati_condition,riccati_steps,riccati_chord_steps";
   for (const char* group : {"eig_A", "eig_Abar", "eig_cl"}) {
     for (int i = 1; i <= kMaxCsvEig; ++i) {
       csv += std::string(",") + group + "_re_" + std::to_string(i) + "," + group + "_im_" +
@@ -153,6 +153,10 @@ std::string FrozenCsv(const Scenario& scenario, const std::vector<FrozenRecord>&
     AppendExact(d.care_residual, &csv);
     csv += ',';
     AppendExact(d.care_condition, &csv);
+    csv += ',';
+    csv += std::to_string(d.newton_iterations);
+    csv += ',';
+    csv += std::to_string(d.chord_iterations);
     AppendEigenvalues(d.eig_plant, &csv);
     AppendEigenvalues(d.eig_abar, &csv);
     AppendEigenvalues(d.eig_closed, &csv);

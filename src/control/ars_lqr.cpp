@@ -341,6 +341,7 @@ bool ArsLqrController::DesignLoop(int loop, const StateMatrix& A, const InputMat
   d.care_residual = r.relative_residual;
   d.care_condition = r.condition_estimate;
   d.newton_iterations = r.newton_iterations;
+  d.chord_iterations = r.chord_iterations;
   // An ill-conditioned CARE still returns P and K; the design is used because its closed
   // loop is certified below from the gain actually applied (docs/controller.md).
   if (!(r.ok() || r.status == CareStatus::kIllConditioned)) {

@@ -1,9 +1,12 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "icestab/campaign/scenario.hpp"
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -181,6 +184,51 @@ TEST(ScenarioFile, RunWritesTimeSeriesWithTheDocumentedHeader) {
   EXPECT_EQ(rows, 21);
   EXPECT_TRUE(fs::exists(out / "s" / "summary.json"));
   EXPECT_FALSE(fs::exists(out / "s" / "summary.json.tmp"));
+}
+
+TEST(ScenarioFile, FrozenCsvCarriesEachDesignsRefinementSteps) {
+  // frozen.csv's riccati_steps / riccati_chord_steps are the design records' counts, column
+  // for column under the documented names; warm designs take at least Kleinman's step, chord
+  // steps are some of the steps, and along this climb the chord steps are used.
+  const ScenarioFile f = LoadScenarioFile(kSource / "campaigns/paper/fig11_climb.toml");
+  const auto full = std::find_if(f.scenarios.begin(), f.scenarios.end(),
+                                 [](const Scenario& s) { return s.name == "full"; });
+  ASSERT_NE(full, f.scenarios.end());
+  Scenario s = *full;
+  s.closed_loop.simulation.t_end_s = 15.0;
+  const ScenarioOutcome o = RunScenario(s);
+  ASSERT_EQ(o.status, "ok") << o.message;
+  const std::string csv = FrozenCsv(s, o.closed.frozen);
+  std::istringstream in(csv);
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> header;
+  for (std::istringstream h(line); std::getline(h, line, ',');) header.push_back(line);
+  const auto column = [&](const std::string& name) {
+    return static_cast<int>(std::find(header.begin(), header.end(), name) - header.begin());
+  };
+  const int steps_col = column("riccati_steps"), chord_col = column("riccati_chord_steps");
+  const int path_col = column("riccati_path");
+  ASSERT_LT(steps_col, static_cast<int>(header.size()));
+  ASSERT_LT(chord_col, static_cast<int>(header.size()));
+  std::size_t row = 0;
+  long chords = 0;
+  for (; std::getline(in, line); ++row) {
+    std::vector<std::string> cells;
+    for (std::istringstream c(line); std::getline(c, line, ',');) cells.push_back(line);
+    ASSERT_LT(row, o.closed.frozen.size());
+    const LoopDesign& d = o.closed.frozen[row].design;
+    EXPECT_EQ(std::stoi(cells[steps_col]), d.newton_iterations) << "row " << row;
+    EXPECT_EQ(std::stoi(cells[chord_col]), d.chord_iterations) << "row " << row;
+    EXPECT_LE(d.chord_iterations, d.newton_iterations) << "row " << row;
+    if (cells[path_col] == "warm") {
+      EXPECT_GE(d.newton_iterations, 1) << "row " << row;
+    }
+    chords += d.chord_iterations;
+  }
+  EXPECT_EQ(row, o.closed.frozen.size());
+  EXPECT_GT(row, 40u);
+  EXPECT_GT(chords, 0);
 }
 
 TEST(ScenarioFile, CsvNumbersRoundTripExactly) {

@@ -138,7 +138,8 @@ struct LoopDesign {
   CarePath care_path = CarePath::kNone;
   double care_residual = 0.0;
   double care_condition = 0.0;
-  int newton_iterations = 0;    ///< Newton–Kleinman steps of this solve
+  int newton_iterations = 0;    ///< refinement steps of this solve (Kleinman, chord, Newton)
+  int chord_iterations = 0;     ///< of which chord steps (CareResult::chord_iterations)
 };
 
 /// Signals the controller needs at one instant (a RK4 stage).
