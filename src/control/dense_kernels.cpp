@@ -752,7 +752,9 @@ inline void SolveLyapunovBlock(const double* t, int ld, int k0, int l0, const do
 //   [2t00   2t10     0  ] [Y00]   [F00            ]
 //   [ t01  t00+t11  t10 ] [Y10] = [(F10 + F01) / 2]
 //   [  0    2t01    2t11] [Y11]   [F11            ]
-// a 3×3 elimination instead of the 4×4 Kronecker form's.
+// a 3×3 elimination instead of the 4×4 Kronecker form's. The elimination branches repeat
+// SolveLyapunovBlock's: one shared helper for both measured 1.7–3.8 % slower on BM_CareWarm
+// (GCC 12, even forced inline), so the few lines stay twice.
 template <BlockMode Mode>
 inline void SolveLyapunovDiagonalBlock(const double* t, int ld, int k0, const double (&F)[2][2],
                                        double smin, double (&Y)[2][2], PivotedFactor* factor) {
