@@ -8,6 +8,8 @@
 #include <map>
 #include <set>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include <cstdlib>
 #include <fstream>
@@ -53,11 +55,30 @@ std::string DrawFigures(const std::filesystem::path& results, const std::filesys
   fs::path script = fs::path(ICESTAB_SOURCE_DIR) / "tools" / "report_figures.py";
   if (!fs::exists(script)) script = fs::path("tools") / "report_figures.py";
   if (!fs::exists(script)) return "tools/report_figures.py not found";
+  // The script's environment: ours, with OPENBLAS_NUM_THREADS=1 unless it is set (numpy's
+  // OpenBLAS otherwise starts a thread per core that spins while the single-threaded script
+  // draws: 1.5 s of system time on table9_steps' report, measured). Built before fork: the
+  // child only calls execve.
+  std::vector<std::string> env_text;
+  bool has_blas_threads = false;
+  for (char** e = environ; *e != nullptr; ++e) {
+    env_text.emplace_back(*e);
+    has_blas_threads |= env_text.back().rfind("OPENBLAS_NUM_THREADS=", 0) == 0;
+  }
+  if (!has_blas_threads) env_text.emplace_back("OPENBLAS_NUM_THREADS=1");
+  std::vector<char*> envp;
+  for (std::string& e : env_text) envp.push_back(e.data());
+  envp.push_back(nullptr);
+  const std::string out_arg = out.string(), results_arg = results.string(),
+                    script_arg = script.string();
+  std::string python_arg = python;
+  char* const argv[] = {python_arg.data(), const_cast<char*>(script_arg.c_str()),
+                        const_cast<char*>(out_arg.c_str()), const_cast<char*>(results_arg.c_str()),
+                        nullptr};
   const pid_t pid = fork();
   if (pid < 0) return "cannot start the figure script";
   if (pid == 0) {
-    execl(python.c_str(), python.c_str(), script.c_str(), out.c_str(), results.c_str(),
-          static_cast<char*>(nullptr));
+    execve(python.c_str(), argv, envp.data());
     _exit(127);
   }
   int status = 0;
