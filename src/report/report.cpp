@@ -69,11 +69,9 @@ std::string DrawFigures(const std::filesystem::path& results, const std::filesys
   std::vector<char*> envp;
   for (std::string& e : env_text) envp.push_back(e.data());
   envp.push_back(nullptr);
-  const std::string out_arg = out.string(), results_arg = results.string(),
-                    script_arg = script.string();
-  std::string python_arg = python;
-  char* const argv[] = {python_arg.data(), const_cast<char*>(script_arg.c_str()),
-                        const_cast<char*>(out_arg.c_str()), const_cast<char*>(results_arg.c_str()),
+  std::string python_arg = python, script_arg = script.string(), out_arg = out.string(),
+              results_arg = results.string();
+  char* const argv[] = {python_arg.data(), script_arg.data(), out_arg.data(), results_arg.data(),
                         nullptr};
   const pid_t pid = fork();
   if (pid < 0) return "cannot start the figure script";
