@@ -199,11 +199,16 @@ TEST(ScenarioFile, FrozenCsvCarriesEachDesignsRefinementSteps) {
   const ScenarioOutcome o = RunScenario(s);
   ASSERT_EQ(o.status, "ok") << o.message;
   const std::string csv = FrozenCsv(s, o.closed.frozen);
+  const auto split = [](const std::string& row) {
+    std::vector<std::string> cells;
+    std::istringstream fields(row);
+    for (std::string cell; std::getline(fields, cell, ',');) cells.push_back(cell);
+    return cells;
+  };
   std::istringstream in(csv);
   std::string line;
   std::getline(in, line);
-  std::vector<std::string> header;
-  for (std::istringstream h(line); std::getline(h, line, ',');) header.push_back(line);
+  const std::vector<std::string> header = split(line);
   const auto column = [&](const std::string& name) {
     return static_cast<int>(std::find(header.begin(), header.end(), name) - header.begin());
   };
@@ -214,8 +219,7 @@ TEST(ScenarioFile, FrozenCsvCarriesEachDesignsRefinementSteps) {
   std::size_t row = 0;
   long chords = 0;
   for (; std::getline(in, line); ++row) {
-    std::vector<std::string> cells;
-    for (std::istringstream c(line); std::getline(c, line, ',');) cells.push_back(line);
+    const std::vector<std::string> cells = split(line);
     ASSERT_LT(row, o.closed.frozen.size());
     const LoopDesign& d = o.closed.frozen[row].design;
     EXPECT_EQ(std::stoi(cells[steps_col]), d.newton_iterations) << "row " << row;
