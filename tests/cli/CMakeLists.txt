@@ -2,10 +2,17 @@ icestab_add_test(NAME cli_test SOURCES cli_test.cpp LIBS icestab_common)
 target_compile_definitions(cli_test PRIVATE ICESTAB_EXE="$<TARGET_FILE:icestab>")
 add_dependencies(cli_test icestab)
 
-# Every frozen-time design of fig12_cruise recomputed by scipy from the --dump-frozen file.
+# Every frozen-time design of fig12_cruise recomputed by scipy from the --dump-frozen file. The
+# script exits non-zero when any design disagrees or when no design was checked; the test takes
+# its exit code (and icestab's), in a folder of its own.
 add_test(NAME Cli.FrozenDumpAgreesWithScipy
-  COMMAND sh -c "$<TARGET_FILE:icestab> simulate campaigns/paper/fig12_cruise.toml --out \"$TMPDIR_ICESTAB\" --dump-frozen \"$TMPDIR_ICESTAB/frozen.jsonl\" > /dev/null && /usr/bin/python3 tools/check_frozen_dump.py \"$TMPDIR_ICESTAB/frozen.jsonl\""
+  COMMAND sh -c "d=$(mktemp -d) && $<TARGET_FILE:icestab> simulate campaigns/paper/fig12_cruise.toml --out \"$d\" --dump-frozen \"$d/frozen.jsonl\" > /dev/null && /usr/bin/python3 tools/check_frozen_dump.py \"$d/frozen.jsonl\"; rc=$?; rm -rf \"$d\"; exit $rc"
   WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
-set_tests_properties(Cli.FrozenDumpAgreesWithScipy PROPERTIES
-  ENVIRONMENT "TMPDIR_ICESTAB=${PROJECT_BINARY_DIR}/test_out/frozen_dump"
-  PASS_REGULAR_EXPRESSION "designs checked, 0 disagree")
+
+# Every output of the paper's scenario files and of the fig13 and controller_comparison
+# campaigns (per CSV column, per summary.json key, frozen.bin whole) against the digests
+# committed in tests/reference/output_digests.json (tools/output_digests.py).
+add_test(NAME Outputs.DigestsUnchanged
+  COMMAND /usr/bin/python3 tools/output_digests.py --icestab $<TARGET_FILE:icestab>
+          --check tests/reference/output_digests.json
+  WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")

@@ -1,0 +1,167 @@
+#!/usr/bin/python3
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Digests of icestab's outputs, to prove that a change leaves every existing value as it was.
+
+Runs the paper's scenario files (`icestab simulate`) and two paper campaigns (`icestab run`) into
+a temporary folder and digests what they write:
+  - CSV files (timeseries.csv, frozen.csv, an_ndi.csv, runs.csv, frozen.idx): one SHA-256 per
+    column, keyed by the column's name, so that a later issue may add columns;
+  - summary.json: one digest per key (paths under the repository root are made relative first,
+    so that clones in different folders agree);
+  - frozen.bin: the whole file.
+A file or column that exists in the reference must exist with the same digest; new ones are
+listed, not failed.
+
+  tools/output_digests.py --icestab build/src/cli/icestab --write tests/reference/output_digests.json
+  tools/output_digests.py --icestab build/src/cli/icestab --check tests/reference/output_digests.json
+
+Exit codes: 0 equal, 1 a digest differs or is missing, 2 a run failed.
+"""
+import argparse
+import csv
+import hashlib
+import io
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+SCENARIO_FILES = [
+    "campaigns/paper/fig09_open_loop.toml",
+    "campaigns/paper/fig09_open_loop_kappa1.toml",
+    "campaigns/paper/fig11_climb.toml",
+    "campaigns/paper/fig12_cruise.toml",
+    "campaigns/paper/table9_nominal.toml",
+    "campaigns/paper/an_ndi_readings.toml",
+]
+CAMPAIGNS = [
+    "campaigns/paper/fig13_eigenvalues.toml",
+    "campaigns/paper/controller_comparison.toml",
+]
+CSV_NAMES = {"timeseries.csv", "frozen.csv", "an_ndi.csv", "runs.csv", "frozen.idx"}
+
+
+def sha(data):
+    return hashlib.sha256(data).hexdigest()
+
+
+def csv_digests(path):
+    with open(path, newline="") as f:
+        rows = list(csv.reader(io.StringIO(f.read())))
+    header, body = rows[0], rows[1:]
+    out = {"<rows>": str(len(body))}
+    for j, name in enumerate(header):
+        column = "\n".join(r[j] if j < len(r) else "<missing>" for r in body)
+        out[name] = sha(column.encode())
+    return out
+
+
+def relative_paths(value):
+    if isinstance(value, str) and value.startswith(ROOT + os.sep):
+        return os.path.relpath(value, ROOT)
+    return value
+
+
+def json_digests(path):
+    with open(path) as f:
+        doc = json.load(f)
+    return {k: sha(json.dumps(relative_paths(v), sort_keys=True).encode()) for k, v in doc.items()}
+
+
+def digest_tree(top, prefix):
+    out = {}
+    for folder, _, files in sorted(os.walk(top)):
+        for name in sorted(files):
+            path = os.path.join(folder, name)
+            key = prefix + "/" + os.path.relpath(path, top)
+            if name in CSV_NAMES:
+                out[key] = csv_digests(path)
+            elif name == "summary.json":
+                out[key] = json_digests(path)
+            elif name == "frozen.bin":
+                with open(path, "rb") as f:
+                    out[key] = {"<bytes>": sha(f.read())}
+    return out
+
+
+def run(cmd):
+    r = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    if r.returncode != 0:
+        sys.stderr.write("failed (exit %d): %s\n%s" % (r.returncode, " ".join(cmd), r.stdout))
+        sys.exit(2)
+
+
+def compute(exe, threads):
+    digests = {}
+    with tempfile.TemporaryDirectory(prefix="icestab_digests_") as tmp:
+        for f in SCENARIO_FILES:
+            stem = os.path.splitext(os.path.basename(f))[0]
+            out = os.path.join(tmp, "simulate", stem)
+            run([exe, "simulate", f, "--out", out])
+            digests.update(digest_tree(out, "simulate/" + stem))
+        for f in CAMPAIGNS:
+            stem = os.path.splitext(os.path.basename(f))[0]
+            out = os.path.join(tmp, "run", stem)
+            run([exe, "run", f, "--out", out, "--threads", str(threads), "--no-report"])
+            for name in ("runs.csv", "frozen.idx", "frozen.bin"):
+                digests.update(digest_tree_file(out, name, "run/" + stem))
+    return digests
+
+
+def digest_tree_file(top, name, prefix):
+    path = os.path.join(top, name)
+    key = prefix + "/" + name
+    if name == "frozen.bin":
+        with open(path, "rb") as f:
+            return {key: {"<bytes>": sha(f.read())}}
+    return {key: csv_digests(path)}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--icestab", required=True, help="the icestab executable")
+    ap.add_argument("--threads", type=int, default=2)
+    group = ap.add_mutually_exclusive_group(required=True)
+    group.add_argument("--write", help="write the digests to this JSON file")
+    group.add_argument("--check", help="compare with the digests in this JSON file")
+    a = ap.parse_args()
+    exe = os.path.abspath(a.icestab)
+    now = compute(exe, a.threads)
+    if a.write:
+        with open(a.write, "w") as f:
+            json.dump(now, f, indent=1, sort_keys=True)
+            f.write("\n")
+        print("wrote %d files' digests to %s" % (len(now), a.write))
+        return 0
+    with open(a.check) as f:
+        ref = json.load(f)
+    bad, checked, added = [], 0, []
+    for path, cols in sorted(ref.items()):
+        mine = now.get(path)
+        if mine is None:
+            bad.append("%s: missing" % path)
+            continue
+        for col, d in sorted(cols.items()):
+            checked += 1
+            if col not in mine:
+                bad.append("%s: column/key %s missing" % (path, col))
+            elif mine[col] != d:
+                bad.append("%s: %s differs" % (path, col))
+        added += ["%s: %s (new)" % (path, c) for c in sorted(set(mine) - set(cols))]
+    added += ["%s (new file)" % p for p in sorted(set(now) - set(ref))]
+    for line in added:
+        print("  " + line)
+    for line in bad:
+        print("DIFFERS " + line)
+    print("%d digests checked over %d files, %d differ" % (checked, len(ref), len(bad)))
+    if checked == 0:
+        print("no digest was checked")
+        return 1
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
