@@ -1,4 +1,4 @@
 icestab_library(icestab_campaign
-  SOURCES campaign.cpp scenario.cpp scenario_run.cpp results_store.cpp engine.cpp
+  SOURCES campaign.cpp scenario.cpp scenario_run.cpp run_execution.cpp results_store.cpp engine.cpp
   PUBLIC icestab_sim icestab_model icestab_common
   PRIVATE OpenMP::OpenMP_CXX)

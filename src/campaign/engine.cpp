@@ -12,6 +12,7 @@
 #include <omp.h>
 
 #include "icestab/campaign/results_store.hpp"
+#include "icestab/campaign/run_execution.hpp"
 #include "icestab/common/text.hpp"
 #include "icestab/version.hpp"
 

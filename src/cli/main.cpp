@@ -22,6 +22,7 @@
 #include "icestab/campaign/campaign.hpp"
 #include "icestab/campaign/engine.hpp"
 #include "icestab/campaign/results_store.hpp"
+#include "icestab/campaign/run_execution.hpp"
 #include "icestab/report/report.hpp"
 
 #include "icestab/campaign/scenario.hpp"

@@ -18,6 +18,7 @@
 #include <gtest/gtest.h>
 
 #include "icestab/campaign/results_store.hpp"
+#include "icestab/campaign/run_execution.hpp"
 
 namespace icestab {
 namespace {

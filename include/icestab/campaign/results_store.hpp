@@ -1,7 +1,6 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #pragma once
-/// @file The results store of a campaign (docs/results-format.md): executing one run into its
-/// records, the crash-safe journal every finished run is appended to, the canonical files
+/// @file The results store of a campaign (docs/results-format.md): the crash-safe journal every finished run is appended to, the canonical files
 /// made from it (runs.csv, timings.csv, frozen.bin + frozen.idx, manifest.json), and the one
 /// reader API that the report and the tests use.
 ///
@@ -85,9 +84,10 @@ struct RunOutput {
   std::string diagnostics_csv;  ///< AN-NDI's an_ndi.csv rows when the time series is recorded
 };
 
-/// Runs one run of a campaign (trim, perturbed initial state, closed or open loop). Never
-/// throws for numerical trouble: failures are statuses in the row.
-RunOutput ExecuteRun(const Campaign& c, const RunSpec& run);
+/// Appends a run's frozen-time records in frozen.bin format (nothing for kNone; abscissas
+/// without eigenvalues for kAbscissa).
+void EncodeFrozen(const std::vector<FrozenRecord>& frozen, FrozenRecording mode,
+                  std::string* out);
 
 /// Appends run records to DIR/journal.bin. Not thread-safe: callers serialize Append.
 class JournalWriter {
