@@ -26,6 +26,7 @@ find_package(SuiteSparse REQUIRED COMPONENTS KLU UMFPACK)
 find_package(LAPACKE REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 
 add_library(icestab_warnings INTERFACE)
 target_compile_options(icestab_warnings INTERFACE -Wall -Wextra -Wpedantic

@@ -10,7 +10,8 @@ the CSVs give them). It writes REPORT_DIR/figures/<name>.svg and <name>.pdf for 
 can draw and REPORT_DIR/figures/figures.json = [{"name", "title", "caption"}, ...] in display
 order. A figure whose input is missing or empty is skipped (and named on stderr); a missing
 optional file is never an error. RESULTS_DIR (optional) gives the recorded time series
-(RESULTS_DIR/timeseries/run_*.csv), the run labels (runs.csv) and campaign.toml.
+(RESULTS_DIR/timeseries/run_*.csv), the run labels (runs.csv) and manifest.json (whether
+the campaign perturbs α or w).
 
 Output is deterministic: the same CSVs give byte-identical SVG and PDF files (fixed figure
 sizes, fixed per-figure svg.hashsalt so ids do not collide when the SVGs are inlined into one
@@ -661,25 +662,22 @@ def ic_axis(dim, perturbs_w):
 
 
 def campaign_perturbs_w(results_dir):
-    """True when the campaign perturbs w instead of α (its [initial_conditions] has `w = ...`
-    or an IC file with a dw column), None when unknown."""
+    """True when the campaign perturbs w instead of α (the manifest's
+    initial_conditions.third_dimension is "w_mps"), None when unknown (no results directory, or
+    a manifest without it)."""
     if not results_dir:
         return None
-    path = os.path.join(results_dir, "campaign.toml")
-    if not os.path.isfile(path):
+    path = os.path.join(results_dir, "manifest.json")
+    try:
+        with open(path, encoding="utf-8") as f:
+            ics = json.load(f).get("initial_conditions")
+    except (OSError, ValueError) as e:
+        print(f"report_figures: {path}: {e}", file=sys.stderr)
         return None
-    section = ""
-    with open(path, encoding="utf-8") as f:
-        for line in f:
-            s = line.split("#", 1)[0].strip()
-            m = re.match(r"^\[([^\]]+)\]$", s)
-            if m:
-                section = m.group(1).strip()
-            elif section == "initial_conditions" and re.match(r"^w\s*=", s):
-                return True
-            elif section == "initial_conditions" and re.match(r"^file\s*=", s):
-                return None
-    return False
+    third = ics.get("third_dimension") if isinstance(ics, dict) else None
+    if third not in ("w_mps", "alpha_rad"):
+        return None
+    return third == "w_mps"
 
 
 def stability_map_figure(w, points, hulls, results_dir):

@@ -1,4 +1,5 @@
-# Input validation, exact number text, atomic files: used by every layer's loaders and writers.
+# Input validation, exact number text, files (one reader, one atomic writer), CSV and JSON: used
+# by every layer's loaders and writers.
 icestab_library(icestab_common
-  SOURCES input_error.cpp toml_reader.cpp text.cpp
-  PUBLIC tomlplusplus::tomlplusplus)
+  SOURCES input_error.cpp toml_reader.cpp text.cpp io.cpp csv.cpp json.cpp
+  PUBLIC tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)

@@ -9,13 +9,17 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <filesystem>
 #include <cmath>
+#include <limits>
+#include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <utility>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "icestab/campaign/results_store.hpp"
 #include "icestab/campaign/run_execution.hpp"
@@ -33,18 +37,26 @@ std::string Slurp(const fs::path& p) {
   return s.str();
 }
 
+// This test program's own folder (mkdtemp), so that concurrent test runs do not collide.
+const fs::path& Root() {
+  static const fs::path root = [] {
+    std::string pattern = (fs::temp_directory_path() / "icestab_engine_test.XXXXXX").string();
+    if (::mkdtemp(pattern.data()) == nullptr) std::abort();
+    return fs::path(pattern);
+  }();
+  return root;
+}
+
 fs::path Fresh(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / "icestab_engine_test" / name;
+  const fs::path p = Root() / name;
   fs::remove_all(p);
-  fs::create_directories(p.parent_path());
   return p;
 }
 
 // A campaign of 160 full 100 s runs (~10 ms each, ~1 s on 2 threads): long enough to be
 // killed mid-way.
 fs::path KillableCampaign() {
-  const fs::path p = fs::temp_directory_path() / "icestab_engine_test" / "killable.toml";
-  fs::create_directories(p.parent_path());
+  const fs::path p = Root() / "killable.toml";
   std::ofstream(p) << "name = \"killable\"\n"
                       "aircraft = \"" << (kSource / "campaigns/aircraft/twin_otter.toml").string()
                    << "\"\nseed = 5\n[reference]\nh_ref = 1800.0\n"
@@ -253,7 +265,7 @@ TEST(Engine, CorruptedRecordIsCaughtByItsChecksum) {
 }
 
 TEST(Engine, ResumingAChangedCampaignIsRefused) {
-  const fs::path file = fs::temp_directory_path() / "icestab_engine_test" / "changing.toml";
+  const fs::path file = Root() / "changing.toml";
   std::string text = Slurp(kSource / "campaigns/smoke.toml");
   const std::string from = "aircraft = \"campaigns/";
   text.replace(text.find(from), from.size(),
@@ -281,10 +293,10 @@ TEST(Engine, ResumingResultsOfAnotherVersionIsRefused) {
   o.out = dir;
   o.stop_after = 2;
   RunCampaign(c, o);
-  std::string m = Slurp(dir / "manifest.json");
-  const std::size_t p = m.find("\"git_commit\": \"") + 15;
-  m.replace(p, m.find('"', p) - p, "0123456789ab");
-  std::ofstream(dir / "manifest.json") << m;
+  nlohmann::ordered_json m = nlohmann::ordered_json::parse(Slurp(dir / "manifest.json"));
+  ASSERT_TRUE(m.contains("git_commit"));
+  m["git_commit"] = "0123456789ab";
+  std::ofstream(dir / "manifest.json") << m.dump(2);
   try {
     RunInto(c, dir, 1, true);
     FAIL() << "resume across versions was accepted";
@@ -312,7 +324,7 @@ TEST(Engine, UnwritableOutputIsAnErrorNotACrash) {
 
 TEST(Engine, FailedRunsAreRowsAndRunsInEqualRunsOut) {
   // κ far beyond 3 (extrapolated) makes the aircraft leave its envelope: failures, recorded.
-  const fs::path file = fs::temp_directory_path() / "icestab_engine_test" / "failing.toml";
+  const fs::path file = Root() / "failing.toml";
   std::ofstream(file) << "aircraft = \"" << (kSource / "campaigns/aircraft/twin_otter.toml").string()
                       << "\"\n[icing]\nkappa = [1.0, 12.0, 25.0]\nallow_extrapolation = true\n"
                          "t1 = 0.0\nduration = 5.0\n"
@@ -351,6 +363,121 @@ TEST(Engine, PartialStoreIsReadableAndMarkedPartial) {
   ASSERT_EQ(f.size(), 100u);  // 30 s at N = 3
   EXPECT_EQ(f[0].eig_closed.size(), 7u);
   EXPECT_LT(f[0].closed_abscissa, -f[0].lambda);
+}
+
+TEST(RunsCsv, HeaderIsTheDocumentedOne) {
+  // docs/results-format.md; existing stores are read by these names.
+  EXPECT_EQ(RunsCsvHeader(),
+            "run_id,ic_index,variant,kappa,steps,dh_m,du_mps,dalpha_or_dw,dq_rad_s,dtheta_rad,"
+            "status,message,cost_J,cost_lqr,lambda_min,lambda_max,max_cl_abscissa,"
+            "min_certificate_margin,max_abs_h_err_m,max_abs_u_err_mps,settling_time_s,"
+            "saturated_steps,n_redesigns,controller,iae_h,iae_u,effort_e,effort_t,"
+            "q_sign_changes,tv_delta_e,tv_delta_t,max_alpha_dev_deg,max_weight_norm,"
+            "max_coupled_abscissa\n");
+}
+
+// A row with a distinct value in every column, and free text that needs quoting.
+RunRow DistinctRow() {
+  RunRow r;
+  r.run_id = 12345678901;
+  r.ic_index = 7;
+  r.variant = "climb, \"iced\"";
+  r.kappa = 2.5;
+  r.steps = 20;
+  r.delta = {1.5, -0.25, 0.001, -2e-5, 3e-300};
+  r.status = "diverged";
+  r.message = "at t = 41.3 s: airspeed 19.9 m/s\nleft [20, 150] m/s";
+  r.cost_J = 1.0 / 3.0;
+  r.cost_lqr = std::numeric_limits<double>::quiet_NaN();
+  r.lambda_min = 0.1;
+  r.lambda_max = std::numeric_limits<double>::infinity();
+  r.max_cl_abscissa = -0.75;
+  r.min_certificate_margin = 0.05;
+  r.max_abs_h_err_m = 4.25;
+  r.max_abs_u_err_mps = 0.125;
+  r.settling_time_s = 88.0;
+  r.saturated_steps = 3;
+  r.n_redesigns = 333;
+  r.controller = "ars_lqr";
+  r.metrics = {1.25, 2.5, 3.75, 5.0, 11, 6.25, 7.5, 8.75};
+  r.max_weight_norm = -std::numeric_limits<double>::infinity();
+  r.max_coupled_abscissa = -1e-12;
+  return r;
+}
+
+TEST(RunsCsv, QuotesCommasAndLineBreaksInTextRoundTrip) {
+  const RunRow r = DistinctRow();
+  const std::string text = FormatRunRow(r);
+  EXPECT_NE(text.find("\"climb, \"\"iced\"\"\""), std::string::npos) << text;
+  const RunRow back = ParseRunRow(text, "row");
+  EXPECT_EQ(back.variant, r.variant);
+  EXPECT_EQ(back.message, r.message);
+  EXPECT_EQ(FormatRunRow(back), text);
+}
+
+TEST(RunsCsv, ColumnsAreReadByNameInAnyOrderWithExtraColumnsIgnored) {
+  const std::string original = FormatRunRow(DistinctRow());
+  const CsvTable parsed(RunsCsvHeader() + original, "original");
+  // The same cells with the columns reversed and a column this version does not know.
+  std::string text = "a_later_column";
+  for (std::size_t j = parsed.header().size(); j-- > 0;) text += "," + parsed.header()[j];
+  text += "\n\"x, y\"";
+  for (std::size_t j = parsed.header().size(); j-- > 0;) {
+    text += "," + CsvCell(parsed.records()[0][j]);
+  }
+  text += "\n";
+  const std::vector<RunRow> rows = ReadRunRows(CsvTable(text, "reordered"));
+  ASSERT_EQ(rows.size(), 1u);
+  EXPECT_EQ(FormatRunRow(rows[0]), original);
+}
+
+TEST(RunsCsv, MissingColumnIsAnErrorNamingIt) {
+  std::string header = RunsCsvHeader();
+  header.replace(header.find("cost_J,"), 7, "");
+  std::string row = FormatRunRow(DistinctRow());
+  const CsvTable full(RunsCsvHeader() + row, "full");
+  std::string text = header;
+  for (std::size_t j = 0; j < full.header().size(); ++j) {
+    if (full.header()[j] == "cost_J") continue;
+    text += (text.size() == header.size() ? "" : ",") + CsvCell(full.records()[0][j]);
+  }
+  text += "\n";
+  try {
+    ReadRunRows(CsvTable(text, "old/runs.csv"));
+    FAIL() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("old/runs.csv: no column 'cost_J'"), std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(Manifest, CarriesWhatTheFigureScriptNeeds) {
+  // The figure script labels the third initial-condition axis from the manifest (it reads no
+  // TOML): "w_mps" when the campaign perturbs w, else "alpha_rad".
+  const fs::path file = Root() / "perturbs_w.toml";
+  std::ofstream(file) << "aircraft = \"" << (kSource / "campaigns/aircraft/twin_otter.toml").string()
+                      << "\"\n[icing]\nkappa = [1.0]\n[controller]\ntype = \"ars_lqr\"\n"
+                         "[initial_conditions]\ncount = 4\n"
+                         "w = { distribution = \"uniform\", min = -1.0, max = 1.0 }\n";
+  for (const auto& [campaign, third] :
+       {std::pair{LoadCampaign(file), "w_mps"},
+        std::pair{LoadCampaign(kSource / "campaigns/smoke.toml"), "alpha_rad"}}) {
+    const fs::path dir = Fresh("manifest");
+    StoreCounts counts;
+    counts.total = campaign.run_count;
+    WriteManifest(dir, campaign, counts, "2000-01-01T00:00:00Z", "");
+    const nlohmann::json m = nlohmann::json::parse(Slurp(dir / "manifest.json"));
+    EXPECT_EQ(m.at("initial_conditions").at("third_dimension"), third);
+    EXPECT_EQ(m.at("initial_conditions").at("count"), campaign.initial_conditions.count);
+    ASSERT_EQ(m.at("variants").size(), campaign.variants.size());
+    EXPECT_EQ(m.at("variants")[0].at("name"), campaign.variants[0].scenario.name);
+    EXPECT_EQ(m.at("campaign_text"), campaign.text);
+    const ManifestSummary back = ReadManifest(dir);
+    EXPECT_EQ(back.campaign_hash, campaign.hash);
+    EXPECT_EQ(back.runs_total, campaign.run_count);
+    EXPECT_EQ(back.started_utc, "2000-01-01T00:00:00Z");
+    EXPECT_FALSE(back.complete);
+  }
 }
 
 }  // namespace

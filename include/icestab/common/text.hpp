@@ -1,11 +1,14 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #pragma once
-/// @file Exact, locale-independent number formatting, JSON string escaping and atomic file
-/// writes, shared by every writer of icestab outputs.
+/// @file Exact, locale-independent number formatting and JSON string escaping, shared by every
+/// writer of icestab outputs (summary.json and the frozen dump are written with these, byte for
+/// byte; JSON files that may change layout use json.hpp). Pure functions, thread-safe.
 
-#include <filesystem>
 #include <string>
 #include <string_view>
+
+// WriteFileAtomic, for the writers that format with these functions and write the result.
+#include "icestab/common/io.hpp"
 
 namespace icestab {
 
@@ -17,10 +20,5 @@ void AppendExact(double v, std::string* out);
 std::string JsonQuote(std::string_view s);
 /// A JSON number for v; non-finite values become null (JSON has no NaN).
 std::string JsonNumber(double v);
-
-/// Writes `content` to `path` through a temporary file in the same folder, flushed and renamed
-/// over the target, so a reader never sees a half-written file. Creates missing folders.
-/// Throws std::runtime_error with the path and the system's reason when it cannot.
-void WriteFileAtomic(const std::filesystem::path& path, std::string_view content);
 
 }  // namespace icestab

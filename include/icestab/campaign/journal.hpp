@@ -1,0 +1,56 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#pragma once
+/// @file The journal of a results store (DIR/journal.bin, docs/results-format.md, "Journal
+/// record"): every finished run appended as one record with a CRC-32 of its payload. `kill -9`
+/// at any moment loses at most the runs in flight; a torn final record is detected by its
+/// length or CRC and cut off on resume.
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "icestab/campaign/run_row.hpp"
+
+namespace icestab {
+
+/// Appends run records to DIR/journal.bin. Not thread-safe: callers serialize Append.
+class JournalWriter {
+ public:
+  /// Opens (creating) the journal for appending. Throws std::runtime_error with the path and
+  /// the system's reason when it cannot.
+  explicit JournalWriter(const std::filesystem::path& dir);
+  ~JournalWriter();
+  JournalWriter(const JournalWriter&) = delete;
+  JournalWriter& operator=(const JournalWriter&) = delete;
+  /// Appends one run: its runs.csv row, wall time (s) and frozen blob (frozen.bin format), as
+  /// one write of one record. Throws FileError on I/O failure (disk full is said as such).
+  void Append(const RunRow& row, double wall_s, std::string_view frozen_blob);
+  /// fsync. Throws FileError when it fails.
+  void Sync();
+
+ private:
+  int fd_ = -1;
+  std::filesystem::path path_;
+  std::string buffer_;
+};
+
+/// What a journal holds: the valid records (in file order) and whether a torn tail was cut.
+struct JournalScan {
+  struct Entry {
+    std::int64_t run_id;
+    std::uint64_t offset;  ///< of the payload
+    std::uint32_t row_len, timing_len, frozen_len;
+  };
+  std::vector<Entry> entries;
+  std::uint64_t valid_bytes = 0;
+  std::uint64_t file_bytes = 0;
+  bool torn_tail = false;
+};
+
+/// Reads DIR/journal.bin (no file: no entries) and, if `truncate_torn`, cuts a torn tail off
+/// the file. Throws std::runtime_error when the truncation fails.
+JournalScan ScanJournal(const std::filesystem::path& dir, bool truncate_torn);
+
+}  // namespace icestab

@@ -1,0 +1,53 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#pragma once
+/// @file DIR/manifest.json of a results store (docs/results-format.md, "manifest.json"): what
+/// campaign, program and runs a store holds, written with nlohmann/json and read back by the
+/// engine (resume checks) and ResultsReader.
+
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "icestab/campaign/campaign.hpp"
+
+namespace icestab {
+
+/// Run-level counts for the manifest.
+struct StoreCounts {
+  std::int64_t total = 0;
+  std::int64_t done = 0;
+  std::map<std::string, std::int64_t> status_counts;
+};
+
+/// Writes DIR/manifest.json (atomically). Throws FileError when it cannot.
+void WriteManifest(const std::filesystem::path& dir, const Campaign& c, const StoreCounts& counts,
+                   const std::string& started_utc, const std::string& finished_utc);
+
+/// One entry of the manifest's "variants": the variant's name, controller, resolved flight and
+/// controller settings, its first run id, κ values and steps.
+nlohmann::ordered_json VariantManifest(const CampaignVariant& v, std::int64_t first_run_id);
+
+/// What readers take from a manifest.
+struct ManifestSummary {
+  std::int64_t runs_total = 0;
+  std::int64_t runs_done = 0;
+  bool complete = false;
+  std::uint64_t campaign_hash = 0;  ///< campaign_fnv1a64
+  std::string git_commit;           ///< of the icestab that made the runs
+  std::string started_utc;
+};
+
+/// Reads DIR/manifest.json. Throws FileError when it cannot be read (missing() when there is
+/// none), std::runtime_error naming the file when it is not JSON or lacks a key.
+ManifestSummary ReadManifest(const std::filesystem::path& dir);
+
+/// A campaign hash as the manifest writes it (campaign_fnv1a64): 16 lower-case hex digits.
+std::string HashHex(std::uint64_t hash);
+
+/// UTC now as ISO 8601 "YYYY-MM-DDTHH:MM:SSZ".
+std::string UtcNow();
+
+}  // namespace icestab

@@ -1,0 +1,115 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#include "icestab/campaign/manifest.hpp"
+
+#include <cstdio>
+#include <ctime>
+#include <stdexcept>
+
+#include "icestab/common/json.hpp"
+#include "icestab/version.hpp"
+
+namespace icestab {
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::ordered_json;
+
+std::string Str(std::string_view s) { return std::string(s); }
+
+}  // namespace
+
+std::string HashHex(std::uint64_t hash) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(hash));
+  return buf;
+}
+
+std::string UtcNow() {
+  const std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&now, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+Json VariantManifest(const CampaignVariant& v, std::int64_t first_run_id) {
+  const Scenario& sc = v.scenario;
+  Json j;
+  j["name"] = sc.name;
+  j["controller"] = sc.controller;
+  j["aircraft"] = sc.aircraft_path.string();
+  j["trim_altitude_m"] = sc.trim.altitude_m;
+  j["trim_airspeed_mps"] = sc.trim.airspeed_mps;
+  j["dt_s"] = sc.simulation.dt_s;
+  j["t_end_s"] = sc.simulation.t_end_s;
+  j["icing_configuration"] = Str(ToString(sc.icing.configuration));
+  j["icing_law"] = Str(ToString(sc.icing.law));
+  j["icing_t1_s"] = sc.icing.start_s;
+  j["icing_duration_s"] = sc.icing.duration_s;
+  if (sc.controller == "ars_lqr") {
+    const ArsLqrOptions& o = sc.ars_lqr;
+    j["structure"] = Str(ToString(o.structure));
+    j["weights"] = sc.weights_preset;
+    j["Q"] = Json(std::vector<double>(o.weights.q.begin(), o.weights.q.end()));
+    j["R"] = Json(std::vector<double>(o.weights.r.begin(), o.weights.r.end()));
+    j["lambda_mode"] = Str(ToString(o.lambda.mode));
+    j["lambda_gain"] = o.lambda.gain;
+    j["lambda_floor"] = o.lambda.floor;
+    j["control_update"] = Str(ToString(sc.closed_loop.update));
+    j["h_ref_m"] = sc.closed_loop.h_ref_m;
+    j["u_ref_mps"] = sc.closed_loop.u_ref_mps;
+  }
+  j["first_run_id"] = first_run_id;
+  j["kappas"] = v.kappas;
+  j["steps"] = v.steps;
+  return j;
+}
+
+void WriteManifest(const fs::path& dir, const Campaign& c, const StoreCounts& counts,
+                   const std::string& started_utc, const std::string& finished_utc) {
+  Json j;
+  j["format"] = "icestab-results-1";
+  j["campaign_name"] = c.name;
+  j["campaign_file"] = c.path.string();
+  j["campaign_fnv1a64"] = HashHex(c.hash);
+  j["icestab_version"] = kVersion;
+  j["git_commit"] = kGitCommit;
+  j["seed"] = c.seed;
+  j["started_utc"] = started_utc;
+  j["finished_utc"] = finished_utc;
+  j["complete"] = counts.done == counts.total;
+  j["runs_total"] = counts.total;
+  j["runs_done"] = counts.done;
+  j["status_counts"] = Json::object();
+  for (const auto& [status, n] : counts.status_counts) j["status_counts"][status] = n;
+  j["variants"] = Json::array();
+  for (std::size_t v = 0; v < c.variants.size(); ++v) {
+    j["variants"].push_back(VariantManifest(c.variants[v], c.variant_offsets[v]));
+  }
+  // What the figure script needs to label the initial-condition axes (it reads no TOML).
+  j["initial_conditions"] = {
+      {"count", c.initial_conditions.count},
+      {"third_dimension", c.initial_conditions.third_is_w ? "w_mps" : "alpha_rad"}};
+  j["campaign_text"] = c.text;
+  WriteJsonFile(dir / "manifest.json", j);
+}
+
+ManifestSummary ReadManifest(const fs::path& dir) {
+  const fs::path path = dir / "manifest.json";
+  const nlohmann::json j = ReadJsonFile(path);
+  ManifestSummary m;
+  try {
+    m.runs_total = j.at("runs_total").get<std::int64_t>();
+    m.runs_done = j.at("runs_done").get<std::int64_t>();
+    m.complete = j.at("complete").get<bool>();
+    m.campaign_hash = std::stoull(j.at("campaign_fnv1a64").get<std::string>(), nullptr, 16);
+    m.git_commit = j.at("git_commit").get<std::string>();
+    m.started_utc = j.at("started_utc").get<std::string>();
+  } catch (const std::exception& e) {
+    throw std::runtime_error(path.string() + ": not an icestab results manifest: " + e.what());
+  }
+  return m;
+}
+
+}  // namespace icestab

@@ -1,0 +1,150 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#include "icestab/campaign/run_row.hpp"
+
+#include <array>
+#include <limits>
+#include <stdexcept>
+
+#include "icestab/common/text.hpp"
+
+namespace icestab {
+namespace {
+
+constexpr std::array<const char*, kNumIcDims> kDeltaColumns = {"dh_m", "du_mps", "dalpha_or_dw",
+                                                               "dq_rad_s", "dtheta_rad"};
+
+// The one list of runs.csv's columns, in file order: `visit(name, field)` for numbers and
+// `visit(name, field, quoting)` for text. Row is RunRow (reading) or const RunRow (writing).
+template <typename Row, typename Visit>
+void VisitColumns(Row& r, Visit&& visit) {
+  visit("run_id", r.run_id);
+  visit("ic_index", r.ic_index);
+  visit("variant", r.variant, CsvQuoting::kAlways);
+  visit("kappa", r.kappa);
+  visit("steps", r.steps);
+  for (int k = 0; k < kNumIcDims; ++k) visit(kDeltaColumns[k], r.delta[k]);
+  visit("status", r.status, CsvQuoting::kWhenNeeded);
+  visit("message", r.message, CsvQuoting::kAlways);
+  visit("cost_J", r.cost_J);
+  visit("cost_lqr", r.cost_lqr);
+  visit("lambda_min", r.lambda_min);
+  visit("lambda_max", r.lambda_max);
+  visit("max_cl_abscissa", r.max_cl_abscissa);
+  visit("min_certificate_margin", r.min_certificate_margin);
+  visit("max_abs_h_err_m", r.max_abs_h_err_m);
+  visit("max_abs_u_err_mps", r.max_abs_u_err_mps);
+  visit("settling_time_s", r.settling_time_s);
+  visit("saturated_steps", r.saturated_steps);
+  visit("n_redesigns", r.n_redesigns);
+  visit("controller", r.controller, CsvQuoting::kWhenNeeded);
+  auto& m = r.metrics;
+  visit("iae_h", m.iae_h);
+  visit("iae_u", m.iae_u);
+  visit("effort_e", m.effort_e);
+  visit("effort_t", m.effort_t);
+  visit("q_sign_changes", m.q_sign_changes);
+  visit("tv_delta_e", m.tv_e);
+  visit("tv_delta_t", m.tv_t);
+  visit("max_alpha_dev_deg", m.max_alpha_dev_deg);
+  visit("max_weight_norm", r.max_weight_norm);
+  visit("max_coupled_abscissa", r.max_coupled_abscissa);
+}
+
+// Writes one row's cells.
+struct CellWriter {
+  std::string* out;
+  bool first = true;
+  void Separate() {
+    if (!first) *out += ',';
+    first = false;
+  }
+  void operator()(const char*, double v) {
+    Separate();
+    AppendExact(v, out);
+  }
+  void operator()(const char*, std::int64_t v) {
+    Separate();
+    *out += std::to_string(v);
+  }
+  void operator()(const char*, int v) { (*this)(nullptr, static_cast<std::int64_t>(v)); }
+  void operator()(const char*, const std::string& s, CsvQuoting q) {
+    Separate();
+    AppendCsvCell(s, q, out);
+  }
+};
+
+// Reads one record's cells into a row, the columns located once by name.
+class CellReader {
+ public:
+  explicit CellReader(const CsvTable& t) : table_(t) {
+    RunRow probe;
+    VisitColumns(probe, [this](const char* name, auto&&...) {
+      columns_.push_back(table_.Column(name));
+    });
+  }
+  RunRow Read(std::size_t record) {
+    RunRow r;
+    record_ = record;
+    next_ = 0;
+    VisitColumns(r, *this);
+    return r;
+  }
+  void operator()(const char*, double& v) { v = CsvNumber(table_, record_, columns_[next_++]); }
+  void operator()(const char*, std::int64_t& v) {
+    v = CsvInteger(table_, record_, columns_[next_++]);
+  }
+  void operator()(const char* name, int& v) {
+    std::int64_t wide = 0;
+    (*this)(name, wide);
+    if (wide < std::numeric_limits<int>::min() || wide > std::numeric_limits<int>::max()) {
+      throw std::runtime_error(table_.source() + ": line " +
+                               std::to_string(table_.LineOf(record_)) + ", column '" + name +
+                               "': " + std::to_string(wide) + " is out of range");
+    }
+    v = static_cast<int>(wide);
+  }
+  void operator()(const char*, std::string& s, CsvQuoting) {
+    s = table_.records()[record_][columns_[next_++]];
+  }
+
+ private:
+  const CsvTable& table_;
+  std::vector<std::size_t> columns_;  // file column of each VisitColumns column
+  std::size_t record_ = 0, next_ = 0;
+};
+
+}  // namespace
+
+std::string RunsCsvHeader() {
+  std::string header;
+  const RunRow probe;
+  VisitColumns(probe, [&header](const char* name, auto&&...) {
+    header += (header.empty() ? "" : ",") + std::string(name);
+  });
+  return header + "\n";
+}
+
+std::string FormatRunRow(const RunRow& row) {
+  std::string s;
+  VisitColumns(row, CellWriter{&s});
+  s += '\n';
+  return s;
+}
+
+std::vector<RunRow> ReadRunRows(const CsvTable& table) {
+  CellReader reader(table);
+  std::vector<RunRow> rows;
+  rows.reserve(table.records().size());
+  for (std::size_t r = 0; r < table.records().size(); ++r) rows.push_back(reader.Read(r));
+  return rows;
+}
+
+RunRow ParseRunRow(std::string_view record, const std::string& source) {
+  const CsvTable table(RunsCsvHeader() + std::string(record), source);
+  if (table.records().size() != 1) {
+    throw std::runtime_error(source + ": not one runs.csv record");
+  }
+  return ReadRunRows(table).front();
+}
+
+}  // namespace icestab

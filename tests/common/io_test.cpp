@@ -1,0 +1,116 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// The one file reader and the one atomic writer: contents kept byte for byte, a missing file
+// told apart from an unreadable one, a write that is not committed leaves nothing behind.
+#include "icestab/common/io.hpp"
+
+#include <stdlib.h>
+
+#include <filesystem>
+#include <string>
+
+#include <gtest/gtest.h>
+
+namespace icestab {
+namespace {
+
+namespace fs = std::filesystem;
+
+// A fresh folder of its own for each test (concurrent test runs do not collide).
+fs::path FreshFolder() {
+  std::string pattern = (fs::temp_directory_path() / "icestab_io_test.XXXXXX").string();
+  EXPECT_NE(::mkdtemp(pattern.data()), nullptr);
+  return pattern;
+}
+
+TEST(ReadFile, ReturnsEveryByteAsWritten) {
+  const fs::path dir = FreshFolder();
+  std::string bytes = "a,b\r\n\"x\"\n";
+  bytes += '\0';
+  bytes += "\xff tail";
+  WriteFileAtomic(dir / "f.bin", bytes);
+  EXPECT_EQ(ReadFile(dir / "f.bin"), bytes);
+  fs::remove_all(dir);
+}
+
+TEST(ReadFile, MissingFileIsToldApartWithItsPath) {
+  const fs::path dir = FreshFolder();
+  try {
+    ReadFile(dir / "absent.txt");
+    FAIL() << "no error";
+  } catch (const FileError& e) {
+    EXPECT_TRUE(e.missing());
+    EXPECT_NE(std::string(e.what()).find((dir / "absent.txt").string()), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("no such file"), std::string::npos) << e.what();
+  }
+  fs::remove_all(dir);
+}
+
+TEST(ReadFile, UnreadableIsNotMissing) {
+  const fs::path dir = FreshFolder();
+  try {
+    ReadFile(dir);  // a folder: open works, read fails (EISDIR)
+    FAIL() << "no error";
+  } catch (const FileError& e) {
+    EXPECT_FALSE(e.missing());
+    EXPECT_NE(std::string(e.what()).find(dir.string()), std::string::npos) << e.what();
+  }
+  fs::remove_all(dir);
+}
+
+TEST(AtomicFile, StreamedWritesAppearOnlyAtCommit) {
+  const fs::path dir = FreshFolder();
+  const fs::path path = dir / "sub" / "out.csv";  // missing folders are created
+  WriteFileAtomic(path, "old\n");
+  {
+    AtomicFile f(path);
+    f.Write("new,");
+    f.Write(std::string(3u << 20, 'x'));  // past the flush threshold
+    EXPECT_EQ(ReadFile(path), "old\n");   // not yet
+    f.Commit();
+  }
+  const std::string now = ReadFile(path);
+  EXPECT_EQ(now.size(), 4 + (3u << 20));
+  EXPECT_EQ(now.substr(0, 4), "new,");
+  EXPECT_FALSE(fs::exists(path.string() + ".tmp"));
+  fs::remove_all(dir);
+}
+
+TEST(AtomicFile, WithoutCommitTheTargetStaysAndNoTemporaryIsLeft) {
+  const fs::path dir = FreshFolder();
+  const fs::path path = dir / "out.txt";
+  WriteFileAtomic(path, "kept");
+  {
+    AtomicFile f(path);
+    f.Write("lost");
+  }
+  EXPECT_EQ(ReadFile(path), "kept");
+  EXPECT_FALSE(fs::exists(path.string() + ".tmp"));
+  fs::remove_all(dir);
+}
+
+TEST(WriteFileAtomic, UnwritableFolderIsAnErrorNamingThePath) {
+  try {
+    WriteFileAtomic("/proc/icestab_io_test/file.txt", "x");
+    FAIL() << "no error";
+  } catch (const FileError& e) {
+    EXPECT_NE(std::string(e.what()).find("/proc/icestab_io_test"), std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(PositionalFile, ReadsAtOffsetsAndRefusesShortReads) {
+  const fs::path dir = FreshFolder();
+  WriteFileAtomic(dir / "f", "0123456789");
+  const PositionalFile f(dir / "f");
+  ASSERT_TRUE(f.ok());
+  EXPECT_EQ(f.size(), 10u);
+  std::string out;
+  ASSERT_TRUE(f.Read(3, 4, &out));
+  EXPECT_EQ(out, "3456");
+  EXPECT_FALSE(f.Read(8, 4, &out));
+  EXPECT_FALSE(PositionalFile(dir / "absent").ok());
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace icestab
