@@ -3,8 +3,10 @@
 // the step table's normalization (on a hand-made store), and the partial report.
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <random>
 #include <sstream>
@@ -18,6 +20,7 @@
 #include "icestab/analysis/quantile_sketch.hpp"
 #include "icestab/analysis/step_table.hpp"
 #include "icestab/campaign/engine.hpp"
+#include "icestab/common/csv.hpp"
 #include "icestab/report/report.hpp"
 
 namespace icestab {
@@ -81,8 +84,18 @@ TEST(QuantileSketch, MergeInAFixedOrderIsDeterministic) {
   EXPECT_EQ(a.count(), 3000u);
 }
 
+// This test program's own folder (mkdtemp), so that concurrent test runs do not collide.
+const fs::path& Root() {
+  static const fs::path root = [] {
+    std::string pattern = (fs::temp_directory_path() / "icestab_analysis_test.XXXXXX").string();
+    if (::mkdtemp(pattern.data()) == nullptr) std::abort();
+    return fs::path(pattern);
+  }();
+  return root;
+}
+
 fs::path SmokeStore(const std::string& name, std::int64_t stop_after = -1) {
-  const fs::path dir = fs::temp_directory_path() / "icestab_analysis_test" / name;
+  const fs::path dir = Root() / name;
   fs::remove_all(dir);
   EngineOptions o;
   o.out = dir;
@@ -240,8 +253,79 @@ TEST(Report, PartialStoreGivesAReportMarkedPartialWithItsCounts) {
   EXPECT_TRUE(fs::exists(dir / "report" / "step_table.csv"));
 }
 
+// The step table's J/J(3) column in report.md, one value per row of the table.
+std::vector<double> MarkdownStepColumn(const std::string& md, const std::string& heading) {
+  std::istringstream in(md.substr(md.find("| variant | κ | N | runs | J mean")));
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> headings;
+  for (std::size_t a = 1, b; (b = line.find(" |", a + 1)) != std::string::npos; a = b + 2) {
+    headings.push_back(line.substr(a + 1, b - a - 1));
+  }
+  const std::size_t column =
+      std::find(headings.begin(), headings.end(), heading) - headings.begin();
+  std::vector<double> values;
+  std::getline(in, line);  // |---|
+  while (std::getline(in, line) && line.rfind("| ", 0) == 0) {
+    std::vector<std::string> cells;
+    for (std::size_t a = 1, b; (b = line.find(" |", a + 1)) != std::string::npos; a = b + 2) {
+      cells.push_back(line.substr(a + 1, b - a - 1));
+    }
+    values.push_back(column < cells.size() ? std::strtod(cells[column].c_str(), nullptr)
+                                            : std::numeric_limits<double>::quiet_NaN());
+  }
+  return values;
+}
+
+TEST(Report, EveryTableReadsBackWithTheAnalysesValues) {
+  const fs::path dir = SmokeStore("tables");
+  WriteReport(dir, dir / "report");
+  // Every CSV of the report parses (one cell per column in every record).
+  int csv_files = 0;
+  for (const fs::directory_entry& e : fs::directory_iterator(dir / "report")) {
+    if (e.path().extension() != ".csv") continue;
+    EXPECT_NO_THROW(CsvTable::Read(e.path())) << e.path();
+    ++csv_files;
+  }
+  EXPECT_GE(csv_files, 10);
+  // The step table, recomputed here from the store, against step_table.csv, recommendations.csv
+  // and report.md.
+  const ResultsReader store(dir);
+  std::vector<RunRow> lqr;
+  for (const RunRow& r : store.runs()) {
+    if (r.controller == "ars_lqr") lqr.push_back(r);
+  }
+  const StepTable steps = ComputeStepTable(lqr, ReadTimings(dir), 0.02);
+  ASSERT_GE(steps.rows.size(), 2u);
+  const CsvTable csv = CsvTable::Read(dir / "report" / "step_table.csv");
+  ASSERT_EQ(csv.records().size(), steps.rows.size());
+  for (std::size_t i = 0; i < steps.rows.size(); ++i) {
+    const StepRow& r = steps.rows[i];
+    EXPECT_EQ(csv.records()[i][csv.Column("variant")], r.variant);
+    EXPECT_EQ(CsvNumber(csv, i, csv.Column("kappa")), r.kappa);
+    EXPECT_EQ(CsvInteger(csv, i, csv.Column("steps")), r.steps);
+    EXPECT_EQ(CsvNumber(csv, i, csv.Column("J_mean")), r.j_mean);
+    EXPECT_EQ(CsvNumber(csv, i, csv.Column("J_over_N3")), r.j_over_n3);
+    EXPECT_EQ(CsvNumber(csv, i, csv.Column("stable_fraction")), r.stable_fraction);
+  }
+  const CsvTable recs = CsvTable::Read(dir / "report" / "recommendations.csv");
+  ASSERT_EQ(recs.records().size(), steps.recommendations.size());
+  for (std::size_t i = 0; i < recs.records().size(); ++i) {
+    EXPECT_EQ(recs.records()[i][recs.Column("reason")], steps.recommendations[i].reason);
+  }
+  std::ifstream in(dir / "report" / "report.md");
+  std::stringstream md;
+  md << in.rdbuf();
+  const std::vector<double> shown = MarkdownStepColumn(md.str(), "J/J(3)");
+  ASSERT_EQ(shown.size(), steps.rows.size());
+  constexpr double kFiveDigits = 1e-4;  // report.md shows 5 significant digits
+  for (std::size_t i = 0; i < shown.size(); ++i) {
+    EXPECT_NEAR(shown[i], steps.rows[i].j_over_n3, kFiveDigits * steps.rows[i].j_over_n3) << i;
+  }
+}
+
 fs::path ComparisonStore(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / "icestab_analysis_test" / name;
+  const fs::path dir = Root() / name;
   fs::remove_all(dir);
   EngineOptions o;
   o.out = dir;
@@ -346,8 +430,14 @@ TEST(Report, ComparisonSectionAndTablesWithSeveralControllers) {
 }
 
 TEST(Report, NotAResultsDirectoryIsAnError) {
-  EXPECT_THROW(WriteReport(fs::temp_directory_path() / "icestab_no_such_results", "/tmp/x"),
-               std::runtime_error);
+  try {
+    WriteReport(Root() / "no_such_results", Root() / "no_report");
+    FAIL() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("is not an icestab results directory"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_FALSE(fs::exists(Root() / "no_report"));
 }
 
 }  // namespace

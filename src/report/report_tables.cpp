@@ -1,0 +1,294 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#include "report_tables.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <map>
+#include <set>
+#include <string>
+
+#include "icestab/common/text.hpp"
+
+namespace icestab::report {
+namespace {
+
+constexpr const char* kDimNames[kNumIcDims] = {"dh_m", "du_mps", "dalpha_or_dw", "dq_rad_s",
+                                               "dtheta_rad"};
+
+Cell Exact(double v) { return Number(v, 17); }
+std::string KappaLabel(double k) { return std::isnan(k) ? "all" : FormatExact(k); }
+
+// The group key's cells: variant, κ, N, loop.
+std::vector<Cell> KeyCells(const GroupKey& k) {
+  return {Text(k.variant), Number(k.kappa, 4), Integer(k.steps), Integer(k.loop)};
+}
+
+void AddSpread(const Spread& s, std::vector<Cell>* row) {
+  for (double v : {s.min, s.p05, s.median, s.p95, s.max}) row->push_back(Exact(v));
+}
+
+double MaxAbscissa(const GroupEnvelope& g) {
+  double worst = -1e300;
+  for (const EnvelopeRow& r : g.rows) worst = std::max(worst, r.cl_abscissa.max);
+  return worst;
+}
+
+}  // namespace
+
+Table StepTableModel(const StepTable& steps) {
+  using S = Shown;
+  Table t({{"variant", "variant"},
+           {"kappa", "κ"},
+           {"steps", "N"},
+           {"runs", "runs"},
+           {"J_mean", "J mean"},
+           {"J_median", "J median"},
+           {"J_p95", "J p95"},
+           {"J_over_N3", "J/J(3)"},
+           {"paper_J_over_N3", "paper J/J(3)"},
+           {"J_over_best", "J/J(best)"},
+           {"stable_fraction", "stable"},
+           {"worst_margin", "worst margin"},
+           {"worst_h_err_m", "", S::kCsvOnly},
+           {"worst_u_err_mps", "", S::kCsvOnly},
+           {"mean_settling_s", "", S::kCsvOnly},
+           {"redesigns_per_run", "", S::kCsvOnly},
+           {"wall_ms_per_run", "ms/run"}});
+  for (const StepRow& r : steps.rows) {
+    t.Add({Text(r.variant), Number(r.kappa, 4), Integer(r.steps), Integer(r.runs),
+           Number(r.j_mean, 6), Number(r.j_median, 6), Number(r.j_p95, 6),
+           Number(r.j_over_n3, 5), Optional(r.paper_over_n3, 5), Number(r.j_over_best, 5),
+           Percent(r.stable_fraction, 4), Number(r.worst_margin, 3), Exact(r.worst_h_err_m),
+           Exact(r.worst_u_err_mps), Exact(r.mean_settling_s), Exact(r.redesigns_per_run),
+           Number(r.wall_ms_per_run, 3)});
+  }
+  return t;
+}
+
+Table RecommendationsTable(const StepTable& steps) {
+  Table t = Table::CsvOnly({"variant", "kappa", "recommended_steps", "reason"});
+  for (const StepRecommendation& r : steps.recommendations) {
+    t.Add({Text(r.variant), Exact(r.kappa), Integer(r.steps), Text(r.reason)});
+  }
+  return t;
+}
+
+Table GroupsTable(const std::vector<GroupEnvelope>& envelopes) {
+  using S = Shown;
+  Table t({{"variant", "variant"},
+           {"kappa", "κ"},
+           {"steps", "N"},
+           {"loop", "loop"},
+           {"runs", "runs"},
+           {"", "max abscissa (any time)", S::kDisplayOnly},
+           {"worst_margin", "worst margin (run, t)"},
+           {"worst_margin_run", "", S::kCsvOnly},
+           {"worst_margin_t", "", S::kCsvOnly},
+           {"least_damping", "least damping ζ (ω rad/s)"},
+           {"least_damped_freq_rad_s", "", S::kCsvOnly},
+           {"least_damped_run", "", S::kCsvOnly},
+           {"least_damped_t", "", S::kCsvOnly}});
+  for (const GroupEnvelope& g : envelopes) {
+    std::vector<Cell> row = KeyCells(g.key);
+    row.push_back(Integer(g.runs));
+    row.push_back(Number(MaxAbscissa(g), 4));
+    row.push_back({FormatExact(g.worst_margin), Fixed(g.worst_margin, 4) + " (run " +
+                                                    std::to_string(g.worst_margin_run) +
+                                                    ", t = " + Fixed(g.worst_margin_t, 4) +
+                                                    " s)"});
+    row.push_back(Integer(g.worst_margin_run));
+    row.push_back(Exact(g.worst_margin_t));
+    row.push_back({FormatExact(g.least_damping),
+                   Fixed(g.least_damping, 4) + " (" + Fixed(g.least_damped_freq, 4) + ")"});
+    row.push_back(Exact(g.least_damped_freq));
+    row.push_back(Integer(g.least_damped_run));
+    row.push_back(Exact(g.least_damped_t));
+    t.Add(std::move(row));
+  }
+  return t;
+}
+
+Table EnvelopesTable(const std::vector<GroupEnvelope>& envelopes) {
+  std::vector<std::string> names = {"variant", "kappa", "steps", "loop", "t"};
+  for (const char* stat : {"cl_abscissa", "lambda", "margin", "ol_abscissa"}) {
+    for (const char* q : {"min", "p05", "median", "p95", "max"}) {
+      names.push_back(std::string(stat) + "_" + q);
+    }
+  }
+  for (const char* n : {"fraction_stable", "n", "exact"}) names.push_back(n);
+  Table t = Table::CsvOnly(names);
+  for (const GroupEnvelope& g : envelopes) {
+    for (const EnvelopeRow& r : g.rows) {
+      std::vector<Cell> row = KeyCells(g.key);
+      row.push_back(Exact(r.t));
+      AddSpread(r.cl_abscissa, &row);
+      AddSpread(r.lambda, &row);
+      AddSpread(r.margin, &row);
+      AddSpread(r.ol_abscissa, &row);
+      row.push_back(Exact(r.fraction_stable));
+      row.push_back(Integer(static_cast<std::int64_t>(r.cl_abscissa.n)));
+      row.push_back(Integer(r.cl_abscissa.exact ? 1 : 0));
+      t.Add(std::move(row));
+    }
+  }
+  return t;
+}
+
+CloudTables MakeCloudTables(const std::vector<GroupCloud>& clouds) {
+  const std::vector<std::string> key = {"variant", "kappa", "steps", "loop", "kind"};
+  auto with = [&key](std::vector<std::string> more) {
+    std::vector<std::string> names = key;
+    names.insert(names.end(), more.begin(), more.end());
+    return Table::CsvOnly(names);
+  };
+  CloudTables t{with({"window", "vertex", "re", "im"}),
+                with({"window", "points", "vertices", "rightmost_re", "rightmost_im",
+                      "least_damped_re", "least_damped_im", "least_damping", "hull_area",
+                      "alpha_shape_area", "far_from_convex"}),
+                with({"re", "im"}), with({"edge", "re0", "im0", "re1", "im1"})};
+  for (const GroupCloud& g : clouds) {
+    std::vector<Cell> head = KeyCells(g.key);
+    head.push_back(Word(g.closed ? "closed" : "open"));
+    auto row = [&head](std::vector<Cell> more) {
+      std::vector<Cell> r = head;
+      r.insert(r.end(), more.begin(), more.end());
+      return r;
+    };
+    for (const CloudHull& h : g.hulls) {
+      for (std::size_t i = 0; i < h.vertices.size(); ++i) {
+        t.hulls.Add(row({Word(h.window), Integer(static_cast<std::int64_t>(i)),
+                         Exact(h.vertices[i].real()), Exact(h.vertices[i].imag())}));
+      }
+      const bool all = h.window == "all";
+      t.hull_summary.Add(row({Word(h.window), Integer(h.points),
+                              Integer(static_cast<std::int64_t>(h.vertices.size())),
+                              Exact(h.rightmost.real()), Exact(h.rightmost.imag()),
+                              Exact(h.least_damped.real()), Exact(h.least_damped.imag()),
+                              Exact(h.least_damping), all ? Exact(g.hull_area) : Empty(),
+                              all ? Exact(g.alpha.area) : Empty(),
+                              all ? Integer(g.far_from_convex ? 1 : 0) : Empty()}));
+    }
+    for (const std::complex<double>& z : g.sample) {
+      t.points.Add(row({Exact(z.real()), Exact(z.imag())}));
+    }
+    if (!g.far_from_convex) continue;
+    for (std::size_t i = 0; i < g.alpha.edges.size(); ++i) {
+      const auto& [a, b] = g.alpha.edges[i];
+      t.alpha_shapes.Add(row({Integer(static_cast<std::int64_t>(i)), Exact(a.real()),
+                              Exact(a.imag()), Exact(b.real()), Exact(b.imag())}));
+    }
+  }
+  return t;
+}
+
+Table IcPointsTable(const std::vector<RunRow>& lqr_runs) {
+  std::vector<std::string> names = {"variant", "kappa", "steps", "run_id", "ic_index"};
+  names.insert(names.end(), std::begin(kDimNames), std::end(kDimNames));
+  names.push_back("stable");
+  Table t = Table::CsvOnly(names);
+  for (const RunRow& r : lqr_runs) {
+    std::vector<Cell> row = {Text(r.variant), Exact(r.kappa), Integer(r.steps),
+                             Integer(r.run_id), Integer(r.ic_index)};
+    for (double d : r.delta) row.push_back(Exact(d));
+    row.push_back(Integer(IsStableRun(r) ? 1 : 0));
+    t.Add(std::move(row));
+  }
+  return t;
+}
+
+Table StabilityHullsTable(const std::vector<StabilityHull>& hulls) {
+  Table t = Table::CsvOnly({"variant", "kappa", "steps", "x_name", "y_name", "vertex", "x", "y"});
+  for (const StabilityHull& h : hulls) {
+    for (std::size_t i = 0; i < h.vertices.size(); ++i) {
+      t.Add({Text(h.variant), Exact(h.kappa), Integer(h.steps), Word(kDimNames[h.x_dim]),
+             Word(kDimNames[h.y_dim]), Integer(static_cast<std::int64_t>(i)),
+             Exact(h.vertices[i].real()), Exact(h.vertices[i].imag())});
+    }
+  }
+  return t;
+}
+
+ComparisonTables MakeComparisonTables(const ControllerComparison& c,
+                                      const std::vector<RunRow>& runs,
+                                      const std::filesystem::path& results) {
+  const auto& metrics = ComparedMetrics();
+  ComparisonTables t{
+      Table::CsvOnly({"variant", "controller", "kappa", "runs", "failures", "metric", "p05",
+                      "median", "p95"}),
+      Table::CsvOnly({"variant", "reference", "kappa", "pairs", "reference_only_failed",
+                      "variant_only_failed", "both_failed", "metric", "diff_p05",
+                      "diff_median", "diff_p95", "reference_better_fraction"}),
+      Table::CsvOnly({"kappa", "ic_index", "run_id", "variant", "controller", "status"})};
+  for (const VariantSummary& s : c.summaries) {
+    for (std::size_t m = 0; m < metrics.size(); ++m) {
+      t.summary.Add({Text(s.variant), Word(s.controller), Word(KappaLabel(s.kappa)),
+                     Integer(s.runs), Integer(s.failures), Word(metrics[m].name),
+                     Exact(s.metrics[m].p05), Exact(s.metrics[m].median),
+                     Exact(s.metrics[m].p95)});
+    }
+  }
+  for (const PairedDifference& p : c.pairs) {
+    for (std::size_t m = 0; m < metrics.size(); ++m) {
+      t.pairs.Add({Text(p.variant), Text(p.reference), Word(KappaLabel(p.kappa)),
+                   Integer(p.pairs), Integer(p.reference_only_failed),
+                   Integer(p.variant_only_failed), Integer(p.both_failed),
+                   Word(metrics[m].name), Exact(p.difference[m].p05),
+                   Exact(p.difference[m].median), Exact(p.difference[m].p95),
+                   Exact(p.reference_better[m])});
+    }
+  }
+  // Paired runs whose time series were recorded: (κ, ic) with at least two controllers.
+  std::map<std::pair<double, int>, std::vector<const RunRow*>> by_pair;
+  for (const RunRow& r : runs) {
+    if (r.controller == "open_loop") continue;
+    char name[32];
+    std::snprintf(name, sizeof name, "run_%08lld.csv", static_cast<long long>(r.run_id));
+    if (std::filesystem::exists(results / "timeseries" / name)) {
+      by_pair[{r.kappa, r.ic_index}].push_back(&r);
+    }
+  }
+  for (const auto& [key, rows] : by_pair) {
+    std::set<std::string> controllers;
+    for (const RunRow* r : rows) controllers.insert(r->controller);
+    if (controllers.size() < 2) continue;
+    for (const RunRow* r : rows) {
+      t.timeseries.Add({Exact(key.first), Integer(key.second), Integer(r->run_id),
+                        Text(r->variant), Word(r->controller), Word(r->status)});
+    }
+  }
+  return t;
+}
+
+Table PairTable(const ControllerComparison& c, const PairedDifference& p) {
+  const auto& metrics = ComparedMetrics();
+  auto median_of = [&c](const std::string& variant, double kappa, std::size_t m) {
+    for (const VariantSummary& s : c.summaries) {
+      if (s.variant == variant &&
+          (s.kappa == kappa || (std::isnan(s.kappa) && std::isnan(kappa)))) {
+        return s.metrics[m].median;
+      }
+    }
+    return std::numeric_limits<double>::quiet_NaN();
+  };
+  const Shown d = Shown::kDisplayOnly;
+  Table t({{"", "metric", d},
+           {"", "unit", d},
+           {"", p.reference + " median", d},
+           {"", p.variant + " median", d},
+           {"", "difference median [p05, p95]", d},
+           {"", "reference better", d}});
+  for (std::size_t m = 0; m < metrics.size(); ++m) {
+    const MetricSpread& diff = p.difference[m];
+    t.Add({Word(metrics[m].name), Word(metrics[m].unit),
+           Number(median_of(p.reference, p.kappa, m), 4),
+           Number(median_of(p.variant, p.kappa, m), 4),
+           Word(Fixed(diff.median, 3) + " [" + Fixed(diff.p05, 3) + ", " + Fixed(diff.p95, 3) +
+                "]"),
+           Percent(p.reference_better[m], 3)});
+  }
+  return t;
+}
+
+}  // namespace icestab::report

@@ -1,0 +1,49 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#pragma once
+// The report's tables as table models (table.hpp), each built once from the analyses and
+// rendered to CSV and, where it is displayed, to Markdown and HTML (docs/report.md lists the
+// columns). Private to the report library; pure.
+
+#include <filesystem>
+#include <vector>
+
+#include "icestab/analysis/clouds.hpp"
+#include "icestab/analysis/comparison.hpp"
+#include "icestab/analysis/envelope.hpp"
+#include "icestab/analysis/step_table.hpp"
+#include "table.hpp"
+
+namespace icestab::report {
+
+/// step_table.csv and the displayed step table (paper Table 9 generalised).
+Table StepTableModel(const StepTable& steps);
+/// recommendations.csv.
+Table RecommendationsTable(const StepTable& steps);
+/// groups.csv and the displayed envelope summary (one row per group).
+Table GroupsTable(const std::vector<GroupEnvelope>& envelopes);
+/// envelopes.csv: one row per group and frozen time.
+Table EnvelopesTable(const std::vector<GroupEnvelope>& envelopes);
+
+/// hulls.csv, hull_summary.csv, clouds.csv and alpha_shapes.csv.
+struct CloudTables {
+  Table hulls, hull_summary, points, alpha_shapes;
+};
+CloudTables MakeCloudTables(const std::vector<GroupCloud>& clouds);
+/// ic_points.csv: every ARS-LQR run's initial condition and whether it is stable.
+Table IcPointsTable(const std::vector<RunRow>& lqr_runs);
+/// stability_hulls.csv.
+Table StabilityHullsTable(const std::vector<StabilityHull>& hulls);
+
+/// comparison.csv, comparison_pairs.csv and comparison_timeseries.csv.
+struct ComparisonTables {
+  Table summary, pairs, timeseries;
+};
+/// `runs` and `results` give the recorded time series of paired runs (RESULTS/timeseries/).
+ComparisonTables MakeComparisonTables(const ControllerComparison& c,
+                                      const std::vector<RunRow>& runs,
+                                      const std::filesystem::path& results);
+/// The displayed table of one paired difference: per metric the two medians, the difference
+/// median [p05, p95] and the share of pairs where the reference is better.
+Table PairTable(const ControllerComparison& c, const PairedDifference& p);
+
+}  // namespace icestab::report
