@@ -32,20 +32,20 @@ const std::vector<std::string> kLambdaModes = {"mode_shift", "literal", "absciss
 const std::vector<std::string> kUpdates = {"continuous", "discrete"};
 
 // [controller] of an ars_lqr scenario (docs/campaign-format.md).
-void ReadController(TomlSection s, Scenario* sc) {
-  ArsLqrOptions& a = sc->ars_lqr;
-  ClosedLoopOptions& c = sc->closed_loop;
+void ReadController(TomlSection s, ArsLqrSpec* spec, ClosedLoopOptions* loop) {
+  ArsLqrOptions& a = spec->options;
+  ClosedLoopOptions& c = *loop;
   a.structure = s.String("structure", kStructures, "full") == "sequential"
                     ? ServoStructure::kSequential
                     : ServoStructure::kFull;
-  sc->weights_preset = s.String("weights", kPresets, "paper_cruise");
-  a.weights = sc->weights_preset == "paper_climb"        ? PaperClimbWeights()
-              : sc->weights_preset == "tuned_sequential" ? TunedSequentialWeights()
-                                                         : PaperCruiseWeights();
+  spec->weights_preset = s.String("weights", kPresets, "paper_cruise");
+  a.weights = spec->weights_preset == "paper_climb"        ? PaperClimbWeights()
+              : spec->weights_preset == "tuned_sequential" ? TunedSequentialWeights()
+                                                           : PaperCruiseWeights();
   if (auto q = s.NumberList("q", NumberRule::NonNegative(), 7)) {
     if (q->size() == 7) {
       std::copy(q->begin(), q->end(), a.weights.q.begin());
-      sc->weights_preset = "custom";
+      spec->weights_preset = "custom";
     } else if (!q->empty()) {
       s.Problem("q", "wrong length", s.Given("q"),
                 "7 weights >= 0 over [h~, u~, h', w', q', theta', u'] (paper Table 8)");
@@ -54,7 +54,7 @@ void ReadController(TomlSection s, Scenario* sc) {
   if (auto r = s.NumberList("r", NumberRule::Positive(), 2)) {
     if (r->size() == 2) {
       std::copy(r->begin(), r->end(), a.weights.r.begin());
-      sc->weights_preset = "custom";
+      spec->weights_preset = "custom";
     } else if (!r->empty()) {
       s.Problem("r", "wrong length", s.Given("r"), "2 weights > 0 over [delta_e', delta_t']");
     }
@@ -78,10 +78,10 @@ void ReadController(TomlSection s, Scenario* sc) {
 
 // [controller.an_ndi] of an an_ndi scenario (docs/campaign-format.md; readings of Table 7 in
 // docs/controller.md).
-void ReadAnNdi(TomlSection s, Scenario* sc) {
-  sc->an_ndi_preset = s.String("preset", kAnNdiPresets, "paper_climb");
-  AnNdiOptions& a = sc->an_ndi;
-  a = sc->an_ndi_preset == "paper_cruise" ? PaperCruiseAnNdi() : PaperClimbAnNdi();
+void ReadAnNdi(TomlSection s, AnNdiSpec* spec) {
+  spec->preset = s.String("preset", kAnNdiPresets, "paper_climb");
+  AnNdiOptions& a = spec->options;
+  a = spec->preset == "paper_cruise" ? PaperCruiseAnNdi() : PaperClimbAnNdi();
   a.k_u = s.Number("k_u", NumberRule::Positive("1/s"), a.k_u);
   a.k_h = s.Number("k_h", NumberRule::Positive(), a.k_h);
   a.k_theta = s.Number("k_theta", NumberRule::Positive("1/s"), a.k_theta);
@@ -125,7 +125,7 @@ void ReadAnNdi(TomlSection s, Scenario* sc) {
     }
   }
   a.adapt = s.Bool("adapt", a.adapt);
-  sc->an_ndi_substeps = static_cast<int>(s.Integer("substeps", 1, 64, sc->an_ndi_substeps));
+  spec->substeps = static_cast<int>(s.Integer("substeps", 1, 64, spec->substeps));
 }
 
 TrimOptions ReadTrim(TomlSection s) {
@@ -393,6 +393,271 @@ std::int64_t Campaign::RunsOfVariant(int v) const {
          initial_conditions.count;
 }
 
+namespace {
+
+namespace fs = std::filesystem;
+
+// Aircraft files, loaded once each; their own problems are reported with their own file.
+class AircraftCache {
+ public:
+  explicit AircraftCache(const fs::path& campaign_path) : campaign_path_(campaign_path) {}
+
+  void Load(TomlSection section, FlightSpec* sc) {
+    const std::string named = section.String("aircraft");
+    if (named.empty()) return;
+    const auto resolved = ResolveInputPath(named, campaign_path_);
+    if (!resolved) {
+      section.Problem("aircraft", "aircraft file not found", section.Given("aircraft"),
+                      "a path to an aircraft TOML file, absolute or relative to the working "
+                      "directory or to this file's folder or one of its parents");
+      return;
+    }
+    sc->aircraft_path = *resolved;
+    auto it = cache_.find(*resolved);
+    if (it == cache_.end()) {
+      std::shared_ptr<const Aircraft> ac;
+      try {
+        ac = std::make_shared<const Aircraft>(LoadAircraft(*resolved));
+      } catch (const InputError& e) {
+        problems_.insert(problems_.end(), e.problems().begin(), e.problems().end());
+      }
+      it = cache_.emplace(*resolved, ac).first;
+    }
+    sc->aircraft = it->second;
+  }
+
+  std::vector<InputProblem>& problems() { return problems_; }
+
+ private:
+  fs::path campaign_path_;
+  std::map<fs::path, std::shared_ptr<const Aircraft>> cache_;
+  std::vector<InputProblem> problems_;
+};
+
+// The file-level sections every [[scenario]] table falls back to, key by key.
+struct FileSections {
+  TomlSection trim, simulation, icing, controller, reference;
+  // `controller = "an_ndi"` (a string, here or in a [[scenario]]) is shorthand for
+  // `controller.type = "an_ndi"` with the other controller keys from the [controller] table.
+  std::string controller_type;
+};
+
+FileSections ReadFileSections(TomlDocument* doc, TomlSection root) {
+  const toml::node* top_controller = root.Local("controller");
+  const bool shorthand = top_controller != nullptr && top_controller->is_string();
+  return FileSections{
+      .trim = root.Table("trim"),
+      .simulation = root.Table("simulation"),
+      .icing = root.Table("icing"),
+      .controller = shorthand ? TomlSection(doc, nullptr, "controller", nullptr)
+                              : root.Table("controller"),
+      .reference = root.Table("reference"),
+      .controller_type =
+          shorthand ? root.String("controller", kControllers, "open_loop") : "open_loop",
+  };
+}
+
+// The controller of one scenario table: its kind (`controller.type`, or the string shorthand)
+// and the section its keys are read from. A top-level `controller = "..."` key could not
+// coexist with the [controller] table in TOML (docs/campaign-format.md).
+std::string ReadControllerKind(TomlSection st, const FileSections& f, TomlSection* ctl) {
+  const toml::node* own = st.Local("controller");
+  *ctl = f.controller;
+  if (own != nullptr && own->is_string()) {
+    return st.String("controller", kControllers, f.controller_type);
+  }
+  *ctl = st.Table("controller").WithFallback(f.controller);
+  return ctl->String("type", kControllers, f.controller_type);
+}
+
+// The controller's own keys and its N values; the references of the closed loops.
+void ReadControllerSection(const std::string& kind, TomlSection st, TomlSection ctl,
+                           const FileSections& f, CampaignVariant* v) {
+  FlightSpec& sc = v->scenario;
+  v->steps = {1};  // open loop: no redesign; AN-NDI: sampled every step, N does not apply
+  if (kind == "open_loop") {
+    sc.controller = OpenLoopSpec{};
+    return;
+  }
+  if (kind == "ars_lqr") {
+    ArsLqrSpec a;
+    ReadController(ctl, &a, &sc.loop);
+    v->steps = ReadSteps(ctl);
+    sc.controller = std::move(a);
+  } else {
+    AnNdiSpec a;
+    ReadAnNdi(ctl.Table("an_ndi"), &a);
+    sc.controller = std::move(a);
+  }
+  TomlSection ref = st.Table("reference").WithFallback(f.reference);
+  sc.loop.h_ref_m =
+      ref.Number("h_ref", NumberRule::Closed(0.0, kIsaTropopause, "m"), sc.trim.altitude_m);
+  sc.loop.u_ref_mps = ref.Number("u_ref", NumberRule::Closed(1.0, 300.0, "m/s"), 57.25);
+}
+
+// Closed-loop integration keys of [simulation] (read for every scenario; open_loop ignores
+// them).
+void ReadLoopIntegration(TomlSection sim, ClosedLoopOptions* loop) {
+  loop->rk4_max_eig_step =
+      sim.Number("rk4_max_eig_step", NumberRule::Closed(0.0, 2.5), loop->rk4_max_eig_step);
+  loop->max_substeps = static_cast<int>(sim.Integer("max_substeps", 1, 1000, loop->max_substeps));
+  loop->saturation_limit_s =
+      sim.Number("saturation_limit_s", NumberRule::Positive("s"), loop->saturation_limit_s);
+  loop->coupled_spectrum = sim.Bool("coupled_spectrum", loop->coupled_spectrum);
+}
+
+// One variant: a [[scenario]] table over the file-level sections (or, without such tables,
+// the file itself).
+CampaignVariant ReadVariant(TomlSection st, TomlSection root, const FileSections& f,
+                            bool single, const Campaign& c, std::set<std::string>* names,
+                            AircraftCache* aircraft) {
+  static const std::regex kNamePattern("[A-Za-z0-9][A-Za-z0-9_.-]*");
+  TomlSection s = st.WithFallback(root);
+  CampaignVariant v;
+  FlightSpec& sc = v.scenario;
+  sc.name = single ? c.name : st.String("name");
+  if (!single && !sc.name.empty() && !std::regex_match(sc.name, kNamePattern)) {
+    st.Problem("name", "not usable as a folder name", st.Given("name"),
+               "letters, digits, '_', '.', '-', starting with a letter or digit");
+  } else if (!single && !sc.name.empty() && !names->insert(sc.name).second) {
+    st.Problem("name", "duplicate scenario name", st.Given("name"), "a name unique in the file");
+  }
+  TomlSection ctl = f.controller;
+  const std::string kind = ReadControllerKind(st, f, &ctl);
+  aircraft->Load(s, &sc);
+  sc.trim = ReadTrim(st.Table("trim").WithFallback(f.trim));
+  TomlSection sim = st.Table("simulation").WithFallback(f.simulation);
+  sc.loop.simulation = ReadSimulation(sim);
+  TomlSection ice = st.Table("icing").WithFallback(f.icing);
+  sc.icing = ReadIcing(ice);
+  v.kappas = ReadKappa(ice, c.seed, sc.icing.allow_extrapolation);
+  if (!v.kappas.empty()) sc.icing.kappa = v.kappas.front();
+  ReadControllerSection(kind, st, ctl, f, &v);
+  if (!v.steps.empty()) sc.loop.steps = v.steps.front();
+  ReadLoopIntegration(sim, &sc.loop);
+  return v;
+}
+
+// Explicit initial conditions: [[dh, du, dalpha_deg, dq_deg_s, dtheta_deg], ...].
+std::vector<IcDelta> ReadIcList(TomlSection ics, const toml::node* list) {
+  const char* kAllowed = "a non-empty list of [dh (m), du (m/s), dalpha_deg, dq_deg_s, "
+                         "dtheta_deg] lists of 5 numbers";
+  std::vector<IcDelta> out;
+  const toml::array* rows = list->as_array();
+  if (rows == nullptr || rows->empty()) {
+    ics.ProblemAt(list, "list", rows == nullptr ? "wrong type" : "empty list",
+                  TomlSection::Text(*list), kAllowed);
+    return out;
+  }
+  for (const toml::node& row : *rows) {
+    const toml::array* r = row.as_array();
+    IcDelta d{};
+    bool ok = r != nullptr && r->size() == kNumIcDims;
+    for (int k = 0; ok && k < kNumIcDims; ++k) {
+      const toml::node* x = r->get(static_cast<std::size_t>(k));
+      if (const auto* i = x->as_integer()) {
+        d[k] = static_cast<double>(i->get());
+      } else if (const auto* fp = x->as_floating_point(); fp && std::isfinite(fp->get())) {
+        d[k] = fp->get();
+      } else {
+        ok = false;
+      }
+    }
+    if (!ok) {
+      ics.ProblemAt(&row, "list", "bad initial condition", TomlSection::Text(row), kAllowed);
+      continue;
+    }
+    d[2] *= kDeg;
+    d[3] *= kDeg;
+    d[4] *= kDeg;
+    out.push_back(d);
+  }
+  return out;
+}
+
+// Drawn initial conditions: count and one distribution per dimension.
+void ReadIcDistributions(TomlSection ics, InitialConditionSpec* spec) {
+  spec->count = static_cast<int>(ics.Integer("count", 1, 10000000, 1));
+  spec->dims[0] = ReadPerturbation(ics, "h", 1.0, "m");
+  spec->dims[1] = ReadPerturbation(ics, "u", 1.0, "m/s");
+  if (ics.Has("w")) {
+    spec->third_is_w = true;
+    spec->dims[2] = ReadPerturbation(ics, "w", 1.0, "m/s");
+    if (ics.Has("alpha_deg")) {
+      ics.Problem("alpha_deg", "alpha_deg and w are exclusive", ics.Given("alpha_deg"),
+                  "perturb either w (m/s) or alpha_deg");
+    }
+  } else {
+    spec->dims[2] = ReadPerturbation(ics, "alpha_deg", kDeg, "deg");
+  }
+  spec->dims[3] = ReadPerturbation(ics, "q_deg_s", kDeg, "deg/s");
+  spec->dims[4] = ReadPerturbation(ics, "theta_deg", kDeg, "deg");
+}
+
+// [initial_conditions]: an explicit list, a CSV file, or a count with distributions.
+InitialConditionSpec ReadInitialConditions(TomlSection ics, const fs::path& campaign_path) {
+  InitialConditionSpec spec;
+  ics.Raw("file");  // known keys even when absent, for the unknown-key suggestions
+  ics.Raw("w");
+  if (const toml::node* list = ics.Raw("list")) {
+    spec.explicit_list = ReadIcList(ics, list);
+    spec.count = static_cast<int>(std::max<std::size_t>(1, spec.explicit_list.size()));
+    for (const char* k : {"count", "file", "h", "u", "w", "alpha_deg", "q_deg_s", "theta_deg"}) {
+      if (ics.Has(k)) {
+        ics.Problem(k, "exclusive with list", ics.Given(k),
+                    "either list, or file, or count with perturbations");
+      }
+    }
+  } else if (ics.Has("file")) {
+    spec.explicit_list = ReadIcCsv(ics, campaign_path, &spec.third_is_w);
+    spec.count = static_cast<int>(std::max<std::size_t>(1, spec.explicit_list.size()));
+    if (ics.Has("count")) {
+      ics.Problem("count", "count and file are exclusive", ics.Given("count"),
+                  "the file's rows give the count");
+    }
+  } else {
+    ReadIcDistributions(ics, &spec);
+  }
+  return spec;
+}
+
+// [record]
+RecordSpec ReadRecord(TomlSection rec) {
+  RecordSpec r;
+  const std::string frozen = rec.String("frozen", {"all", "abscissa", "none"}, "all");
+  r.frozen = frozen == "none"       ? FrozenRecording::kNone
+             : frozen == "abscissa" ? FrozenRecording::kAbscissa
+                                    : FrozenRecording::kAll;
+  const std::string ts = rec.String("timeseries", {"none", "first", "first_ics", "all"}, "none");
+  if (ts == "all") {
+    r.timeseries_runs = -1;
+  } else if (ts == "first") {
+    r.timeseries_runs = rec.Integer("timeseries_count", 1, 100000000, 10);
+  } else if (ts == "first_ics") {
+    // Every run (each variant and κ) of the first `timeseries_count` initial conditions:
+    // paired runs of different controllers for the comparison overlays.
+    r.timeseries_ics = rec.Integer("timeseries_count", 1, 100000000, 1);
+  } else if (rec.Has("timeseries_count")) {
+    rec.Problem("timeseries_count", "only with timeseries = \"first\" or \"first_ics\"",
+                rec.Given("timeseries_count"), "timeseries = \"first\" or \"first_ics\"");
+  }
+  return r;
+}
+
+// Throws every problem of the file (unknown keys included) and of its aircraft files.
+void FinishDocument(TomlDocument* doc, std::vector<InputProblem> aircraft_problems) {
+  try {
+    doc->Finish();
+  } catch (const InputError& e) {
+    std::vector<InputProblem> all = e.problems();
+    all.insert(all.end(), aircraft_problems.begin(), aircraft_problems.end());
+    throw InputError(std::move(all));
+  }
+  if (!aircraft_problems.empty()) throw InputError(std::move(aircraft_problems));
+}
+
+}  // namespace
+
 Campaign LoadCampaign(const std::filesystem::path& path) {
   TomlDocument doc(path);
   TomlSection root = doc.Root();
@@ -410,213 +675,19 @@ Campaign LoadCampaign(const std::filesystem::path& path) {
   c.seed = static_cast<std::uint64_t>(root.Integer("seed", 0, INT64_MAX, 1));
   c.output = root.String("output", {}, (std::filesystem::path("results") / c.name).string());
 
-  // Aircraft files are loaded once each; their own problems are reported with their own file.
-  std::map<std::filesystem::path, std::shared_ptr<const Aircraft>> aircraft_cache;
-  std::vector<InputProblem> aircraft_problems;
-  auto load_aircraft = [&](TomlSection section, Scenario* sc) {
-    const std::string named = section.String("aircraft");
-    if (named.empty()) return;
-    const auto resolved = ResolveInputPath(named, path);
-    if (!resolved) {
-      section.Problem("aircraft", "aircraft file not found", section.Given("aircraft"),
-                      "a path to an aircraft TOML file, absolute or relative to the working "
-                      "directory or to this file's folder or one of its parents");
-      return;
-    }
-    sc->aircraft_path = *resolved;
-    auto it = aircraft_cache.find(*resolved);
-    if (it == aircraft_cache.end()) {
-      std::shared_ptr<const Aircraft> ac;
-      try {
-        ac = std::make_shared<const Aircraft>(LoadAircraft(*resolved));
-      } catch (const InputError& e) {
-        aircraft_problems.insert(aircraft_problems.end(), e.problems().begin(),
-                                 e.problems().end());
-      }
-      it = aircraft_cache.emplace(*resolved, ac).first;
-    }
-    sc->aircraft = it->second;
-  };
-
-  TomlSection trim = root.Table("trim");
-  TomlSection simulation = root.Table("simulation");
-  TomlSection icing = root.Table("icing");
-  // `controller = "an_ndi"` (a string, here or in a [[scenario]]) is shorthand for
-  // `controller.type = "an_ndi"` with the other controller keys from the [controller] table.
-  const toml::node* top_controller = root.Local("controller");
-  const bool top_shorthand = top_controller != nullptr && top_controller->is_string();
-  const std::string top_type =
-      top_shorthand ? root.String("controller", kControllers, "open_loop") : "open_loop";
-  TomlSection controller = top_shorthand ? TomlSection(&doc, nullptr, "controller", nullptr)
-                                         : root.Table("controller");
-  TomlSection reference = root.Table("reference");
+  AircraftCache aircraft(path);
+  const FileSections sections = ReadFileSections(&doc, root);
   std::vector<TomlSection> tables = root.TableArray("scenario", false);
-  std::set<std::string> names;
-  static const std::regex kNamePattern("[A-Za-z0-9][A-Za-z0-9_.-]*");
   // Without [[scenario]] tables, the file-level sections describe the one variant.
   const bool single = tables.empty();
   if (single) tables.emplace_back(&doc, nullptr, "scenario", nullptr);
+  std::set<std::string> names;
   for (TomlSection& st : tables) {
-    TomlSection s = st.WithFallback(root);
-    CampaignVariant v;
-    Scenario& sc = v.scenario;
-    sc.name = single ? c.name : st.String("name");
-    if (!single && !sc.name.empty() && !std::regex_match(sc.name, kNamePattern)) {
-      st.Problem("name", "not usable as a folder name", st.Given("name"),
-                 "letters, digits, '_', '.', '-', starting with a letter or digit");
-    } else if (!single && !sc.name.empty() && !names.insert(sc.name).second) {
-      st.Problem("name", "duplicate scenario name", st.Given("name"), "a name unique in the file");
-    }
-    // The controller's kind is `controller.type`: a top-level `controller = "..."` key could
-    // not coexist with the [controller] table in TOML (docs/campaign-format.md).
-    const toml::node* own = st.Local("controller");
-    TomlSection ctl = controller;
-    if (own != nullptr && own->is_string()) {
-      sc.controller = st.String("controller", kControllers, top_type);
-    } else {
-      ctl = st.Table("controller").WithFallback(controller);
-      sc.controller = ctl.String("type", kControllers, top_type);
-    }
-    load_aircraft(s, &sc);
-    sc.trim = ReadTrim(st.Table("trim").WithFallback(trim));
-    sc.simulation = ReadSimulation(st.Table("simulation").WithFallback(simulation));
-    TomlSection ice = st.Table("icing").WithFallback(icing);
-    sc.icing = ReadIcing(ice);
-    v.kappas = ReadKappa(ice, c.seed, sc.icing.allow_extrapolation);
-    if (!v.kappas.empty()) sc.icing.kappa = v.kappas.front();
-    if (sc.controller == "ars_lqr" || sc.controller == "an_ndi") {
-      if (sc.controller == "ars_lqr") {
-        ReadController(ctl, &sc);
-        v.steps = ReadSteps(ctl);
-      } else {
-        ReadAnNdi(ctl.Table("an_ndi"), &sc);
-        v.steps = {1};  // AN-NDI is sampled every step; N does not apply
-      }
-      TomlSection ref = st.Table("reference").WithFallback(reference);
-      sc.closed_loop.h_ref_m = ref.Number("h_ref", NumberRule::Closed(0.0, kIsaTropopause, "m"),
-                                          sc.trim.altitude_m);
-      sc.closed_loop.u_ref_mps = ref.Number("u_ref", NumberRule::Closed(1.0, 300.0, "m/s"),
-                                            57.25);
-    } else {
-      v.steps = {1};  // open loop: no redesign
-    }
-    if (!v.steps.empty()) sc.closed_loop.steps = v.steps.front();
-    // Closed-loop integration keys (read for every scenario; open_loop ignores them).
-    TomlSection sim = st.Table("simulation").WithFallback(simulation);
-    sc.closed_loop.rk4_max_eig_step = sim.Number(
-        "rk4_max_eig_step", NumberRule::Closed(0.0, 2.5), sc.closed_loop.rk4_max_eig_step);
-    sc.closed_loop.max_substeps =
-        static_cast<int>(sim.Integer("max_substeps", 1, 1000, sc.closed_loop.max_substeps));
-    sc.closed_loop.saturation_limit_s = sim.Number(
-        "saturation_limit_s", NumberRule::Positive("s"), sc.closed_loop.saturation_limit_s);
-    sc.closed_loop.coupled_spectrum =
-        sim.Bool("coupled_spectrum", sc.closed_loop.coupled_spectrum);
-    sc.closed_loop.simulation = sc.simulation;
-    c.variants.push_back(std::move(v));
+    c.variants.push_back(ReadVariant(st, root, sections, single, c, &names, &aircraft));
   }
-
-  // [initial_conditions]
-  TomlSection ics = root.Table("initial_conditions");
-  InitialConditionSpec& spec = c.initial_conditions;
-  ics.Raw("file");  // known keys even when absent, for the unknown-key suggestions
-  ics.Raw("w");
-  if (const toml::node* list = ics.Raw("list")) {
-    // Explicit initial conditions: [[dh, du, dalpha_deg, dq_deg_s, dtheta_deg], ...].
-    const char* kAllowed = "a non-empty list of [dh (m), du (m/s), dalpha_deg, dq_deg_s, "
-                           "dtheta_deg] lists of 5 numbers";
-    constexpr double kDegToRad = std::numbers::pi / 180.0;
-    const toml::array* rows = list->as_array();
-    if (rows == nullptr || rows->empty()) {
-      ics.ProblemAt(list, "list", rows == nullptr ? "wrong type" : "empty list",
-                    TomlSection::Text(*list), kAllowed);
-    } else {
-      for (const toml::node& row : *rows) {
-        const toml::array* r = row.as_array();
-        IcDelta d{};
-        bool ok = r != nullptr && r->size() == kNumIcDims;
-        for (int k = 0; ok && k < kNumIcDims; ++k) {
-          const toml::node* x = r->get(static_cast<std::size_t>(k));
-          if (const auto* i = x->as_integer()) {
-            d[k] = static_cast<double>(i->get());
-          } else if (const auto* f = x->as_floating_point(); f && std::isfinite(f->get())) {
-            d[k] = f->get();
-          } else {
-            ok = false;
-          }
-        }
-        if (!ok) {
-          ics.ProblemAt(&row, "list", "bad initial condition", TomlSection::Text(row), kAllowed);
-          continue;
-        }
-        d[2] *= kDegToRad;
-        d[3] *= kDegToRad;
-        d[4] *= kDegToRad;
-        spec.explicit_list.push_back(d);
-      }
-    }
-    spec.count = static_cast<int>(std::max<std::size_t>(1, spec.explicit_list.size()));
-    for (const char* k : {"count", "file", "h", "u", "w", "alpha_deg", "q_deg_s", "theta_deg"}) {
-      if (ics.Has(k)) {
-        ics.Problem(k, "exclusive with list", ics.Given(k),
-                    "either list, or file, or count with perturbations");
-      }
-    }
-  } else if (ics.Has("file")) {
-    spec.explicit_list = ReadIcCsv(ics, path, &spec.third_is_w);
-    spec.count = static_cast<int>(std::max<std::size_t>(1, spec.explicit_list.size()));
-    if (ics.Has("count")) {
-      ics.Problem("count", "count and file are exclusive", ics.Given("count"),
-                  "the file's rows give the count");
-    }
-  } else {
-    spec.count = static_cast<int>(ics.Integer("count", 1, 10000000, 1));
-    constexpr double kDeg = std::numbers::pi / 180.0;
-    spec.dims[0] = ReadPerturbation(ics, "h", 1.0, "m");
-    spec.dims[1] = ReadPerturbation(ics, "u", 1.0, "m/s");
-    if (ics.Has("w")) {
-      spec.third_is_w = true;
-      spec.dims[2] = ReadPerturbation(ics, "w", 1.0, "m/s");
-      if (ics.Has("alpha_deg")) {
-        ics.Problem("alpha_deg", "alpha_deg and w are exclusive", ics.Given("alpha_deg"),
-                    "perturb either w (m/s) or alpha_deg");
-      }
-    } else {
-      spec.dims[2] = ReadPerturbation(ics, "alpha_deg", kDeg, "deg");
-    }
-    spec.dims[3] = ReadPerturbation(ics, "q_deg_s", kDeg, "deg/s");
-    spec.dims[4] = ReadPerturbation(ics, "theta_deg", kDeg, "deg");
-  }
-
-  // [record]
-  TomlSection rec = root.Table("record");
-  const std::string frozen =
-      rec.String("frozen", {"all", "abscissa", "none"}, "all");
-  c.record.frozen = frozen == "none"       ? FrozenRecording::kNone
-                    : frozen == "abscissa" ? FrozenRecording::kAbscissa
-                                           : FrozenRecording::kAll;
-  const std::string ts =
-      rec.String("timeseries", {"none", "first", "first_ics", "all"}, "none");
-  if (ts == "all") {
-    c.record.timeseries_runs = -1;
-  } else if (ts == "first") {
-    c.record.timeseries_runs = rec.Integer("timeseries_count", 1, 100000000, 10);
-  } else if (ts == "first_ics") {
-    // Every run (each variant and κ) of the first `timeseries_count` initial conditions:
-    // paired runs of different controllers for the comparison overlays.
-    c.record.timeseries_ics = rec.Integer("timeseries_count", 1, 100000000, 1);
-  } else if (rec.Has("timeseries_count")) {
-    rec.Problem("timeseries_count", "only with timeseries = \"first\" or \"first_ics\"",
-                rec.Given("timeseries_count"), "timeseries = \"first\" or \"first_ics\"");
-  }
-
-  try {
-    doc.Finish();
-  } catch (const InputError& e) {
-    std::vector<InputProblem> all = e.problems();
-    all.insert(all.end(), aircraft_problems.begin(), aircraft_problems.end());
-    throw InputError(std::move(all));
-  }
-  if (!aircraft_problems.empty()) throw InputError(std::move(aircraft_problems));
+  c.initial_conditions = ReadInitialConditions(root.Table("initial_conditions"), path);
+  c.record = ReadRecord(root.Table("record"));
+  FinishDocument(&doc, std::move(aircraft.problems()));
 
   std::int64_t offset = 0;
   for (int v = 0; v < static_cast<int>(c.variants.size()); ++v) {
@@ -659,26 +730,12 @@ IcDelta DrawInitialCondition(const Campaign& c, int ic) {
   return d;
 }
 
-Scenario ScenarioForRun(const Campaign& c, const RunSpec& run) {
-  Scenario s = c.variants[run.variant].scenario;
+FlightSpec FlightForRun(const Campaign& c, const RunSpec& run) {
+  FlightSpec s = c.variants[run.variant].scenario;
   s.icing.kappa = run.kappa;
-  s.closed_loop.steps = run.steps;
+  s.loop.steps = run.steps;
+  s.initial = InitialOffset{run.delta, c.initial_conditions.third_is_w};
   return s;
-}
-
-StateVector PerturbedState(const StateVector& trim, const IcDelta& d, bool third_is_w) {
-  StateVector x = trim;
-  const double alpha = std::atan2(trim[kW], trim[kU]);
-  x[kH] += d[0];
-  x[kU] += d[1];
-  if (third_is_w) {
-    x[kW] += d[2];
-  } else {
-    x[kW] = x[kU] * std::tan(alpha + d[2]);
-  }
-  x[kQ] += d[3];
-  x[kTheta] += d[4];
-  return x;
 }
 
 }  // namespace icestab

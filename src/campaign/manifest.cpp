@@ -34,31 +34,31 @@ std::string UtcNow() {
 }
 
 Json VariantManifest(const CampaignVariant& v, std::int64_t first_run_id) {
-  const Scenario& sc = v.scenario;
+  const FlightSpec& sc = v.scenario;
   Json j;
   j["name"] = sc.name;
-  j["controller"] = sc.controller;
+  j["controller"] = Str(ControllerName(sc.controller));
   j["aircraft"] = sc.aircraft_path.string();
   j["trim_altitude_m"] = sc.trim.altitude_m;
   j["trim_airspeed_mps"] = sc.trim.airspeed_mps;
-  j["dt_s"] = sc.simulation.dt_s;
-  j["t_end_s"] = sc.simulation.t_end_s;
+  j["dt_s"] = sc.loop.simulation.dt_s;
+  j["t_end_s"] = sc.loop.simulation.t_end_s;
   j["icing_configuration"] = Str(ToString(sc.icing.configuration));
   j["icing_law"] = Str(ToString(sc.icing.law));
   j["icing_t1_s"] = sc.icing.start_s;
   j["icing_duration_s"] = sc.icing.duration_s;
-  if (sc.controller == "ars_lqr") {
-    const ArsLqrOptions& o = sc.ars_lqr;
+  if (const auto* a = std::get_if<ArsLqrSpec>(&sc.controller)) {
+    const ArsLqrOptions& o = a->options;
     j["structure"] = Str(ToString(o.structure));
-    j["weights"] = sc.weights_preset;
+    j["weights"] = a->weights_preset;
     j["Q"] = Json(std::vector<double>(o.weights.q.begin(), o.weights.q.end()));
     j["R"] = Json(std::vector<double>(o.weights.r.begin(), o.weights.r.end()));
     j["lambda_mode"] = Str(ToString(o.lambda.mode));
     j["lambda_gain"] = o.lambda.gain;
     j["lambda_floor"] = o.lambda.floor;
-    j["control_update"] = Str(ToString(sc.closed_loop.update));
-    j["h_ref_m"] = sc.closed_loop.h_ref_m;
-    j["u_ref_mps"] = sc.closed_loop.u_ref_mps;
+    j["control_update"] = Str(ToString(sc.loop.update));
+    j["h_ref_m"] = sc.loop.h_ref_m;
+    j["u_ref_mps"] = sc.loop.u_ref_mps;
   }
   j["first_run_id"] = first_run_id;
   j["kappas"] = v.kappas;

@@ -26,7 +26,7 @@
 #include "icestab/report/report.hpp"
 
 #include "icestab/campaign/scenario.hpp"
-#include "icestab/campaign/scenario_run.hpp"
+#include "icestab/campaign/scenario_outputs.hpp"
 #include "icestab/common/input_error.hpp"
 #include "icestab/common/text.hpp"
 #include "icestab/common/toml_reader.hpp"
@@ -82,6 +82,25 @@ int RunTrim(const std::string& aircraft_file, double altitude_m, double airspeed
   return 0;
 }
 
+// The closed loop's headline numbers under its scenario's line.
+void PrintLoopSummary(const icestab::FlightSpec& sc, const icestab::ClosedLoopSummary& m) {
+  if (std::holds_alternative<icestab::ArsLqrSpec>(sc.controller)) {
+    std::printf("  J = %.6g, max|h-h_ref| = %.3f m, max|u-u_ref| = %.3f m/s, final h err = "
+                "%.3f m, max climb = %.2f m/s, Lambda in [%.4g, %.4g], min margin = %.3g, "
+                "max residual = %.2g, saturated steps = %d\n",
+                m.cost_J, m.max_abs_h_err_m, m.max_abs_u_err_mps, m.final_h_err_m,
+                m.max_climb_rate_mps, m.lambda_min, m.lambda_max, m.min_certificate_margin,
+                m.max_riccati_rel_residual, m.saturated_steps);
+  } else if (std::holds_alternative<icestab::AnNdiSpec>(sc.controller)) {
+    std::printf("  J = %.6g, max|h-h_ref| = %.3f m, max|u-u_ref| = %.3f m/s, final h err = "
+                "%.3f m, max climb = %.2f m/s, max observer error u %.3g m/s, q %.3g rad/s, "
+                "max |W| = %.3g, saturated steps = %d (no frozen-time designs)\n",
+                m.cost_J, m.max_abs_h_err_m, m.max_abs_u_err_mps, m.final_h_err_m,
+                m.max_climb_rate_mps, m.max_observer_error[0], m.max_observer_error[2],
+                m.max_weight_norm, m.saturated_steps);
+  }
+}
+
 int RunSimulate(const std::string& file, std::string out_dir, const std::string& dump_frozen) {
   const icestab::ScenarioFile sf = icestab::LoadScenarioFile(file);
   if (out_dir.empty()) out_dir = (fs::path("results") / fs::path(file).stem()).string();
@@ -89,35 +108,18 @@ int RunSimulate(const std::string& file, std::string out_dir, const std::string&
               "dalpha [deg]");
   int failed = 0;
   std::string frozen_lines;
-  for (const icestab::Scenario& sc : sf.scenarios) {
-    const icestab::ScenarioOutcome outcome = icestab::RunScenario(sc);
-    icestab::WriteScenarioOutputs(out_dir, sc, outcome);
-    std::vector<icestab::TimeSample> samples = outcome.run.samples;
-    for (const icestab::ClosedLoopSample& s : outcome.closed.samples) samples.push_back(s.base);
-    if (!dump_frozen.empty()) frozen_lines += icestab::FrozenJsonLines(sc, outcome.closed.frozen);
-    const icestab::EndChanges c = icestab::ComputeEndChanges(samples);
-    std::printf("%-20s %-10s %12.2f %12.3f %12.3f\n", sc.name.c_str(), outcome.status.c_str(),
+  for (const icestab::FlightSpec& sc : sf.scenarios) {
+    const icestab::FlightResult r = icestab::Fly(sc);
+    icestab::WriteScenarioOutputs(out_dir, sc, r);
+    if (!dump_frozen.empty()) frozen_lines += icestab::FrozenJsonLines(sc, r.loop.frozen);
+    const icestab::EndChanges c = icestab::ComputeEndChanges(r.loop.samples);
+    const std::string status(icestab::ToString(r.status));
+    std::printf("%-20s %-10s %12.2f %12.3f %12.3f\n", sc.name.c_str(), status.c_str(),
                 c.delta_h_m, c.delta_v_mps, c.delta_alpha_deg);
-    if (sc.controller == "ars_lqr") {
-      const icestab::ClosedLoopSummary& m = outcome.closed.summary;
-      std::printf("  J = %.6g, max|h-h_ref| = %.3f m, max|u-u_ref| = %.3f m/s, final h err = "
-                  "%.3f m, max climb = %.2f m/s, Lambda in [%.4g, %.4g], min margin = %.3g, "
-                  "max residual = %.2g, saturated steps = %d\n",
-                  m.cost_J, m.max_abs_h_err_m, m.max_abs_u_err_mps, m.final_h_err_m,
-                  m.max_climb_rate_mps, m.lambda_min, m.lambda_max, m.min_certificate_margin,
-                  m.max_riccati_rel_residual, m.saturated_steps);
-    } else if (sc.controller == "an_ndi") {
-      const icestab::ClosedLoopSummary& m = outcome.closed.summary;
-      std::printf("  J = %.6g, max|h-h_ref| = %.3f m, max|u-u_ref| = %.3f m/s, final h err = "
-                  "%.3f m, max climb = %.2f m/s, max observer error u %.3g m/s, q %.3g rad/s, "
-                  "max |W| = %.3g, saturated steps = %d (no frozen-time designs)\n",
-                  m.cost_J, m.max_abs_h_err_m, m.max_abs_u_err_mps, m.final_h_err_m,
-                  m.max_climb_rate_mps, m.max_observer_error[0], m.max_observer_error[2],
-                  m.max_weight_norm, m.saturated_steps);
-    }
-    if (outcome.status != "ok") {
+    PrintLoopSummary(sc, r.loop.summary);
+    if (r.status != icestab::FlightStatus::kOk) {
       ++failed;
-      std::printf("  %s\n", outcome.message.c_str());
+      std::printf("  %s\n", r.message.c_str());
     }
   }
   if (!dump_frozen.empty()) {

@@ -2,8 +2,8 @@
 #include "icestab/control/an_ndi.hpp"
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
+#include <stdexcept>
 #include <sstream>
 
 namespace icestab {
@@ -134,7 +134,9 @@ AnNdiController::AnNdiController(const Aircraft& ac, const AnNdiOptions& options
       theta_trim_(x0[kTheta]),
       zscore_(RbfInput(options.zscore_floor.data())),
       kmeans_(DefaultInitialCentres()) {
-  assert(options.Validate().empty());
+  if (std::string problem = options.Validate(); !problem.empty()) {
+    throw std::invalid_argument("AnNdiController: " + problem);
+  }
   for (int i = 0; i < kNdiChannels; ++i) state_.x_a[i] = x0[kChannelState[i]];
 }
 

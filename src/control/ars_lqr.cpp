@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <stdexcept>
 #include <limits>
 
 namespace icestab {
@@ -120,7 +121,9 @@ ArsLqrController::ArsLqrController(const ArsLqrOptions& options, const StateMatr
       clean_B_(clean_B),
       care_{CareSolver(options.care), CareSolver(options.care), CareSolver(options.care)} {
   static_assert(kMaxLoops == 3, "one CareSolver per loop in the initializer above");
-  assert(options.Validate().empty());
+  if (std::string problem = options.Validate(); !problem.empty()) {
+    throw std::invalid_argument("ArsLqrController: " + problem);
+  }
   failure_.reserve(512);
   Configure();
   // Clean reference modes of each loop (Eq. 53's subscript 0), sorted by natural frequency.

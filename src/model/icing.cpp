@@ -2,8 +2,8 @@
 #include "icestab/model/icing.hpp"
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
+#include <stdexcept>
 
 namespace icestab {
 
@@ -50,7 +50,9 @@ std::string IcingSchedule::Validate() const {
 
 IcingModel::IcingModel(const Aircraft& aircraft, const IcingSchedule& schedule)
     : clean_(aircraft.aero), schedule_(schedule) {
-  assert(schedule.Validate().empty());
+  if (std::string problem = schedule.Validate(); !problem.empty()) {
+    throw std::invalid_argument("IcingModel: " + problem);
+  }
   const IcingData& d = aircraft.icing;
   auto from_k = [&](const AeroCoefficients& k) {
     AeroCoefficients delta;

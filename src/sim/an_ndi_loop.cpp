@@ -2,12 +2,10 @@
 #include "icestab/sim/an_ndi_loop.hpp"
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
-#include <sstream>
 
 #include "icestab/sim/rk4.hpp"
-#include "run_bookkeeping.hpp"
+#include "loop_skeleton.hpp"
 
 namespace icestab {
 namespace {
@@ -29,23 +27,55 @@ void Pack(const AdaptiveState& s, Y* y) {
   Eigen::Map<RbfWeights>(y->data() + kNa + kNdiChannels) = s.w;
 }
 
+// The diagnostic row of a sample: observer errors, the RBF estimate against the icing's true
+// disturbance at (x, u), weights, centres and the cascade's commands.
+AnNdiDiagnostic Diagnose(const Aircraft& ac, const IcingModel& icing, double t, const Y& y,
+                         const ControlVector& u, const AnNdiController& ctl) {
+  const AdaptiveState st = Unpack(y);
+  const StateVector x = y.head<kNumStates>();
+  const StateVector f_ice = LongitudinalDerivative<double>(ac, icing.At(t), x, u);
+  const StateVector f_clean = LongitudinalDerivative<double>(ac, ac.aero, x, u);
+  AnNdiDiagnostic d;
+  d.t = t;
+  for (int i = 0; i < kNdiChannels; ++i) {
+    const int k = kChannelState[i];
+    d.e_a[i] = x[k] - st.x_a[i];
+    d.d_true[i] = f_ice[k] - f_clean[k];
+    d.weight_norm[i] = st.w.col(i).norm();
+  }
+  d.d_hat = ctl.DisturbanceEstimate(st);
+  d.weights = st.w;
+  d.centres = ctl.kmeans().centres();
+  d.phi = ctl.last().phi;
+  d.theta_cmd = ctl.last().theta_cmd;
+  d.q_cmd = ctl.last().q_cmd;
+  d.climb_cmd = ctl.last().climb_cmd;
+  d.g_condition = ctl.last().g_condition;
+  return d;
+}
+
 }  // namespace
 
 AnNdiResult SimulateAnNdi(const Aircraft& ac, const IcingModel& icing, const FullState& x0,
                           const ControlVector& u0, const AnNdiOptions& copt,
                           const ClosedLoopOptions& o, int substeps) {
-  assert(o.Validate().empty() && copt.Validate().empty() && substeps >= 1);
   AnNdiResult result;
   ClosedLoopResult& loop = result.loop;
   ClosedLoopSummary& sum = loop.summary;
+  std::string problem = o.Validate();
+  if (problem.empty()) problem = copt.Validate();
+  if (problem.empty() && substeps < 1) problem = "substeps must be >= 1";
+  if (!problem.empty()) {
+    sum.status = ClosedLoopStatus::kBadInput;
+    sum.message = problem;
+    return result;
+  }
   const int n_steps = o.simulation.steps();
   const double dt = o.simulation.dt_s;
   if (o.record_time_series) {
     loop.samples.reserve(static_cast<std::size_t>(n_steps) + 1);
     result.diagnostics.reserve(static_cast<std::size_t>(n_steps) + 1);
   }
-  const double lo[2] = {ac.limits.elevator_min_rad, ac.limits.throttle_min};
-  const double hi[2] = {ac.limits.elevator_max_rad, ac.limits.throttle_max};
 
   AnNdiController ctl(ac, copt, x0.head<kNumStates>());
   Y y = Y::Zero();
@@ -53,6 +83,8 @@ AnNdiResult SimulateAnNdi(const Aircraft& ac, const IcingModel& icing, const Ful
   Pack(ctl.state(), &y);
   ControlVector u = u0;
   ControlVector mu = ControlVector::Zero();
+  detail::LoopSkeleton skeleton(ac, o, x0.head<kNumStates>(), u0, &sum);
+  const detail::ControlLimits& lim = skeleton.limits;
 
   auto record = [&](double t) {
     if (!o.record_time_series) return;
@@ -61,38 +93,11 @@ AnNdiResult SimulateAnNdi(const Aircraft& ac, const IcingModel& icing, const Ful
     s.base = MakeSample(t, xs, u, icing.Fraction(t));
     s.mu_e = mu[0];
     s.mu_t = mu[1];
-    s.sat_e = u[0] <= lo[0] || u[0] >= hi[0];
-    s.sat_t = u[1] <= lo[1] || u[1] >= hi[1];
+    s.sat_e = lim.AtLimit(0, u[0]);
+    s.sat_t = lim.AtLimit(1, u[1]);
     s.q_cmd = ctl.last().q_cmd;
     loop.samples.push_back(s);
-    const AdaptiveState st = Unpack(y);
-    const StateVector x = y.head<kNumStates>();
-    const StateVector f_ice = LongitudinalDerivative<double>(ac, icing.At(t), x, u);
-    const StateVector f_clean = LongitudinalDerivative<double>(ac, ac.aero, x, u);
-    AnNdiDiagnostic d;
-    d.t = t;
-    for (int i = 0; i < kNdiChannels; ++i) {
-      const int k = kChannelState[i];
-      d.e_a[i] = x[k] - st.x_a[i];
-      d.d_true[i] = f_ice[k] - f_clean[k];
-      d.weight_norm[i] = st.w.col(i).norm();
-    }
-    d.d_hat = ctl.DisturbanceEstimate(st);
-    d.weights = st.w;
-    d.centres = ctl.kmeans().centres();
-    d.phi = ctl.last().phi;
-    d.theta_cmd = ctl.last().theta_cmd;
-    d.q_cmd = ctl.last().q_cmd;
-    d.climb_cmd = ctl.last().climb_cmd;
-    d.g_condition = ctl.last().g_condition;
-    result.diagnostics.push_back(d);
-  };
-
-  auto stop = [&](ClosedLoopStatus status, double t, const std::string& why) {
-    sum.status = status;
-    std::ostringstream msg;
-    msg << "at t = " << t << " s: " << why;
-    sum.message = msg.str();
+    result.diagnostics.push_back(Diagnose(ac, icing, t, y, u, ctl));
   };
 
   auto derivative = [&](double tau, const Y& yy) {
@@ -104,39 +109,29 @@ AnNdiResult SimulateAnNdi(const Aircraft& ac, const IcingModel& icing, const Ful
     return dy;
   };
 
-  detail::RunBookkeeping book(ac, o, x0.head<kNumStates>(), u0, &sum);
-  sum.status = ClosedLoopStatus::kOk;
-  sum.message = "completed " + std::to_string(n_steps) + " steps";
   sum.lambda_min = sum.lambda_max = 0.0;
   sum.max_cl_abscissa = 0.0;
   sum.min_certificate_margin = 0.0;
-  double t = 0.0;
   bool sampled_ok = true;
-  for (int k = 0; k < n_steps; ++k) {
-    t = k * dt;
+  auto before = [&](int, double t) {
     ControlVector next;
     if (!ctl.Sample(y.head<kNumStates>(), u, o.h_ref_m, o.u_ref_mps, &next)) {
-      stop(ClosedLoopStatus::kNdiSingular, t, ctl.failure());
+      skeleton.Stop(ClosedLoopStatus::kNdiSingular, t, ctl.failure());
       sampled_ok = false;
-      break;
+      return false;
     }
     mu = (next - u) / dt;
     u = next;
     record(t);
+    return true;
+  };
+  auto advance = [&](double t) {
     const double h = dt / substeps;
     for (int j = 0; j < substeps; ++j) Rk4Step(derivative, t + j * h, h, &y);
     ctl.state() = Unpack(y);
-    const double t_next = (k + 1) * dt;
-    t = t_next;
-
-    std::string why;
-    const FullState xs = y.head<kNa>();
-    const RunStatus env = CheckEnvelope(xs, o.simulation, &why);
-    if (env != RunStatus::kOk) {
-      stop(env == RunStatus::kStalled ? ClosedLoopStatus::kStalled : ClosedLoopStatus::kDiverged,
-           t_next, why);
-      break;
-    }
+  };
+  auto state = [&]() -> FullState { return y.head<kNa>(); };
+  auto after = [&](double) {
     const StateVector x = y.head<kNumStates>();
     const AdaptiveState& st = ctl.state();
     for (int i = 0; i < kNdiChannels; ++i) {
@@ -144,18 +139,15 @@ AnNdiResult SimulateAnNdi(const Aircraft& ac, const IcingModel& icing, const Ful
           std::max(sum.max_observer_error[i], std::abs(x[kChannelState[i]] - st.x_a[i]));
       sum.max_weight_norm = std::max(sum.max_weight_norm, st.w.col(i).norm());
     }
-    if (const char* saturated = book.Step(dt, t_next, x, u, ClimbRate(x))) {
-      stop(ClosedLoopStatus::kSaturated, t_next, saturated);
-      break;
-    }
-  }
+    return detail::StepEnd{x, u, ClimbRate(x)};
+  };
+  const double t_end = skeleton.Run(before, advance, state, [](double) {}, after);
   // The final sample (the state reached, with the controls last in force).
   if (sampled_ok && y.allFinite()) {
     mu.setZero();
-    record(t);
+    record(t_end);
   }
-  sum.t_end_s = t;
-  book.Finish();
+  skeleton.Finish(t_end);
   return result;
 }
 

@@ -2,15 +2,13 @@
 #include "icestab/sim/closed_loop.hpp"
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 #include <limits>
-#include <sstream>
 
 #include <Eigen/Eigenvalues>
 
 #include "icestab/sim/rk4.hpp"
-#include "run_bookkeeping.hpp"
+#include "loop_skeleton.hpp"
 
 namespace icestab {
 namespace {
@@ -20,17 +18,12 @@ constexpr int kNy = 10;
 constexpr int kDe = 6, kDt = 7, kWcmd = 8, kQcmd = 9;
 using Y = Eigen::Matrix<double, kNy, 1>;
 
-struct Limits {
-  double lo[2];
-  double hi[2];
-};
-
-ControlVector Clamp(const Y& y, const Limits& l) {
-  return ControlVector(std::clamp(y[kDe], l.lo[0], l.hi[0]), std::clamp(y[kDt], l.lo[1], l.hi[1]));
+ControlVector Clamp(const Y& y, const detail::ControlLimits& l) {
+  return ControlVector(l.Clamp(0, y[kDe]), l.Clamp(1, y[kDt]));
 }
 
 // Anti-windup: at or beyond a limit the outward rate is zero.
-void AntiWindup(const Y& y, const Limits& l, ControlVector* rate) {
+void AntiWindup(const Y& y, const detail::ControlLimits& l, ControlVector* rate) {
   for (int j = 0; j < 2; ++j) {
     const double v = y[kDe + j];
     if ((v >= l.hi[j] && (*rate)[j] > 0.0) || (v <= l.lo[j] && (*rate)[j] < 0.0)) (*rate)[j] = 0.0;
@@ -48,6 +41,40 @@ ServoSignals Signals(const Y& y, const StateVector& f, const ClosedLoopOptions& 
   return s;
 }
 
+// The coupled closed loop at a frozen time: central differences of the closed-loop field f
+// over every state but the ground distance; states with an identically zero rate dropped (each
+// only adds an exact zero eigenvalue). Returns the abscissa (NaN when the QR fails).
+template <typename Field>
+double CoupledSpectrum(const Y& y, Field&& field, CoupledEigenvalues* eig) {
+  constexpr int kIdx[9] = {kH, kW, kQ, kTheta, kU, kDe, kDt, kWcmd, kQcmd};
+  Eigen::Matrix<double, 9, 9> J;
+  for (int j = 0; j < 9; ++j) {
+    const double step = 1e-6 * std::max(1.0, std::abs(y[kIdx[j]]));
+    Y yp = y, ym = y;
+    yp[kIdx[j]] += step;
+    ym[kIdx[j]] -= step;
+    const Y fp = field(yp), fm = field(ym);
+    for (int i = 0; i < 9; ++i) J(i, j) = (fp[kIdx[i]] - fm[kIdx[i]]) / (2.0 * step);
+  }
+  int keep[9], n = 0;
+  for (int i = 0; i < 9; ++i) {
+    if (J.row(i).cwiseAbs().maxCoeff() > 0.0) keep[n++] = i;
+  }
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 9, 9> Jr(n, n);
+  for (int a = 0; a < n; ++a) {
+    for (int b = 0; b < n; ++b) Jr(a, b) = J(keep[a], keep[b]);
+  }
+  Eigen::EigenSolver<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 9, 9>> es(Jr, false);
+  if (es.info() != Eigen::Success) {
+    eig->resize(0);
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+  *eig = es.eigenvalues();
+  double abscissa = -std::numeric_limits<double>::infinity();
+  for (int i = 0; i < n; ++i) abscissa = std::max(abscissa, (*eig)[i].real());
+  return abscissa;
+}
+
 }  // namespace
 
 std::string_view ToString(ControlUpdate u) {
@@ -62,6 +89,7 @@ std::string_view ToString(ClosedLoopStatus s) {
     case ClosedLoopStatus::kRiccatiFailed: return "riccati_failed";
     case ClosedLoopStatus::kSaturated: return "saturated";
     case ClosedLoopStatus::kNdiSingular: return "ndi_singular";
+    case ClosedLoopStatus::kBadInput: return "bad_input";
   }
   return "?";
 }
@@ -80,9 +108,13 @@ std::string ClosedLoopOptions::Validate() const {
 ClosedLoopResult SimulateArsLqr(const Aircraft& ac, const IcingModel& icing, const FullState& x0,
                                 const ControlVector& u0, ArsLqrController* controller,
                                 const ClosedLoopOptions& o) {
-  assert(o.Validate().empty());
   ClosedLoopResult result;
   ClosedLoopSummary& sum = result.summary;
+  if (std::string problem = o.Validate(); !problem.empty()) {
+    sum.status = ClosedLoopStatus::kBadInput;
+    sum.message = problem;
+    return result;
+  }
   const int n_steps = o.simulation.steps();
   const double dt = o.simulation.dt_s;
   const int loops = controller->loops();
@@ -90,8 +122,7 @@ ClosedLoopResult SimulateArsLqr(const Aircraft& ac, const IcingModel& icing, con
   if (o.record_frozen) {
     result.frozen.reserve(static_cast<std::size_t>((n_steps / o.steps + 1) * loops));
   }
-  const Limits lim{{ac.limits.elevator_min_rad, ac.limits.throttle_min},
-                   {ac.limits.elevator_max_rad, ac.limits.throttle_max}};
+  const detail::ControlLimits lim(ac);
 
   Y y;
   y.head<kNumStates + 1>() = x0;
@@ -136,8 +167,8 @@ ClosedLoopResult SimulateArsLqr(const Aircraft& ac, const IcingModel& icing, con
     s.mu_e = r.control_rate[0];
     s.mu_t = r.control_rate[1];
     s.lambda = controller->design(0).lambda;
-    s.sat_e = y[kDe] <= lim.lo[0] || y[kDe] >= lim.hi[0];
-    s.sat_t = y[kDt] <= lim.lo[1] || y[kDt] >= lim.hi[1];
+    s.sat_e = lim.AtLimit(0, y[kDe]);
+    s.sat_t = lim.AtLimit(1, y[kDt]);
     s.w_cmd = y[kWcmd];
     s.q_cmd = y[kQcmd];
     result.samples.push_back(s);
@@ -157,38 +188,6 @@ ClosedLoopResult SimulateArsLqr(const Aircraft& ac, const IcingModel& icing, con
     sum.max_substeps_used = std::max(sum.max_substeps_used, substeps);
   };
 
-  // The coupled closed loop at t: central differences of the closed-loop field over every state
-  // but the ground distance, icing frozen at t; states with an identically zero rate dropped.
-  auto coupled_spectrum = [&](double t, CoupledEigenvalues* eig) {
-    constexpr int kIdx[9] = {kH, kW, kQ, kTheta, kU, kDe, kDt, kWcmd, kQcmd};
-    Eigen::Matrix<double, 9, 9> J;
-    for (int j = 0; j < 9; ++j) {
-      const double step = 1e-6 * std::max(1.0, std::abs(y[kIdx[j]]));
-      Y yp = y, ym = y;
-      yp[kIdx[j]] += step;
-      ym[kIdx[j]] -= step;
-      const Y fp = derivative(t, yp, nullptr), fm = derivative(t, ym, nullptr);
-      for (int i = 0; i < 9; ++i) J(i, j) = (fp[kIdx[i]] - fm[kIdx[i]]) / (2.0 * step);
-    }
-    int keep[9], n = 0;
-    for (int i = 0; i < 9; ++i) {
-      if (J.row(i).cwiseAbs().maxCoeff() > 0.0) keep[n++] = i;
-    }
-    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 9, 9> Jr(n, n);
-    for (int a = 0; a < n; ++a) {
-      for (int b = 0; b < n; ++b) Jr(a, b) = J(keep[a], keep[b]);
-    }
-    Eigen::EigenSolver<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 9, 9>> es(Jr, false);
-    if (es.info() != Eigen::Success) {
-      eig->resize(0);
-      return std::numeric_limits<double>::quiet_NaN();
-    }
-    *eig = es.eigenvalues();
-    double abscissa = -std::numeric_limits<double>::infinity();
-    for (int i = 0; i < n; ++i) abscissa = std::max(abscissa, (*eig)[i].real());
-    return abscissa;
-  };
-
   auto redesign = [&](double t) {
     const ControlVector u = Clamp(y, lim);
     Linearization lin;
@@ -198,7 +197,8 @@ ClosedLoopResult SimulateArsLqr(const Aircraft& ac, const IcingModel& icing, con
     CoupledEigenvalues coupled_eig;
     double coupled = std::numeric_limits<double>::quiet_NaN();
     if (ok && o.coupled_spectrum) {
-      coupled = coupled_spectrum(t, &coupled_eig);
+      coupled = CoupledSpectrum(y, [&](const Y& yy) { return derivative(t, yy, nullptr); },
+                                &coupled_eig);
       sum.max_coupled_abscissa = std::isnan(sum.max_coupled_abscissa)
                                      ? coupled
                                      : std::max(sum.max_coupled_abscissa, coupled);
@@ -220,31 +220,24 @@ ClosedLoopResult SimulateArsLqr(const Aircraft& ac, const IcingModel& icing, con
     return ok;
   };
 
-  auto stop = [&](ClosedLoopStatus status, double t, const std::string& why) {
-    sum.status = status;
-    std::ostringstream msg;
-    msg << "at t = " << t << " s: " << why;
-    sum.message = msg.str();
-  };
-
   if (!redesign(0.0)) {
-    stop(ClosedLoopStatus::kRiccatiFailed, 0.0, controller->failure());
+    sum.status = ClosedLoopStatus::kRiccatiFailed;
+    sum.message = detail::StopMessage(0.0, controller->failure());
     sum.t_end_s = 0.0;
     return result;
   }
   ServoRates rates;
   derivative(0.0, y, &rates);
   record_sample(0.0, rates);
-  detail::RunBookkeeping book(ac, o, y.head<kNumStates>(), u0, &sum);
-  sum.status = ClosedLoopStatus::kOk;
-  sum.message = "completed " + std::to_string(n_steps) + " steps";
-  double t = 0.0;
-  for (int k = 0; k < n_steps; ++k) {
-    t = k * dt;
+  detail::LoopSkeleton loop(ac, o, y.head<kNumStates>(), u0, &sum);
+  auto before = [&](int k, double t) {
     if (k > 0 && k % o.steps == 0 && !redesign(t)) {
-      stop(ClosedLoopStatus::kRiccatiFailed, t, controller->failure());
-      break;
+      loop.Stop(ClosedLoopStatus::kRiccatiFailed, t, controller->failure());
+      return false;
     }
+    return true;
+  };
+  auto advance = [&](double t) {
     ServoRates r0;
     auto f = [&](double tau, const Y& yy) { return derivative(tau, yy, nullptr); };
     if (o.update == ControlUpdate::kDiscrete) derivative(t, y, &r0);
@@ -254,35 +247,21 @@ ClosedLoopResult SimulateArsLqr(const Aircraft& ac, const IcingModel& icing, con
       y[kDe] += dt * r0.control_rate[0];
       y[kDt] += dt * r0.control_rate[1];
     }
-    y[kDe] = std::clamp(y[kDe], lim.lo[0], lim.hi[0]);
-    y[kDt] = std::clamp(y[kDt], lim.lo[1], lim.hi[1]);
-    const double t_next = (k + 1) * dt;
-
-    std::string why;
-    const FullState xs = y.head<kNumStates + 1>();
-    const RunStatus env = CheckEnvelope(xs, o.simulation, &why);
-    if (env != RunStatus::kOk) {
-      stop(env == RunStatus::kStalled ? ClosedLoopStatus::kStalled : ClosedLoopStatus::kDiverged,
-           t_next, why);
-      t = t_next;
-      if (y.allFinite()) record_sample(t_next, rates);
-      break;
-    }
+    y[kDe] = lim.Clamp(0, y[kDe]);
+    y[kDt] = lim.Clamp(1, y[kDt]);
+  };
+  auto state = [&]() -> FullState { return y.head<kNumStates + 1>(); };
+  auto on_envelope_stop = [&](double t_next) {
+    if (y.allFinite()) record_sample(t_next, rates);
+  };
+  auto after = [&](double t_next) {
     const Y dy = derivative(t_next, y, &rates);
     record_sample(t_next, rates);
-
     // Running costs and errors at the end of the step.
-    sum.cost_lqr += dt * controller->LqrRunningCost(
-                             Signals(y, dy.head<kNumStates>(), o), rates);
-    const char* saturated = book.Step(dt, t_next, y.head<kNumStates>(), Clamp(y, lim), dy[kH]);
-    t = t_next;
-    if (saturated != nullptr) {
-      stop(ClosedLoopStatus::kSaturated, t_next, saturated);
-      break;
-    }
-  }
-  sum.t_end_s = t;
-  book.Finish();
+    sum.cost_lqr += dt * controller->LqrRunningCost(Signals(y, dy.head<kNumStates>(), o), rates);
+    return detail::StepEnd{y.head<kNumStates>(), Clamp(y, lim), dy[kH]};
+  };
+  loop.Finish(loop.Run(before, advance, state, on_envelope_stop, after));
   if (sum.n_redesigns == 0 || !std::isfinite(sum.lambda_min)) {
     sum.lambda_min = sum.lambda_max = 0.0;
   }

@@ -1,11 +1,11 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "icestab/sim/open_loop.hpp"
 
-#include <cassert>
 #include <cmath>
 #include <sstream>
 
 #include "icestab/sim/rk4.hpp"
+#include "loop_skeleton.hpp"
 
 namespace icestab {
 
@@ -28,6 +28,7 @@ std::string_view ToString(RunStatus s) {
     case RunStatus::kOk: return "ok";
     case RunStatus::kDiverged: return "diverged";
     case RunStatus::kStalled: return "stalled";
+    case RunStatus::kBadInput: return "bad_input";
   }
   return "?";
 }
@@ -83,8 +84,12 @@ RunStatus CheckEnvelope(const FullState& x, const SimulationOptions& o, std::str
 
 OpenLoopResult SimulateOpenLoop(const Aircraft& ac, const IcingModel& icing, const FullState& x0,
                                 const ControlVector& u, const SimulationOptions& options) {
-  assert(options.Validate().empty());
   OpenLoopResult result;
+  if (std::string problem = options.Validate(); !problem.empty()) {
+    result.status = RunStatus::kBadInput;
+    result.message = problem;
+    return result;
+  }
   const int n = options.steps();
   result.samples.reserve(static_cast<std::size_t>(n) + 1);
   FullState x = x0;
@@ -97,9 +102,7 @@ OpenLoopResult SimulateOpenLoop(const Aircraft& ac, const IcingModel& icing, con
     const RunStatus status = CheckEnvelope(x, options, &why);
     if (status != RunStatus::kOk) {
       result.status = status;
-      std::ostringstream msg;
-      msg << "at t = " << t_next << " s: " << why;
-      result.message = msg.str();
+      result.message = detail::StopMessage(t_next, why);
       if (x.allFinite()) result.samples.push_back(MakeSample(t_next, x, u, icing.Fraction(t_next)));
       return result;
     }

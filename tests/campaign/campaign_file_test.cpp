@@ -143,9 +143,9 @@ TEST(CampaignFile, ControllerStringIsShorthandForItsType) {
   std::ofstream(dir / "shorthand.toml") << text;
   const Campaign c = LoadCampaign(dir / "shorthand.toml");
   ASSERT_EQ(c.variants.size(), 2u);
-  EXPECT_EQ(c.variants[0].scenario.controller, "ars_lqr");
+  EXPECT_EQ(ControllerName(c.variants[0].scenario.controller), "ars_lqr");
   EXPECT_EQ(c.variants[0].steps, (std::vector<int>{3, 10}));
-  EXPECT_EQ(c.variants[1].scenario.controller, "an_ndi");
+  EXPECT_EQ(ControllerName(c.variants[1].scenario.controller), "an_ndi");
   EXPECT_EQ(c.variants[1].steps, (std::vector<int>{1}));
   // At the top level of a file without a [controller] table.
   text = Base();
@@ -153,7 +153,8 @@ TEST(CampaignFile, ControllerStringIsShorthandForItsType) {
                std::string("[controller]\ntype = \"ars_lqr\"\nsteps = [3, 10]\n").size(), "");
   text = "controller = \"an_ndi\"\n" + text;
   std::ofstream(dir / "shorthand_top.toml") << text;
-  EXPECT_EQ(LoadCampaign(dir / "shorthand_top.toml").variants[0].scenario.controller, "an_ndi");
+  EXPECT_EQ(ControllerName(LoadCampaign(dir / "shorthand_top.toml").variants[0].scenario.controller),
+            "an_ndi");
   // A bad value names the key and the allowed values.
   std::ofstream(dir / "shorthand_bad.toml") << Base() + "[[scenario]]\nname = \"x\"\ncontroller = \"pid\"\n";
   try {
@@ -322,7 +323,7 @@ TEST(CampaignFile, TheWorkedExamplesOfTheDocsLoad) {
   fs::current_path(cwd);
   EXPECT_EQ(one.run_count, 5 * 3 * 50);
   EXPECT_EQ(two.run_count, 2 * 5 * 3 * 50);
-  EXPECT_EQ(two.variants[1].scenario.weights_preset, "paper_climb");
+  EXPECT_EQ(std::get<ArsLqrSpec>(two.variants[1].scenario.controller).weights_preset, "paper_climb");
 }
 
 }  // namespace

@@ -13,7 +13,7 @@
 #include <gtest/gtest.h>
 
 #include "icestab/campaign/scenario.hpp"
-#include "icestab/campaign/scenario_run.hpp"
+#include "icestab/campaign/scenario_outputs.hpp"
 
 namespace icestab {
 namespace {
@@ -34,8 +34,8 @@ void ExpectEveryDesignCertified(const ClosedLoopResult& r) {
   }
 }
 
-const Scenario& Find(const ScenarioFile& f, const std::string& name) {
-  for (const Scenario& s : f.scenarios) {
+const FlightSpec& Find(const ScenarioFile& f, const std::string& name) {
+  for (const FlightSpec& s : f.scenarios) {
     if (s.name == name) return s;
   }
   throw std::runtime_error("no scenario " + name);
@@ -43,23 +43,23 @@ const Scenario& Find(const ScenarioFile& f, const std::string& name) {
 
 TEST(PaperScenarios, Fig12CruiseHoldsAltitudeAndSpeedUnderSevereIce) {
   const ScenarioFile f = LoadScenarioFile(kPaper / "fig12_cruise.toml");
-  const ScenarioOutcome o = RunScenario(Find(f, "full"));
-  ASSERT_EQ(o.status, "ok") << o.message;
-  const ClosedLoopSummary& m = o.closed.summary;
+  const FlightResult o = Fly(Find(f, "full"));
+  ASSERT_EQ(ToString(o.status), "ok") << o.message;
+  const ClosedLoopSummary& m = o.loop.summary;
   EXPECT_LE(m.max_abs_h_err_m, 2.0);
   EXPECT_LE(m.max_abs_u_err_mps, 0.3);
   EXPECT_EQ(m.saturated_steps, 0);
   EXPECT_GT(m.lambda_max, 0.3);  // Λ grows with the ice (κ = 3 at 100 s)
-  ExpectEveryDesignCertified(o.closed);
+  ExpectEveryDesignCertified(o.loop);
 }
 
 TEST(PaperScenarios, Fig11FullStructureClimbsWithinTheLimits) {
   const ScenarioFile f = LoadScenarioFile(kPaper / "fig11_climb.toml");
-  const ScenarioOutcome o = RunScenario(Find(f, "full"));
-  ASSERT_EQ(o.status, "ok") << o.message;
-  const ClosedLoopSummary& m = o.closed.summary;
+  const FlightResult o = Fly(Find(f, "full"));
+  ASSERT_EQ(ToString(o.status), "ok") << o.message;
+  const ClosedLoopSummary& m = o.loop.summary;
   double h_at_30 = 0.0;
-  for (const ClosedLoopSample& s : o.closed.samples) {
+  for (const ClosedLoopSample& s : o.loop.samples) {
     if (std::abs(s.base.t - 30.0) < 1e-9) h_at_30 = s.base.h;
   }
   EXPECT_GE(h_at_30, 1790.0);
@@ -67,18 +67,18 @@ TEST(PaperScenarios, Fig11FullStructureClimbsWithinTheLimits) {
   EXPECT_LE(std::abs(m.final_h_err_m), 0.5);
   EXPECT_LE(m.max_abs_u_err_mps, 2.5);
   EXPECT_EQ(m.saturated_steps, 0);
-  ExpectEveryDesignCertified(o.closed);
+  ExpectEveryDesignCertified(o.loop);
 }
 
 TEST(PaperScenarios, Fig11SequentialStructureWithTunedWeightsReachesAndHolds1800m) {
   const ScenarioFile f = LoadScenarioFile(kPaper / "fig11_climb.toml");
-  const ScenarioOutcome o = RunScenario(Find(f, "sequential_tuned"));
-  ASSERT_EQ(o.status, "ok") << o.message;
-  const ClosedLoopSummary& m = o.closed.summary;
+  const FlightResult o = Fly(Find(f, "sequential_tuned"));
+  ASSERT_EQ(ToString(o.status), "ok") << o.message;
+  const ClosedLoopSummary& m = o.loop.summary;
   EXPECT_LE(std::abs(m.final_h_err_m), 1.0);
   EXPECT_LE(m.max_climb_rate_mps, 8.0);
   EXPECT_EQ(m.saturated_steps, 0);
-  ExpectEveryDesignCertified(o.closed);
+  ExpectEveryDesignCertified(o.loop);
 }
 
 TEST(PaperScenarios, Fig11SequentialStructureWithTable8ClimbWeightsStalls) {
@@ -86,8 +86,8 @@ TEST(PaperScenarios, Fig11SequentialStructureWithTable8ClimbWeightsStalls) {
   // Table 8's climb weights do not climb on this model. If this starts passing, the docs
   // must change with it.
   const ScenarioFile f = LoadScenarioFile(kPaper / "fig11_climb.toml");
-  const ScenarioOutcome o = RunScenario(Find(f, "sequential"));
-  EXPECT_EQ(o.status, "stalled") << o.message;
+  const FlightResult o = Fly(Find(f, "sequential"));
+  EXPECT_EQ(ToString(o.status), "stalled") << o.message;
 }
 
 TEST(PaperScenarios, Table9RunsAllThirteenStepsAndCostGrowsWithLargeSteps) {
@@ -96,12 +96,12 @@ TEST(PaperScenarios, Table9RunsAllThirteenStepsAndCostGrowsWithLargeSteps) {
   const int expected_steps[] = {1, 2, 3, 5, 8, 10, 15, 20, 30, 40, 50, 70, 100};
   double j3 = 0.0, j100 = 0.0;
   for (std::size_t i = 0; i < f.scenarios.size(); ++i) {
-    EXPECT_EQ(f.scenarios[i].closed_loop.steps, expected_steps[i]);
-    const ScenarioOutcome o = RunScenario(f.scenarios[i]);
-    ASSERT_EQ(o.status, "ok") << f.scenarios[i].name << ": " << o.message;
-    EXPECT_EQ(o.closed.summary.n_redesigns, (1000 + expected_steps[i] - 1) / expected_steps[i]);
-    if (expected_steps[i] == 3) j3 = o.closed.summary.cost_J;
-    if (expected_steps[i] == 100) j100 = o.closed.summary.cost_J;
+    EXPECT_EQ(f.scenarios[i].loop.steps, expected_steps[i]);
+    const FlightResult o = Fly(f.scenarios[i]);
+    ASSERT_EQ(ToString(o.status), "ok") << f.scenarios[i].name << ": " << o.message;
+    EXPECT_EQ(o.loop.summary.n_redesigns, (1000 + expected_steps[i] - 1) / expected_steps[i]);
+    if (expected_steps[i] == 3) j3 = o.loop.summary.cost_J;
+    if (expected_steps[i] == 100) j100 = o.loop.summary.cost_J;
   }
   // The paper's Table 9 has J(100)/J(3) = 1.198; a coarser redesign must cost more.
   EXPECT_GT(j100 / j3, 1.05);
@@ -111,25 +111,25 @@ TEST(PaperScenarios, DiscreteControlUpdateLimitCyclesWithPaperWeights) {
   // docs/controller.md: controls held over 0.1 s and updated by dt·μ put the elevator into a
   // limit cycle (the servo poles near −15 ± 14j rad/s are too fast for the sample).
   ScenarioFile f = LoadScenarioFile(kPaper / "fig12_cruise.toml");
-  Scenario s = Find(f, "full");
-  s.closed_loop.update = ControlUpdate::kDiscrete;
-  s.closed_loop.simulation.t_end_s = 30.0;
-  const ScenarioOutcome o = RunScenario(s);
-  EXPECT_GT(o.closed.summary.saturated_steps, 50);
+  FlightSpec s = Find(f, "full");
+  s.loop.update = ControlUpdate::kDiscrete;
+  s.loop.simulation.t_end_s = 30.0;
+  const FlightResult o = Fly(s);
+  EXPECT_GT(o.loop.summary.saturated_steps, 50);
 }
 
 // AN-NDI on the paper's flights (issue: "tracks fig11_climb and fig12_cruise at κ = 3").
 TEST(PaperScenarios, AnNdiHoldsTheCruiseUnderSevereIce) {
   const ScenarioFile f = LoadScenarioFile(kPaper / "fig12_cruise.toml");
-  const Scenario& s = Find(f, "an_ndi");
-  ASSERT_EQ(s.controller, "an_ndi");
-  const ScenarioOutcome o = RunScenario(s);
-  ASSERT_EQ(o.status, "ok") << o.message;
-  const ClosedLoopSummary& m = o.closed.summary;
+  const FlightSpec& s = Find(f, "an_ndi");
+  ASSERT_EQ(ControllerName(s.controller), "an_ndi");
+  const FlightResult o = Fly(s);
+  ASSERT_EQ(ToString(o.status), "ok") << o.message;
+  const ClosedLoopSummary& m = o.loop.summary;
   EXPECT_LE(m.max_abs_h_err_m, 2.0);
   EXPECT_LE(m.max_abs_u_err_mps, 0.3);
-  EXPECT_TRUE(o.closed.frozen.empty());  // no frozen-time design
-  EXPECT_EQ(o.an_ndi.size(), o.closed.samples.size());
+  EXPECT_TRUE(o.loop.frozen.empty());  // no frozen-time design
+  EXPECT_EQ(o.an_ndi.size(), o.loop.samples.size());
   // summary.json names the controller.
   const fs::path dir = fs::temp_directory_path() / "icestab_paper_an_ndi";
   fs::remove_all(dir);
@@ -144,13 +144,13 @@ TEST(PaperScenarios, AnNdiHoldsTheCruiseUnderSevereIce) {
 
 TEST(PaperScenarios, AnNdiClimbsAndHoldsUnderSevereIce) {
   const ScenarioFile f = LoadScenarioFile(kPaper / "fig11_climb.toml");
-  const ScenarioOutcome o = RunScenario(Find(f, "an_ndi"));
-  ASSERT_EQ(o.status, "ok") << o.message;
-  const ClosedLoopSummary& m = o.closed.summary;
+  const FlightResult o = Fly(Find(f, "an_ndi"));
+  ASSERT_EQ(ToString(o.status), "ok") << o.message;
+  const ClosedLoopSummary& m = o.loop.summary;
   EXPECT_LE(m.max_climb_rate_mps, 8.0);
   // Without integral action in the altitude loop the growing ice leaves a lag of about 2 m at
   // 100 s (docs/validation.md); the aircraft is within 3 m of 1800 m from 80 s on.
-  for (const ClosedLoopSample& c : o.closed.samples) {
+  for (const ClosedLoopSample& c : o.loop.samples) {
     if (c.base.t >= 80.0) {
       ASSERT_LE(std::abs(c.base.h - 1800.0), 3.0) << "t = " << c.base.t;
     }
@@ -174,13 +174,13 @@ std::vector<std::complex<double>> Sorted(const auto& v) {
 
 TEST(PaperScenarios, CoupledSpectrumOfTheFullStructureIsTheDesignSpectrum) {
   const ScenarioFile f = LoadScenarioFile(kPaper / "fig11_climb.toml");
-  Scenario s = Find(f, "full");
-  s.closed_loop.coupled_spectrum = true;
-  s.closed_loop.simulation.t_end_s = 30.0;
-  const ScenarioOutcome o = RunScenario(s);
-  ASSERT_EQ(o.status, "ok") << o.message;
+  FlightSpec s = Find(f, "full");
+  s.loop.coupled_spectrum = true;
+  s.loop.simulation.t_end_s = 30.0;
+  const FlightResult o = Fly(s);
+  ASSERT_EQ(ToString(o.status), "ok") << o.message;
   double worst = 0.0;
-  for (const FrozenRecord& r : o.closed.frozen) {
+  for (const FrozenRecord& r : o.loop.frozen) {
     const auto design = Sorted(r.design.eig_closed);
     const auto coupled = Sorted(r.coupled_eigenvalues);
     ASSERT_EQ(design.size(), coupled.size()) << "t = " << r.t;
@@ -194,18 +194,18 @@ TEST(PaperScenarios, CoupledSpectrumOfTheFullStructureIsTheDesignSpectrum) {
 
 TEST(PaperScenarios, LoopCertificatesDoNotCertifyTheCoupledSequentialLoop) {
   const ScenarioFile f = LoadScenarioFile(kPaper / "fig11_climb.toml");
-  Scenario paper = Find(f, "sequential");
-  paper.closed_loop.coupled_spectrum = true;
-  const ScenarioOutcome o = RunScenario(paper);
-  ASSERT_EQ(o.status, "stalled");
-  ASSERT_FALSE(o.closed.frozen.empty());
-  EXPECT_GT(o.closed.summary.min_certificate_margin, 0.0);  // every loop certified …
-  EXPECT_GT(o.closed.frozen.front().coupled_abscissa, 0.3);  // … the coupled loop unstable at t = 0
-  Scenario tuned = Find(f, "sequential_tuned");
-  tuned.closed_loop.coupled_spectrum = true;
-  const ScenarioOutcome t = RunScenario(tuned);
-  ASSERT_EQ(t.status, "ok") << t.message;
-  for (const FrozenRecord& r : t.closed.frozen) ASSERT_LT(r.coupled_abscissa, 0.0) << r.t;
+  FlightSpec paper = Find(f, "sequential");
+  paper.loop.coupled_spectrum = true;
+  const FlightResult o = Fly(paper);
+  ASSERT_EQ(ToString(o.status), "stalled");
+  ASSERT_FALSE(o.loop.frozen.empty());
+  EXPECT_GT(o.loop.summary.min_certificate_margin, 0.0);  // every loop certified …
+  EXPECT_GT(o.loop.frozen.front().coupled_abscissa, 0.3);  // … the coupled loop unstable at t = 0
+  FlightSpec tuned = Find(f, "sequential_tuned");
+  tuned.loop.coupled_spectrum = true;
+  const FlightResult t = Fly(tuned);
+  ASSERT_EQ(ToString(t.status), "ok") << t.message;
+  for (const FrozenRecord& r : t.loop.frozen) ASSERT_LT(r.coupled_abscissa, 0.0) << r.t;
 }
 
 }  // namespace

@@ -10,7 +10,7 @@
 
 #include <gtest/gtest.h>
 
-#include "icestab/campaign/scenario_run.hpp"
+#include "icestab/campaign/scenario_outputs.hpp"
 #include "icestab/common/input_error.hpp"
 
 namespace icestab {
@@ -53,8 +53,8 @@ TEST(ScenarioFile, Fig09LoadsFourScenariosWithOverrides) {
     EXPECT_EQ(f.scenarios[i].icing.kappa, 3.0);   // from the file-level [icing]
     EXPECT_EQ(f.scenarios[i].icing.start_s, 1.0);
     EXPECT_EQ(f.scenarios[i].icing.duration_s, 99.0);
-    EXPECT_EQ(f.scenarios[i].simulation.dt_s, 0.1);
-    EXPECT_EQ(f.scenarios[i].simulation.t_end_s, 100.0);
+    EXPECT_EQ(f.scenarios[i].loop.simulation.dt_s, 0.1);
+    EXPECT_EQ(f.scenarios[i].loop.simulation.t_end_s, 100.0);
     EXPECT_EQ(f.scenarios[i].trim.altitude_m, 1713.0);
   }
   // One aircraft object shared by all scenarios.
@@ -171,8 +171,8 @@ TEST(ScenarioFile, RunWritesTimeSeriesWithTheDocumentedHeader) {
   const fs::path p = Write("short", kAircraftLine + "[simulation]\nt_end = 2.0\n"
                                                     "[[scenario]]\nname = \"s\"\n");
   const ScenarioFile f = LoadScenarioFile(p);
-  const ScenarioOutcome o = RunScenario(f.scenarios[0]);
-  ASSERT_EQ(o.status, "ok") << o.message;
+  const FlightResult o = Fly(f.scenarios[0]);
+  ASSERT_EQ(ToString(o.status), "ok") << o.message;
   const fs::path out = fs::temp_directory_path() / "icestab_scenario_test" / "out";
   WriteScenarioOutputs(out, f.scenarios[0], o);
   std::ifstream csv(out / "s" / "timeseries.csv");
@@ -192,13 +192,13 @@ TEST(ScenarioFile, FrozenCsvCarriesEachDesignsRefinementSteps) {
   // steps are some of the steps, and along this climb the chord steps are used.
   const ScenarioFile f = LoadScenarioFile(kSource / "campaigns/paper/fig11_climb.toml");
   const auto full = std::find_if(f.scenarios.begin(), f.scenarios.end(),
-                                 [](const Scenario& s) { return s.name == "full"; });
+                                 [](const FlightSpec& s) { return s.name == "full"; });
   ASSERT_NE(full, f.scenarios.end());
-  Scenario s = *full;
-  s.closed_loop.simulation.t_end_s = 15.0;
-  const ScenarioOutcome o = RunScenario(s);
-  ASSERT_EQ(o.status, "ok") << o.message;
-  const std::string csv = FrozenCsv(s, o.closed.frozen);
+  FlightSpec s = *full;
+  s.loop.simulation.t_end_s = 15.0;
+  const FlightResult o = Fly(s);
+  ASSERT_EQ(ToString(o.status), "ok") << o.message;
+  const std::string csv = FrozenCsv(s, o.loop.frozen);
   const auto split = [](const std::string& row) {
     std::vector<std::string> cells;
     std::istringstream fields(row);
@@ -220,8 +220,8 @@ TEST(ScenarioFile, FrozenCsvCarriesEachDesignsRefinementSteps) {
   long chords = 0;
   for (; std::getline(in, line); ++row) {
     const std::vector<std::string> cells = split(line);
-    ASSERT_LT(row, o.closed.frozen.size());
-    const LoopDesign& d = o.closed.frozen[row].design;
+    ASSERT_LT(row, o.loop.frozen.size());
+    const LoopDesign& d = o.loop.frozen[row].design;
     EXPECT_EQ(std::stoi(cells[steps_col]), d.newton_iterations) << "row " << row;
     EXPECT_EQ(std::stoi(cells[chord_col]), d.chord_iterations) << "row " << row;
     EXPECT_LE(d.chord_iterations, d.newton_iterations) << "row " << row;
@@ -230,14 +230,15 @@ TEST(ScenarioFile, FrozenCsvCarriesEachDesignsRefinementSteps) {
     }
     chords += d.chord_iterations;
   }
-  EXPECT_EQ(row, o.closed.frozen.size());
+  EXPECT_EQ(row, o.loop.frozen.size());
   EXPECT_GT(row, 40u);
   EXPECT_GT(chords, 0);
 }
 
 TEST(ScenarioFile, CsvNumbersRoundTripExactly) {
-  const std::vector<TimeSample> samples = {
-      {0.1, 1713.0000000000002, 1.0 / 3.0, -1e-300, 0.1, 57.3, 0.0, 1.0, -0.0, 0.5, 2.0, 1.0}};
+  std::vector<ClosedLoopSample> samples(1);
+  samples[0].base = {0.1, 1713.0000000000002, 1.0 / 3.0, -1e-300, 0.1, 57.3,
+                     0.0, 1.0,                -0.0,     0.5,    2.0, 1.0};
   const std::string csv = TimeSeriesCsv(samples);
   const std::string row = csv.substr(csv.find('\n') + 1);
   EXPECT_EQ(row.substr(0, row.find(',', 4)), "0.1,1713.0000000000002");

@@ -30,11 +30,6 @@ struct Perturbation {
   double sigma = 0.0;
 };
 
-/// Perturbation dimensions, in this order: Δh (m), Δu (m/s), Δα (rad) or Δw (m/s), Δq (rad/s),
-/// Δθ (rad).
-inline constexpr int kNumIcDims = 5;
-using IcDelta = std::array<double, kNumIcDims>;
-
 struct InitialConditionSpec {
   int count = 1;
   std::array<Perturbation, kNumIcDims> dims{};
@@ -53,7 +48,7 @@ struct RecordSpec {
 };
 
 struct CampaignVariant {
-  Scenario scenario;          ///< κ and N in it are those of the first run; runs override them
+  FlightSpec scenario;        ///< κ and N in it are those of the first run; runs override them
   std::vector<double> kappas;
   std::vector<int> steps;
 };
@@ -97,11 +92,8 @@ RunSpec DescribeRun(const Campaign& c, std::int64_t id);
 /// The perturbation of initial condition `ic` (its own random streams).
 IcDelta DrawInitialCondition(const Campaign& c, int ic);
 
-/// The scenario of one run: the variant's, with the run's κ and N.
-Scenario ScenarioForRun(const Campaign& c, const RunSpec& run);
-
-/// Applies an IC perturbation to a trim state [h, w, q, θ, u].
-StateVector PerturbedState(const StateVector& trim, const IcDelta& d, bool third_is_w);
+/// The flight of one run: the variant's, with the run's κ, N and initial condition.
+FlightSpec FlightForRun(const Campaign& c, const RunSpec& run);
 
 /// FNV-1a 64-bit hash (change detection, not cryptographic).
 std::uint64_t Fnv1a64(std::string_view text);

@@ -157,7 +157,7 @@ class AnNdiController {
  public:
   /// @param x0 the initial state: the observer starts there (e_a(0) = 0) and θ_trim of the
   /// `pitch` altitude law is its θ.
-  /// @pre options.Validate() is empty (asserted).
+  /// Throws std::invalid_argument when options.Validate() is not empty.
   AnNdiController(const Aircraft& ac, const AnNdiOptions& options, const StateVector& x0);
 
   /// One sample at the measured state x with the controls in force u_prev: updates the

@@ -164,7 +164,7 @@ struct ServoRates {
 class ArsLqrController {
  public:
   /// @param clean_A the clean trim linearization A_0 (reference of Eq. 53).
-  /// @pre options.Validate() is empty (asserted).
+  /// Throws std::invalid_argument when options.Validate() is not empty.
   ArsLqrController(const ArsLqrOptions& options, const StateMatrix& clean_A,
                    const InputMatrix& clean_B);
 

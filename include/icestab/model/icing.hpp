@@ -49,7 +49,7 @@ struct IcingSchedule {
 /// Icing applied to one aircraft.
 class IcingModel {
  public:
-  /// @pre schedule.Validate() is empty (asserted).
+  /// Throws std::invalid_argument when schedule.Validate() is not empty.
   IcingModel(const Aircraft& aircraft, const IcingSchedule& schedule);
 
   /// Ice fraction s(t) ∈ [0, 1].

@@ -60,8 +60,17 @@ struct ClosedLoopOptions {
   std::string Validate() const;
 };
 
-/// kNdiSingular: AN-NDI only (g(x) of Eq. 31 singular or a non-finite control).
-enum class ClosedLoopStatus { kOk, kDiverged, kStalled, kRiccatiFailed, kSaturated, kNdiSingular };
+/// kNdiSingular: AN-NDI only (g(x) of Eq. 31 singular or a non-finite control). kBadInput:
+/// the options failed Validate() (the message says what); nothing was simulated.
+enum class ClosedLoopStatus {
+  kOk,
+  kDiverged,
+  kStalled,
+  kRiccatiFailed,
+  kSaturated,
+  kNdiSingular,
+  kBadInput,
+};
 std::string_view ToString(ClosedLoopStatus s);
 
 /// One time-series row: the open-loop columns plus μ, Λ (loop 0) and saturation flags.
@@ -130,8 +139,8 @@ struct ClosedLoopResult {
 
 /// Runs the closed loop from x0 with initial controls u0 (normally the trim).
 /// @param controller built with the clean trim's A_0, B_0; redesigned during the run.
-/// @pre options.Validate() is empty (asserted). Allocates only the record buffers, before the
-/// loop; a step and a redesign allocate nothing.
+/// Options that fail Validate() end the run `bad_input` before it starts. Allocates only the
+/// record buffers, before the loop; a step and a redesign allocate nothing.
 ClosedLoopResult SimulateArsLqr(const Aircraft& ac, const IcingModel& icing, const FullState& x0,
                                 const ControlVector& u0, ArsLqrController* controller,
                                 const ClosedLoopOptions& options);

@@ -36,7 +36,8 @@ struct SimulationOptions {
   int steps() const;
 };
 
-enum class RunStatus { kOk, kDiverged, kStalled };
+/// kBadInput: the options failed Validate() (nothing was simulated).
+enum class RunStatus { kOk, kDiverged, kStalled, kBadInput };
 std::string_view ToString(RunStatus s);
 
 /// One row of a time series (SI units, radians): the CSV columns of docs/results-format.md.
@@ -62,7 +63,7 @@ struct OpenLoopResult {
 };
 
 /// Runs from x0 with controls u held for the whole run.
-/// @pre options.Validate() is empty (asserted). Never throws for numerical trouble.
+/// Options that fail Validate() end the run `bad_input`. Never throws for numerical trouble.
 OpenLoopResult SimulateOpenLoop(const Aircraft& ac, const IcingModel& icing, const FullState& x0,
                                 const ControlVector& u, const SimulationOptions& options);
 

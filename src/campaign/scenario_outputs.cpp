@@ -1,0 +1,340 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#include "icestab/campaign/scenario_outputs.hpp"
+
+#include <cmath>
+#include <numbers>
+
+#include "icestab/common/text.hpp"
+
+namespace icestab {
+
+std::string TimeSeriesCsv(const std::vector<ClosedLoopSample>& samples) {
+  std::string csv = "t,h,w,q,theta,u,alpha,V,delta_e,delta_t,x,ice\n";
+  csv.reserve(csv.size() + samples.size() * 200);
+  for (const ClosedLoopSample& c : samples) {
+    const TimeSample& s = c.base;
+    const double row[] = {s.t, s.h, s.w, s.q, s.theta, s.u, s.alpha,
+                          s.V, s.delta_e, s.delta_t, s.x, s.ice};
+    for (std::size_t i = 0; i < std::size(row); ++i) {
+      if (i > 0) csv += ',';
+      AppendExact(row[i], &csv);
+    }
+    csv += '\n';
+  }
+  return csv;
+}
+
+std::string ClosedLoopTimeSeriesCsv(const std::vector<ClosedLoopSample>& samples) {
+  std::string csv =
+      "t,h,w,q,theta,u,alpha,V,delta_e,delta_t,x,ice,mu_e,mu_t,Lambda,sat_e,sat_t,w_cmd,q_cmd\n";
+  csv.reserve(csv.size() + samples.size() * 320);
+  for (const ClosedLoopSample& c : samples) {
+    const TimeSample& s = c.base;
+    const double row[] = {s.t,       s.h,     s.w,       s.q,       s.theta,  s.u,
+                          s.alpha,   s.V,     s.delta_e, s.delta_t, s.x,      s.ice,
+                          c.mu_e,    c.mu_t,  c.lambda,  c.sat_e ? 1.0 : 0.0,
+                          c.sat_t ? 1.0 : 0.0, c.w_cmd, c.q_cmd};
+    for (std::size_t i = 0; i < std::size(row); ++i) {
+      if (i > 0) csv += ',';
+      AppendExact(row[i], &csv);
+    }
+    csv += '\n';
+  }
+  return csv;
+}
+
+namespace {
+
+constexpr int kMaxCsvEig = 7;
+
+// The servo structure of an ARS-LQR scenario (frozen-time records exist only for those).
+ServoStructure StructureOf(const FlightSpec& scenario) {
+  const auto* a = std::get_if<ArsLqrSpec>(&scenario.controller);
+  return a != nullptr ? a->options.structure : ServoStructure::kFull;
+}
+
+void AppendEigenvalues(const LoopEigenvalues& e, std::string* out) {
+  for (int i = 0; i < kMaxCsvEig; ++i) {
+    *out += ',';
+    if (i < e.size()) AppendExact(e[i].real(), out);
+    *out += ',';
+    if (i < e.size()) AppendExact(e[i].imag(), out);
+  }
+}
+
+template <typename M>
+std::string JsonMatrix(const M& m) {
+  std::string s = "[";
+  for (int i = 0; i < m.rows(); ++i) {
+    s += i > 0 ? ",[" : "[";
+    for (int j = 0; j < m.cols(); ++j) {
+      if (j > 0) s += ',';
+      s += JsonNumber(m(i, j));
+    }
+    s += ']';
+  }
+  return s + "]";
+}
+
+}  // namespace
+
+std::string FrozenCsv(const FlightSpec& scenario, const std::vector<FrozenRecord>& frozen) {
+  const ServoStructure structure = StructureOf(scenario);
+  std::string csv =
+      "t,loop,Lambda,lambda_bar,mode_shift_1,mode_shift_2,mode_shift_3,mode_shift_4,"
+      "cl_abscissa,certificate_margin,riccati_status,riccati_path,riccati_rel_residual,"
+      "riccati_condition,riccati_steps,riccati_chord_steps";
+  for (const char* group : {"eig_A", "eig_Abar", "eig_cl"}) {
+    for (int i = 1; i <= kMaxCsvEig; ++i) {
+      csv += std::string(",") + group + "_re_" + std::to_string(i) + "," + group + "_im_" +
+             std::to_string(i);
+    }
+  }
+  csv += ",coupled_abscissa";
+  for (int i = 1; i <= 9; ++i) {
+    csv += ",eig_coupled_re_" + std::to_string(i) + ",eig_coupled_im_" + std::to_string(i);
+  }
+  csv += '\n';
+  for (const FrozenRecord& r : frozen) {
+    const LoopDesign& d = r.design;
+    AppendExact(r.t, &csv);
+    csv += ',';
+    csv += LoopName(structure, r.loop);
+    csv += ',';
+    AppendExact(d.lambda, &csv);
+    csv += ',';
+    AppendExact(d.lambda_bar, &csv);
+    for (int j = 0; j < 4; ++j) {
+      csv += ',';
+      if (j < d.n_modes) AppendExact(d.mode_shift[j], &csv);
+    }
+    csv += ',';
+    AppendExact(d.closed_abscissa, &csv);
+    csv += ',';
+    AppendExact(d.certificate_margin, &csv);
+    csv += ',';
+    csv += ToString(d.care_status);
+    csv += ',';
+    csv += ToString(d.care_path);
+    csv += ',';
+    AppendExact(d.care_residual, &csv);
+    csv += ',';
+    AppendExact(d.care_condition, &csv);
+    csv += ',';
+    csv += std::to_string(d.newton_iterations);
+    csv += ',';
+    csv += std::to_string(d.chord_iterations);
+    AppendEigenvalues(d.eig_plant, &csv);
+    AppendEigenvalues(d.eig_abar, &csv);
+    AppendEigenvalues(d.eig_closed, &csv);
+    csv += ',';
+    if (!std::isnan(r.coupled_abscissa)) AppendExact(r.coupled_abscissa, &csv);
+    for (int i = 0; i < 9; ++i) {
+      csv += ',';
+      if (i < r.coupled_eigenvalues.size()) AppendExact(r.coupled_eigenvalues[i].real(), &csv);
+      csv += ',';
+      if (i < r.coupled_eigenvalues.size()) AppendExact(r.coupled_eigenvalues[i].imag(), &csv);
+    }
+    csv += '\n';
+  }
+  return csv;
+}
+
+std::string FrozenJsonLines(const FlightSpec& scenario,
+                            const std::vector<FrozenRecord>& frozen) {
+  const ServoStructure structure = StructureOf(scenario);
+  std::string out;
+  for (const FrozenRecord& r : frozen) {
+    const LoopDesign& d = r.design;
+    out += "{\"scenario\": " + JsonQuote(scenario.name) + ", \"t\": " + JsonNumber(r.t) +
+           ", \"loop\": " + JsonQuote(LoopName(structure, r.loop)) +
+           ", \"Abar\": " + JsonMatrix(d.Abar) + ", \"Bbar\": " + JsonMatrix(d.Bbar) +
+           ", \"Q\": " + JsonMatrix(d.Q) + ", \"R\": " + JsonMatrix(d.R) +
+           ", \"Lambda\": " + JsonNumber(d.lambda) + ", \"K\": " + JsonMatrix(d.K) +
+           ", \"P\": " + JsonMatrix(d.P) + "}\n";
+  }
+  return out;
+}
+
+std::string AnNdiCsv(const std::vector<AnNdiDiagnostic>& rows) {
+  std::string csv = "t";
+  for (const char* group : {"e_a", "d_hat", "d_true", "w_norm"}) {
+    for (int i = 0; i < kNdiChannels; ++i) {
+      csv += std::string(",") + group + "_" + std::string(ChannelName(i));
+    }
+  }
+  csv += ",theta_cmd,q_cmd,climb_cmd,g_condition";
+  for (int j = 1; j <= kRbfUnits; ++j) csv += ",phi_" + std::to_string(j);
+  for (int i = 0; i < kNdiChannels; ++i) {
+    for (int j = 1; j <= kRbfUnits; ++j) {
+      csv += ",W_" + std::string(ChannelName(i)) + "_" + std::to_string(j);
+    }
+  }
+  static const char* kInputs[kRbfInputs] = {"u", "w", "q", "theta", "de", "dt"};
+  for (int j = 1; j <= kRbfUnits; ++j) {
+    for (int k = 0; k < kRbfInputs; ++k) csv += ",c" + std::to_string(j) + "_" + kInputs[k];
+  }
+  csv += '\n';
+  for (const AnNdiDiagnostic& d : rows) {
+    AppendExact(d.t, &csv);
+    auto put = [&csv](double v) {
+      csv += ',';
+      AppendExact(v, &csv);
+    };
+    for (const ChannelVector* v : {&d.e_a, &d.d_hat, &d.d_true, &d.weight_norm}) {
+      for (int i = 0; i < kNdiChannels; ++i) put((*v)[i]);
+    }
+    put(d.theta_cmd);
+    put(d.q_cmd);
+    put(d.climb_cmd);
+    put(d.g_condition);
+    for (int j = 0; j < kRbfUnits; ++j) put(d.phi[j]);
+    for (int i = 0; i < kNdiChannels; ++i) {
+      for (int j = 0; j < kRbfUnits; ++j) put(d.weights(j, i));
+    }
+    for (int j = 0; j < kRbfUnits; ++j) {
+      for (int k = 0; k < kRbfInputs; ++k) put(d.centres(k, j));
+    }
+    csv += '\n';
+  }
+  return csv;
+}
+
+EndChanges ComputeEndChanges(const std::vector<ClosedLoopSample>& samples) {
+  EndChanges c;
+  if (samples.size() < 2) return c;
+  const TimeSample& a = samples.front().base;
+  const TimeSample& b = samples.back().base;
+  c.delta_h_m = b.h - a.h;
+  c.delta_v_mps = b.V - a.V;
+  c.delta_alpha_deg = (b.alpha - a.alpha) * 180.0 / std::numbers::pi;
+  return c;
+}
+
+namespace {
+
+// summary.json, written field by field in a fixed order (docs/results-format.md).
+class SummaryJson {
+ public:
+  void Field(const char* key, const std::string& value) {
+    json_ += first_ ? "{\n  " : ",\n  ";
+    first_ = false;
+    json_ += JsonQuote(key);
+    json_ += ": ";
+    json_ += value;
+  }
+  void Number(const char* key, double v) { Field(key, JsonNumber(v)); }
+  void Text(const char* key, std::string_view v) { Field(key, JsonQuote(v)); }
+  std::string Close() { return json_ + "\n}\n"; }
+
+ private:
+  std::string json_;
+  bool first_ = true;
+};
+
+// The controller's own settings and records.
+void ControllerFields(const FlightSpec& scenario, const ClosedLoopSummary& m, SummaryJson* j) {
+  if (const auto* a = std::get_if<ArsLqrSpec>(&scenario.controller)) {
+    j->Text("weights", a->weights_preset);
+    j->Text("lambda_mode", ToString(a->options.lambda.mode));
+    j->Text("control_update", ToString(scenario.loop.update));
+    j->Number("steps", scenario.loop.steps);
+  } else if (const auto* n = std::get_if<AnNdiSpec>(&scenario.controller)) {
+    j->Text("an_ndi_preset", n->preset);
+    j->Text("altitude_law", ToString(n->options.altitude_law));
+    j->Field("adapt", n->options.adapt ? "true" : "false");
+    j->Number("max_observer_error_u_mps", m.max_observer_error[0]);
+    j->Number("max_observer_error_w_mps", m.max_observer_error[1]);
+    j->Number("max_observer_error_q_rad_s", m.max_observer_error[2]);
+    j->Number("max_weight_norm", m.max_weight_norm);
+  }
+}
+
+// What every closed loop records: tracking, costs, the frozen-time verdict (ARS-LQR) and the
+// comparison metrics.
+void ClosedLoopFields(const FlightSpec& scenario, const ClosedLoopSummary& m, SummaryJson* j) {
+  const bool lqr = std::holds_alternative<ArsLqrSpec>(scenario.controller);
+  ControllerFields(scenario, m, j);
+  j->Number("h_ref_m", scenario.loop.h_ref_m);
+  j->Number("u_ref_mps", scenario.loop.u_ref_mps);
+  j->Number("cost_J", m.cost_J);
+  j->Number("max_abs_h_err_m", m.max_abs_h_err_m);
+  j->Number("max_abs_u_err_mps", m.max_abs_u_err_mps);
+  j->Number("final_h_err_m", m.final_h_err_m);
+  j->Number("final_u_err_mps", m.final_u_err_mps);
+  j->Number("max_climb_rate_mps", m.max_climb_rate_mps);
+  if (lqr) {
+    j->Number("cost_lqr", m.cost_lqr);
+    j->Number("max_cl_abscissa", m.max_cl_abscissa);
+    j->Number("min_certificate_margin", m.min_certificate_margin);
+    j->Number("max_coupled_abscissa", m.max_coupled_abscissa);
+    j->Number("lambda_min", m.lambda_min);
+    j->Number("lambda_max", m.lambda_max);
+    j->Number("n_redesigns", m.n_redesigns);
+    j->Number("max_riccati_rel_residual", m.max_riccati_rel_residual);
+  } else {
+    j->Text("frozen_time_designs",
+            "none: AN-NDI has no frozen-time linear design, so no eigenvalues");
+  }
+  j->Number("saturated_steps", m.saturated_steps);
+  if (lqr) j->Number("max_substeps_used", m.max_substeps_used);
+  j->Number("settling_time_s", m.settling_time_s);
+  const ComparisonMetrics& k = m.metrics;
+  j->Number("iae_h_m_s", k.iae_h);
+  j->Number("iae_u_m", k.iae_u);
+  j->Number("effort_e_rad2_s", k.effort_e);
+  j->Number("effort_t_1_s", k.effort_t);
+  j->Number("q_sign_changes", k.q_sign_changes);
+  j->Number("tv_delta_e_rad", k.tv_e);
+  j->Number("tv_delta_t", k.tv_t);
+  j->Number("max_alpha_dev_deg", k.max_alpha_dev_deg);
+}
+
+std::string SummaryText(const FlightSpec& scenario, const FlightResult& result) {
+  const bool closed = !std::holds_alternative<OpenLoopSpec>(scenario.controller);
+  const auto& samples = result.loop.samples;
+  const EndChanges c = ComputeEndChanges(samples);
+  SummaryJson j;
+  j.Text("scenario", scenario.name);
+  j.Text("controller", ControllerName(scenario.controller));
+  if (const auto* a = std::get_if<ArsLqrSpec>(&scenario.controller)) {
+    j.Text("structure", ToString(a->options.structure));
+  }
+  j.Text("status", ToString(result.status));
+  j.Text("message", result.message);
+  j.Text("aircraft", scenario.aircraft_path.string());
+  j.Text("icing_configuration", ToString(scenario.icing.configuration));
+  j.Text("icing_law", ToString(scenario.icing.law));
+  j.Number("kappa", scenario.icing.kappa);
+  j.Number("trim_alpha_deg", result.trim.alpha_rad * 180.0 / std::numbers::pi);
+  j.Number("trim_delta_e_rad", result.trim.delta_e_rad);
+  j.Number("trim_delta_t", result.trim.delta_t);
+  j.Number("trim_residual", result.trim.residual);
+  j.Number("t_end_s", samples.empty() ? 0.0 : samples.back().base.t);
+  j.Number("delta_h_m", c.delta_h_m);
+  j.Number("delta_V_mps", c.delta_v_mps);
+  if (closed) ClosedLoopFields(scenario, result.loop.summary, &j);
+  j.Number("delta_alpha_deg", c.delta_alpha_deg);
+  return j.Close();
+}
+
+}  // namespace
+
+void WriteScenarioOutputs(const std::filesystem::path& dir, const FlightSpec& scenario,
+                          const FlightResult& result) {
+  const std::filesystem::path folder = dir / scenario.name;
+  const auto& samples = result.loop.samples;
+  if (std::holds_alternative<OpenLoopSpec>(scenario.controller)) {
+    WriteFileAtomic(folder / "timeseries.csv", TimeSeriesCsv(samples));
+  } else {
+    WriteFileAtomic(folder / "timeseries.csv", ClosedLoopTimeSeriesCsv(samples));
+  }
+  if (std::holds_alternative<ArsLqrSpec>(scenario.controller)) {
+    WriteFileAtomic(folder / "frozen.csv", FrozenCsv(scenario, result.loop.frozen));
+  } else if (std::holds_alternative<AnNdiSpec>(scenario.controller)) {
+    WriteFileAtomic(folder / "an_ndi.csv", AnNdiCsv(result.an_ndi));
+  }
+  WriteFileAtomic(folder / "summary.json", SummaryText(scenario, result));
+}
+
+}  // namespace icestab

@@ -1,0 +1,179 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#include "icestab/sim/flight.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "icestab/sim/metrics.hpp"
+
+namespace icestab {
+namespace {
+
+template <typename... F>
+struct Overloaded : F... {
+  using F::operator()...;
+};
+
+FlightStatus FromLoop(ClosedLoopStatus s) {
+  switch (s) {
+    case ClosedLoopStatus::kOk: return FlightStatus::kOk;
+    case ClosedLoopStatus::kDiverged: return FlightStatus::kDiverged;
+    case ClosedLoopStatus::kStalled: return FlightStatus::kStalled;
+    case ClosedLoopStatus::kRiccatiFailed: return FlightStatus::kRiccatiFailed;
+    case ClosedLoopStatus::kSaturated: return FlightStatus::kSaturated;
+    case ClosedLoopStatus::kNdiSingular: return FlightStatus::kNdiSingular;
+    case ClosedLoopStatus::kBadInput: return FlightStatus::kBadInput;
+  }
+  return FlightStatus::kBadInput;
+}
+
+FlightStatus FromOpenLoop(RunStatus s) {
+  switch (s) {
+    case RunStatus::kOk: return FlightStatus::kOk;
+    case RunStatus::kDiverged: return FlightStatus::kDiverged;
+    case RunStatus::kStalled: return FlightStatus::kStalled;
+    case RunStatus::kBadInput: return FlightStatus::kBadInput;
+  }
+  return FlightStatus::kBadInput;
+}
+
+// The open loop's summary: the drift from the trim it started from.
+void SummarizeOpenLoop(const OpenLoopResult& r, const TrimResult& trim, FlightResult* out) {
+  ClosedLoopSummary& sum = out->loop.summary;
+  sum.status = out->status == FlightStatus::kOk ? ClosedLoopStatus::kOk
+               : r.status == RunStatus::kStalled ? ClosedLoopStatus::kStalled
+                                                 : ClosedLoopStatus::kDiverged;
+  sum.message = r.message;
+  MetricsAccumulator metrics(trim.alpha_rad, trim.x[kH], trim.x[kU]);
+  out->loop.samples.reserve(r.samples.size());
+  for (std::size_t k = 0; k < r.samples.size(); ++k) {
+    const TimeSample& s = r.samples[k];
+    const StateVector x(s.h, s.w, s.q, s.theta, s.u);
+    const ControlVector u(s.delta_e, s.delta_t);
+    if (k == 0) {
+      metrics.Start(x, u);
+    } else {
+      metrics.Step(s.t - r.samples[k - 1].t, x, u);
+    }
+    sum.max_abs_h_err_m = std::max(sum.max_abs_h_err_m, std::abs(s.h - trim.x[kH]));
+    sum.max_abs_u_err_mps = std::max(sum.max_abs_u_err_mps, std::abs(s.u - trim.x[kU]));
+    ClosedLoopSample c;
+    c.base = s;
+    out->loop.samples.push_back(c);
+  }
+  sum.metrics = metrics.metrics();
+  sum.t_end_s = r.samples.empty() ? 0.0 : r.samples.back().t;
+}
+
+}  // namespace
+
+std::string_view ControllerName(const ControllerSpec& c) {
+  return std::visit(Overloaded{[](const OpenLoopSpec&) { return std::string_view("open_loop"); },
+                               [](const ArsLqrSpec&) { return std::string_view("ars_lqr"); },
+                               [](const AnNdiSpec&) { return std::string_view("an_ndi"); }},
+                    c);
+}
+
+std::string_view ToString(FlightStatus s) {
+  switch (s) {
+    case FlightStatus::kOk: return "ok";
+    case FlightStatus::kDiverged: return "diverged";
+    case FlightStatus::kStalled: return "stalled";
+    case FlightStatus::kRiccatiFailed: return "riccati_failed";
+    case FlightStatus::kSaturated: return "saturated";
+    case FlightStatus::kNdiSingular: return "ndi_singular";
+    case FlightStatus::kTrimFailed: return "trim_failed";
+    case FlightStatus::kBadInput: return "bad_input";
+  }
+  return "?";
+}
+
+StateVector PerturbedState(const StateVector& trim, const IcDelta& d, bool third_is_w) {
+  StateVector x = trim;
+  const double alpha = std::atan2(trim[kW], trim[kU]);
+  x[kH] += d[0];
+  x[kU] += d[1];
+  if (third_is_w) {
+    x[kW] += d[2];
+  } else {
+    x[kW] = x[kU] * std::tan(alpha + d[2]);
+  }
+  x[kQ] += d[3];
+  x[kTheta] += d[4];
+  return x;
+}
+
+std::string FlightSpec::Validate() const {
+  if (aircraft == nullptr) return "no aircraft";
+  if (std::string p = trim.Validate(); !p.empty()) return "trim: " + p;
+  if (std::string p = icing.Validate(); !p.empty()) return "icing: " + p;
+  if (std::string p = loop.Validate(); !p.empty()) return "loop: " + p;
+  if (initial) {
+    for (double d : initial->delta) {
+      if (!std::isfinite(d)) return "initial offset: values must be finite";
+    }
+  }
+  return std::visit(
+      Overloaded{[](const OpenLoopSpec&) { return std::string(); },
+                 [](const ArsLqrSpec& a) {
+                   std::string p = a.options.Validate();
+                   return p.empty() ? p : "ars_lqr: " + p;
+                 },
+                 [](const AnNdiSpec& a) {
+                   std::string p = a.options.Validate();
+                   if (p.empty() && a.substeps < 1) p = "substeps must be >= 1";
+                   return p.empty() ? p : "an_ndi: " + p;
+                 }},
+      controller);
+}
+
+FlightResult Fly(const FlightSpec& spec) {
+  FlightResult out;
+  if (std::string problem = spec.Validate(); !problem.empty()) {
+    out.status = FlightStatus::kBadInput;
+    out.message = problem;
+    return out;
+  }
+  const Aircraft& ac = *spec.aircraft;
+  out.trim = Trim(ac, ac.aero, spec.trim);
+  if (out.trim.status != TrimStatus::kOk) {
+    out.status = FlightStatus::kTrimFailed;
+    out.message = "trim " + std::string(ToString(out.trim.status)) + ": " + out.trim.message;
+    return out;
+  }
+  const IcingModel icing(ac, spec.icing);
+  FullState x0;
+  x0.head<kNumStates>() =
+      spec.initial ? PerturbedState(out.trim.x, spec.initial->delta, spec.initial->third_is_w)
+                   : out.trim.x;
+  x0[kGroundDistance] = 0.0;
+  ClosedLoopOptions o = spec.loop;
+  o.alpha_trim_rad = out.trim.alpha_rad;
+  std::visit(
+      Overloaded{
+          [&](const OpenLoopSpec&) {
+            const OpenLoopResult r = SimulateOpenLoop(ac, icing, x0, out.trim.u, o.simulation);
+            out.status = FromOpenLoop(r.status);
+            out.message = r.message;
+            SummarizeOpenLoop(r, out.trim, &out);
+          },
+          [&](const ArsLqrSpec& a) {
+            Linearization clean;
+            Linearize(ac, ac.aero, out.trim.x, out.trim.u, &clean);
+            ArsLqrController controller(a.options, clean.A, clean.B);
+            out.loop = SimulateArsLqr(ac, icing, x0, out.trim.u, &controller, o);
+          },
+          [&](const AnNdiSpec& a) {
+            AnNdiResult r = SimulateAnNdi(ac, icing, x0, out.trim.u, a.options, o, a.substeps);
+            out.loop = std::move(r.loop);
+            out.an_ndi = std::move(r.diagnostics);
+          }},
+      spec.controller);
+  if (!std::holds_alternative<OpenLoopSpec>(spec.controller)) {
+    out.status = FromLoop(out.loop.summary.status);
+    out.message = out.loop.summary.message;
+  }
+  return out;
+}
+
+}  // namespace icestab
