@@ -53,18 +53,15 @@ JournalWriter::JournalWriter(const fs::path& dir) : path_(dir / "journal.bin") {
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw std::runtime_error("cannot create " + dir.string() + ": " + ec.message());
-  fd_ = ::open(path_.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-  if (fd_ < 0) {
+  fd_ = FileDescriptor(::open(path_.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644));
+  if (!fd_.ok()) {
     throw std::runtime_error("cannot open " + path_.string() + " for writing: " +
                              std::strerror(errno));
   }
 }
 
 JournalWriter::~JournalWriter() {
-  if (fd_ >= 0) {
-    ::fsync(fd_);
-    ::close(fd_);
-  }
+  if (fd_.ok()) ::fsync(fd_.get());
 }
 
 void JournalWriter::Append(const RunRow& row, double wall_s, std::string_view frozen_blob) {
@@ -84,11 +81,11 @@ void JournalWriter::Append(const RunRow& row, double wall_s, std::string_view fr
   checked.append(row_text).append(timing).append(frozen_blob);
   Put<std::uint32_t>(&buffer_, Crc32(checked.data(), checked.size()));
   buffer_.append(checked, 4);
-  WriteAll(fd_, buffer_.data(), buffer_.size(), path_);
+  WriteAll(fd_.get(), buffer_.data(), buffer_.size(), path_);
 }
 
 void JournalWriter::Sync() {
-  if (::fsync(fd_) != 0) {
+  if (::fsync(fd_.get()) != 0) {
     throw FileError("cannot flush " + path_.string() + ": " + std::strerror(errno), false);
   }
 }

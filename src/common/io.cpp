@@ -2,6 +2,7 @@
 #include "icestab/common/io.hpp"
 
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
 #include <system_error>
 
@@ -61,6 +62,24 @@ void WriteAll(int fd, const char* data, std::size_t n, const fs::path& path) {
   }
 }
 
+FileDescriptor& FileDescriptor::operator=(FileDescriptor&& other) noexcept {
+  if (this != &other) {
+    Close();
+    fd_ = other.Release();
+  }
+  return *this;
+}
+
+FileDescriptor::~FileDescriptor() { Close(); }
+
+int FileDescriptor::Release() {
+  const int fd = fd_;
+  fd_ = -1;
+  return fd;
+}
+
+int FileDescriptor::Close() { return ok() ? ::close(Release()) : 0; }
+
 AtomicFile::AtomicFile(const fs::path& path) : path_(path), tmp_(path.string() + ".tmp") {
   if (path.has_parent_path()) {
     std::error_code ec;
@@ -71,20 +90,19 @@ AtomicFile::AtomicFile(const fs::path& path) : path_(path), tmp_(path.string() +
                       false);
     }
   }
-  fd_ = ::open(tmp_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd_ < 0) ThrowErrno("write", tmp_, errno);
+  fd_ = FileDescriptor(::open(tmp_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644));
+  if (!fd_.ok()) ThrowErrno("write", tmp_, errno);
 }
 
 AtomicFile::~AtomicFile() {
-  if (fd_ >= 0) {
-    ::close(fd_);
-    ::unlink(tmp_.c_str());
-  }
+  if (committed_) return;
+  fd_.Close();
+  ::unlink(tmp_.c_str());
 }
 
 void AtomicFile::Write(std::string_view bytes) {
   if (buffer_.empty() && bytes.size() >= kFlushBytes) {  // large: no copy through the buffer
-    WriteAll(fd_, bytes.data(), bytes.size(), tmp_);
+    WriteAll(fd_.get(), bytes.data(), bytes.size(), tmp_);
     return;
   }
   buffer_ += bytes;
@@ -92,27 +110,20 @@ void AtomicFile::Write(std::string_view bytes) {
 }
 
 void AtomicFile::Flush() {
-  WriteAll(fd_, buffer_.data(), buffer_.size(), tmp_);
+  WriteAll(fd_.get(), buffer_.data(), buffer_.size(), tmp_);
   buffer_.clear();
 }
 
 void AtomicFile::Commit() {
   Flush();
-  if (::fsync(fd_) != 0) ThrowErrno("flush", tmp_, errno);
-  const int fd = fd_;
-  fd_ = -1;
-  if (::close(fd) != 0) {
-    const int error = errno;
-    ::unlink(tmp_.c_str());
-    ThrowErrno("flush", tmp_, error);
-  }
+  if (::fsync(fd_.get()) != 0) ThrowErrno("flush", tmp_, errno);
+  if (fd_.Close() != 0) ThrowErrno("flush", tmp_, errno);
   if (::rename(tmp_.c_str(), path_.c_str()) != 0) {
-    const int error = errno;
-    ::unlink(tmp_.c_str());
     throw FileError("cannot rename " + tmp_.string() + " to " + path_.string() + ": " +
-                        std::strerror(error),
+                        std::strerror(errno),
                     false);
   }
+  committed_ = true;
 }
 
 void WriteFileAtomic(const fs::path& path, std::string_view content) {
@@ -121,16 +132,18 @@ void WriteFileAtomic(const fs::path& path, std::string_view content) {
   file.Commit();
 }
 
+fs::path MakeUniqueTempFolder(std::string_view prefix) {
+  std::string pattern = (fs::temp_directory_path() / prefix).string() + ".XXXXXX";
+  if (::mkdtemp(pattern.data()) == nullptr) ThrowErrno("create a folder", pattern, errno);
+  return pattern;
+}
+
 PositionalFile::PositionalFile(const fs::path& path)
     : fd_(::open(path.c_str(), O_RDONLY | O_CLOEXEC)) {}
 
-PositionalFile::~PositionalFile() {
-  if (fd_ >= 0) ::close(fd_);
-}
-
 std::uint64_t PositionalFile::size() const {
   struct stat st{};
-  return fd_ >= 0 && ::fstat(fd_, &st) == 0 ? static_cast<std::uint64_t>(st.st_size) : 0;
+  return fd_.ok() && ::fstat(fd_.get(), &st) == 0 ? static_cast<std::uint64_t>(st.st_size) : 0;
 }
 
 bool PositionalFile::Read(std::uint64_t offset, std::size_t n, std::string* out) const {
@@ -138,7 +151,7 @@ bool PositionalFile::Read(std::uint64_t offset, std::size_t n, std::string* out)
   std::size_t done = 0;
   while (done < n) {
     const ssize_t r =
-        ::pread(fd_, out->data() + done, n - done, static_cast<off_t>(offset + done));
+        ::pread(fd_.get(), out->data() + done, n - done, static_cast<off_t>(offset + done));
     if (r < 0 && errno == EINTR) continue;
     if (r <= 0) return false;
     done += static_cast<std::size_t>(r);

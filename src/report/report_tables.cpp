@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <initializer_list>
 #include <limits>
 #include <map>
 #include <set>
@@ -19,6 +20,14 @@ constexpr const char* kDimNames[kNumIcDims] = {"dh_m", "du_mps", "dalpha_or_dw",
 
 Cell Exact(double v) { return Number(v, 17); }
 std::string KappaLabel(double k) { return std::isnan(k) ? "all" : FormatExact(k); }
+
+// The key columns variant, κ, N (and loop, when `with_loop`), then `more`.
+std::vector<Column> KeyColumns(bool with_loop, std::initializer_list<Column> more) {
+  std::vector<Column> columns = {{"variant", "variant"}, {"kappa", "κ"}, {"steps", "N"}};
+  if (with_loop) columns.push_back({"loop", "loop"});
+  columns.insert(columns.end(), more);
+  return columns;
+}
 
 // The group key's cells: variant, κ, N, loop.
 std::vector<Cell> KeyCells(const GroupKey& k) {
@@ -39,23 +48,20 @@ double MaxAbscissa(const GroupEnvelope& g) {
 
 Table StepTableModel(const StepTable& steps) {
   using S = Shown;
-  Table t({{"variant", "variant"},
-           {"kappa", "κ"},
-           {"steps", "N"},
-           {"runs", "runs"},
-           {"J_mean", "J mean"},
-           {"J_median", "J median"},
-           {"J_p95", "J p95"},
-           {"J_over_N3", "J/J(3)"},
-           {"paper_J_over_N3", "paper J/J(3)"},
-           {"J_over_best", "J/J(best)"},
-           {"stable_fraction", "stable"},
-           {"worst_margin", "worst margin"},
-           {"worst_h_err_m", "", S::kCsvOnly},
-           {"worst_u_err_mps", "", S::kCsvOnly},
-           {"mean_settling_s", "", S::kCsvOnly},
-           {"redesigns_per_run", "", S::kCsvOnly},
-           {"wall_ms_per_run", "ms/run"}});
+  Table t(KeyColumns(false, {{"runs", "runs"},
+                          {"J_mean", "J mean"},
+                          {"J_median", "J median"},
+                          {"J_p95", "J p95"},
+                          {"J_over_N3", "J/J(3)"},
+                          {"paper_J_over_N3", "paper J/J(3)"},
+                          {"J_over_best", "J/J(best)"},
+                          {"stable_fraction", "stable"},
+                          {"worst_margin", "worst margin"},
+                          {"worst_h_err_m", "", S::kCsvOnly},
+                          {"worst_u_err_mps", "", S::kCsvOnly},
+                          {"mean_settling_s", "", S::kCsvOnly},
+                          {"redesigns_per_run", "", S::kCsvOnly},
+                          {"wall_ms_per_run", "ms/run"}}));
   for (const StepRow& r : steps.rows) {
     t.Add({Text(r.variant), Number(r.kappa, 4), Integer(r.steps), Integer(r.runs),
            Number(r.j_mean, 6), Number(r.j_median, 6), Number(r.j_p95, 6),
@@ -77,19 +83,15 @@ Table RecommendationsTable(const StepTable& steps) {
 
 Table GroupsTable(const std::vector<GroupEnvelope>& envelopes) {
   using S = Shown;
-  Table t({{"variant", "variant"},
-           {"kappa", "κ"},
-           {"steps", "N"},
-           {"loop", "loop"},
-           {"runs", "runs"},
-           {"", "max abscissa (any time)", S::kDisplayOnly},
-           {"worst_margin", "worst margin (run, t)"},
-           {"worst_margin_run", "", S::kCsvOnly},
-           {"worst_margin_t", "", S::kCsvOnly},
-           {"least_damping", "least damping ζ (ω rad/s)"},
-           {"least_damped_freq_rad_s", "", S::kCsvOnly},
-           {"least_damped_run", "", S::kCsvOnly},
-           {"least_damped_t", "", S::kCsvOnly}});
+  Table t(KeyColumns(true, {{"runs", "runs"},
+                         {"", "max abscissa (any time)", S::kDisplayOnly},
+                         {"worst_margin", "worst margin (run, t)"},
+                         {"worst_margin_run", "", S::kCsvOnly},
+                         {"worst_margin_t", "", S::kCsvOnly},
+                         {"least_damping", "least damping ζ (ω rad/s)"},
+                         {"least_damped_freq_rad_s", "", S::kCsvOnly},
+                         {"least_damped_run", "", S::kCsvOnly},
+                         {"least_damped_t", "", S::kCsvOnly}}));
   for (const GroupEnvelope& g : envelopes) {
     std::vector<Cell> row = KeyCells(g.key);
     row.push_back(Integer(g.runs));

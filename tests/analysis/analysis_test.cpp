@@ -3,7 +3,6 @@
 // the step table's normalization (on a hand-made store), and the partial report.
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -21,6 +20,7 @@
 #include "icestab/analysis/step_table.hpp"
 #include "icestab/campaign/engine.hpp"
 #include "icestab/common/csv.hpp"
+#include "icestab/common/io.hpp"
 #include "icestab/report/report.hpp"
 
 namespace icestab {
@@ -84,13 +84,9 @@ TEST(QuantileSketch, MergeInAFixedOrderIsDeterministic) {
   EXPECT_EQ(a.count(), 3000u);
 }
 
-// This test program's own folder (mkdtemp), so that concurrent test runs do not collide.
+// This test program's own folder, so that concurrent test runs do not collide.
 const fs::path& Root() {
-  static const fs::path root = [] {
-    std::string pattern = (fs::temp_directory_path() / "icestab_analysis_test.XXXXXX").string();
-    if (::mkdtemp(pattern.data()) == nullptr) std::abort();
-    return fs::path(pattern);
-  }();
+  static const fs::path root = MakeUniqueTempFolder("icestab_analysis_test");
   return root;
 }
 

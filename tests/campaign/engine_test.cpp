@@ -11,7 +11,6 @@
 
 #include <cmath>
 #include <limits>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -37,13 +36,9 @@ std::string Slurp(const fs::path& p) {
   return s.str();
 }
 
-// This test program's own folder (mkdtemp), so that concurrent test runs do not collide.
+// This test program's own folder, so that concurrent test runs do not collide.
 const fs::path& Root() {
-  static const fs::path root = [] {
-    std::string pattern = (fs::temp_directory_path() / "icestab_engine_test.XXXXXX").string();
-    if (::mkdtemp(pattern.data()) == nullptr) std::abort();
-    return fs::path(pattern);
-  }();
+  static const fs::path root = MakeUniqueTempFolder("icestab_engine_test");
   return root;
 }
 
@@ -109,8 +104,8 @@ TEST(Engine, OneAndTwoThreadsGiveIdenticalBytes) {
 TEST(Engine, TwoControllersArePairedDeterministicAndKeepTheirDiagnostics) {
   const Campaign c = LoadCampaign(kSource / "campaigns/smoke_comparison.toml");
   ASSERT_EQ(c.variants.size(), 2u);
-  EXPECT_EQ(ControllerName(c.variants[0].scenario.controller), "ars_lqr");
-  EXPECT_EQ(ControllerName(c.variants[1].scenario.controller), "an_ndi");
+  EXPECT_EQ(c.variants[0].scenario.controller, "ars_lqr");
+  EXPECT_EQ(c.variants[1].scenario.controller, "an_ndi");
   const fs::path a = Fresh("cmp1"), b = Fresh("cmp2");
   ASSERT_TRUE(RunInto(c, a, 1).complete);
   ASSERT_TRUE(RunInto(c, b, 2).complete);

@@ -3,10 +3,11 @@
 // told apart from an unreadable one, a write that is not committed leaves nothing behind.
 #include "icestab/common/io.hpp"
 
-#include <stdlib.h>
+#include <fcntl.h>
 
 #include <filesystem>
 #include <string>
+#include <utility>
 
 #include <gtest/gtest.h>
 
@@ -16,11 +17,7 @@ namespace {
 namespace fs = std::filesystem;
 
 // A fresh folder of its own for each test (concurrent test runs do not collide).
-fs::path FreshFolder() {
-  std::string pattern = (fs::temp_directory_path() / "icestab_io_test.XXXXXX").string();
-  EXPECT_NE(::mkdtemp(pattern.data()), nullptr);
-  return pattern;
-}
+fs::path FreshFolder() { return MakeUniqueTempFolder("icestab_io_test"); }
 
 TEST(ReadFile, ReturnsEveryByteAsWritten) {
   const fs::path dir = FreshFolder();
@@ -96,6 +93,23 @@ TEST(WriteFileAtomic, UnwritableFolderIsAnErrorNamingThePath) {
     EXPECT_NE(std::string(e.what()).find("/proc/icestab_io_test"), std::string::npos)
         << e.what();
   }
+}
+
+TEST(FileDescriptor, ClosesWhenDestroyedAndMovesOwnership) {
+  const fs::path dir = FreshFolder();
+  WriteFileAtomic(dir / "f", "x");
+  int raw = -1;
+  {
+    FileDescriptor a(::open((dir / "f").c_str(), O_RDONLY));
+    raw = a.get();
+    ASSERT_GE(raw, 0);
+    FileDescriptor b(std::move(a));
+    EXPECT_FALSE(a.ok());  // NOLINT(bugprone-use-after-move): the moved-from state is the test
+    EXPECT_EQ(b.get(), raw);
+    EXPECT_NE(::fcntl(raw, F_GETFD), -1);  // still open, owned by b
+  }
+  EXPECT_EQ(::fcntl(raw, F_GETFD), -1);  // closed once, by b
+  fs::remove_all(dir);
 }
 
 TEST(PositionalFile, ReadsAtOffsetsAndRefusesShortReads) {

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "icestab/campaign/run_row.hpp"
+#include "icestab/common/io.hpp"
 
 namespace icestab {
 
@@ -21,9 +22,7 @@ class JournalWriter {
   /// Opens (creating) the journal for appending. Throws std::runtime_error with the path and
   /// the system's reason when it cannot.
   explicit JournalWriter(const std::filesystem::path& dir);
-  ~JournalWriter();
-  JournalWriter(const JournalWriter&) = delete;
-  JournalWriter& operator=(const JournalWriter&) = delete;
+  ~JournalWriter();  ///< fsyncs (errors ignored: Sync reports them)
   /// Appends one run: its runs.csv row, wall time (s) and frozen blob (frozen.bin format), as
   /// one write of one record. Throws FileError on I/O failure (disk full is said as such).
   void Append(const RunRow& row, double wall_s, std::string_view frozen_blob);
@@ -31,7 +30,7 @@ class JournalWriter {
   void Sync();
 
  private:
-  int fd_ = -1;
+  FileDescriptor fd_;
   std::filesystem::path path_;
   std::string buffer_;
 };

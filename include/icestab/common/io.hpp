@@ -24,6 +24,26 @@ class FileError : public std::runtime_error {
   bool missing_;
 };
 
+/// An owned file descriptor, closed when destroyed; movable, not copyable (so neither are the
+/// classes that hold one).
+class FileDescriptor {
+ public:
+  FileDescriptor() = default;
+  explicit FileDescriptor(int fd) : fd_(fd) {}
+  FileDescriptor(FileDescriptor&& other) noexcept : fd_(other.Release()) {}
+  FileDescriptor& operator=(FileDescriptor&& other) noexcept;
+  ~FileDescriptor();
+
+  int get() const { return fd_; }
+  bool ok() const { return fd_ >= 0; }
+  /// Closes now: 0, or -1 with errno set. Closed either way.
+  int Close();
+
+ private:
+  int Release();
+  int fd_ = -1;
+};
+
 /// The whole content of `path`, bytes as stored.
 /// Throws FileError: "cannot read PATH: no such file" (missing() true) or "cannot read PATH:
 /// REASON" (missing() false).
@@ -38,9 +58,7 @@ class AtomicFile {
  public:
   /// Creates the missing folders of `path` and opens PATH.tmp (truncated).
   explicit AtomicFile(const std::filesystem::path& path);
-  ~AtomicFile();
-  AtomicFile(const AtomicFile&) = delete;
-  AtomicFile& operator=(const AtomicFile&) = delete;
+  ~AtomicFile();  ///< removes the temporary file unless committed
 
   void Write(std::string_view bytes);
   /// Flushes, fsyncs, closes and renames. Call once; nothing may be written after it.
@@ -49,8 +67,9 @@ class AtomicFile {
  private:
   void Flush();
   std::filesystem::path path_, tmp_;
-  int fd_ = -1;
+  FileDescriptor fd_;
   std::string buffer_;
+  bool committed_ = false;
 };
 
 /// Writes `content` to `path` atomically (AtomicFile: temporary file, fsync, rename; missing
@@ -62,11 +81,8 @@ void WriteFileAtomic(const std::filesystem::path& path, std::string_view content
 class PositionalFile {
  public:
   explicit PositionalFile(const std::filesystem::path& path);
-  ~PositionalFile();
-  PositionalFile(const PositionalFile&) = delete;
-  PositionalFile& operator=(const PositionalFile&) = delete;
 
-  bool ok() const { return fd_ >= 0; }
+  bool ok() const { return fd_.ok(); }
   /// Size in bytes (0 when not ok()).
   std::uint64_t size() const;
   /// Reads exactly n bytes at `offset` into *out (resized to n); false when the file is shorter
@@ -74,8 +90,12 @@ class PositionalFile {
   bool Read(std::uint64_t offset, std::size_t n, std::string* out) const;
 
  private:
-  int fd_ = -1;
+  FileDescriptor fd_;
 };
+
+/// Creates a new folder PREFIX.XXXXXX (a unique name, mkdtemp) in the system's temporary folder
+/// and returns its path: a place of its own for each test program and run. Throws FileError.
+std::filesystem::path MakeUniqueTempFolder(std::string_view prefix);
 
 /// Writes all n bytes to the open descriptor `fd` (retrying short writes and EINTR). Throws
 /// FileError "cannot write PATH: REASON" (" (disk full)" added for ENOSPC); `path` names the
