@@ -104,8 +104,8 @@ TEST(Engine, OneAndTwoThreadsGiveIdenticalBytes) {
 TEST(Engine, TwoControllersArePairedDeterministicAndKeepTheirDiagnostics) {
   const Campaign c = LoadCampaign(kSource / "campaigns/smoke_comparison.toml");
   ASSERT_EQ(c.variants.size(), 2u);
-  EXPECT_EQ(c.variants[0].scenario.controller, "ars_lqr");
-  EXPECT_EQ(c.variants[1].scenario.controller, "an_ndi");
+  EXPECT_EQ(ControllerName(c.variants[0].scenario.controller), "ars_lqr");
+  EXPECT_EQ(ControllerName(c.variants[1].scenario.controller), "an_ndi");
   const fs::path a = Fresh("cmp1"), b = Fresh("cmp2");
   ASSERT_TRUE(RunInto(c, a, 1).complete);
   ASSERT_TRUE(RunInto(c, b, 2).complete);
