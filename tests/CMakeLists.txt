@@ -22,7 +22,7 @@ target_include_directories(icestab_test_support PUBLIC "${CMAKE_CURRENT_SOURCE_D
 target_link_libraries(icestab_test_support PUBLIC icestab_sim icestab_model)
 target_compile_definitions(icestab_test_support PRIVATE ICESTAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
-foreach(layer IN ITEMS common model sim control campaign analysis report cli)
+foreach(layer IN ITEMS common model sim control campaign analysis report cli examples)
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${layer}/CMakeLists.txt")
     add_subdirectory(${layer})
   endif()

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <memory>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -12,6 +13,7 @@
 
 #include "icestab/campaign/scenario_outputs.hpp"
 #include "icestab/common/input_error.hpp"
+#include "support/test_aircraft.hpp"
 
 namespace icestab {
 namespace {
@@ -233,6 +235,29 @@ TEST(ScenarioFile, FrozenCsvCarriesEachDesignsRefinementSteps) {
   EXPECT_EQ(row, o.loop.frozen.size());
   EXPECT_GT(row, 40u);
   EXPECT_GT(chords, 0);
+}
+
+// The same FlightSpec, whether a scenario file or C++ (docs/api.md's example) describes it.
+TEST(ScenarioFile, FileFlightEqualsTheSameFlightBuiltInCpp) {
+  const ScenarioFile f = LoadScenarioFile(fs::path(ICESTAB_SOURCE_DIR) / "campaigns" / "paper" /
+                                          "fig11_climb.toml");
+  const auto full = std::find_if(f.scenarios.begin(), f.scenarios.end(),
+                                 [](const FlightSpec& s) { return s.name == "full"; });
+  ASSERT_NE(full, f.scenarios.end());
+  FlightSpec cpp;
+  cpp.aircraft = std::make_shared<const Aircraft>(LoadAircraft(testing::AircraftFile()));
+  cpp.icing.kappa = 3.0;
+  cpp.loop.h_ref_m = 1800.0;
+  cpp.loop.steps = 3;
+  cpp.controller = ArsLqrSpec{};
+  const FlightResult from_file = Fly(*full);
+  const FlightResult from_cpp = Fly(cpp);
+  ASSERT_EQ(from_file.status, FlightStatus::kOk) << from_file.message;
+  EXPECT_EQ(from_cpp.loop.summary.cost_J, from_file.loop.summary.cost_J);
+  EXPECT_EQ(from_cpp.loop.summary.final_h_err_m, from_file.loop.summary.final_h_err_m);
+  EXPECT_EQ(from_cpp.loop.summary.n_redesigns, 334);
+  ASSERT_EQ(from_cpp.loop.frozen.size(), from_file.loop.frozen.size());
+  EXPECT_EQ(from_cpp.loop.frozen.back().design.K, from_file.loop.frozen.back().design.K);
 }
 
 TEST(ScenarioFile, CsvNumbersRoundTripExactly) {
