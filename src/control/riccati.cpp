@@ -2,6 +2,7 @@
 #include "icestab/control/riccati.hpp"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
@@ -95,13 +96,16 @@ double MaxRealPart(const M& T) {
   return worst;
 }
 
-// C = op(A)·op(B) (op = transpose when TA/TB) for n×n bounded matrices. At n = 7, the servo
-// loop's order, through fixed-size maps: Eigen then unrolls the coefficient-based product
-// (measured 60–65 ns against 90–105 ns for the run-time-size lazyProduct). kMinus: C −= ….
+// C = op(A)·op(B) for bounded matrices, op(X) = X or X' as the Transpose arguments say;
+// Accumulate::kMinus: C −= op(A)·op(B). Coefficient-based (lazy) products throughout: at these
+// sizes Eigen's blocked GEMM (chosen once rows + columns + depth ≥ 20, i.e. already at n = 7)
+// spends most of its time packing. The servo loop's sizes (n = 7, m = 2) go through
+// fixed-size maps, so that Eigen unrolls the product.
+enum class Transpose { kNo, kYes };
 enum class Accumulate { kAssign, kMinus };
-template <bool Transposed, typename M>
+template <Transpose T, typename M>
 decltype(auto) Op(const M& X) {
-  if constexpr (Transposed)
+  if constexpr (T == Transpose::kYes)
     return X.transpose();
   else
     return (X);
@@ -115,14 +119,15 @@ void Assign(const L& lhs, const R& rhs, D& dst) {
 }
 // C = op(A)·op(B) through fixed-size maps when op(A) is R×K and op(B) K×Cols; false (and
 // nothing done) otherwise.
-template <int R, int K, int Cols, bool TA, bool TB, Accumulate Acc, typename MA, typename MB,
-          typename MC>
+template <int R, int K, int Cols, Transpose TA, Transpose TB, Accumulate Acc, typename MA,
+          typename MB, typename MC>
 bool FixedProduct(const MA& A, const MB& B, MC& C) {
-  const Eigen::Index r = TA ? A.cols() : A.rows(), k = TA ? A.rows() : A.cols();
-  const Eigen::Index c = TB ? B.rows() : B.cols();
+  constexpr bool ta = TA == Transpose::kYes, tb = TB == Transpose::kYes;
+  const Eigen::Index r = ta ? A.cols() : A.rows(), k = ta ? A.rows() : A.cols();
+  const Eigen::Index c = tb ? B.rows() : B.cols();
   if (r != R || k != K || c != Cols) return false;
-  using FA = Eigen::Matrix<double, TA ? K : R, TA ? R : K>;
-  using FB = Eigen::Matrix<double, TB ? Cols : K, TB ? K : Cols>;
+  using FA = Eigen::Matrix<double, ta ? K : R, ta ? R : K>;
+  using FB = Eigen::Matrix<double, tb ? Cols : K, tb ? K : Cols>;
   using FC = Eigen::Matrix<double, R, Cols>;
   using Stride = Eigen::OuterStride<>;
   const Eigen::Map<const FA, 0, Stride> a(A.data(), Stride(A.outerStride()));
@@ -133,11 +138,9 @@ bool FixedProduct(const MA& A, const MB& B, MC& C) {
   return true;
 }
 
-// C = op(A)·op(B) for the thin products of the solver (n×n by n×m, n×m by m×n, m×n by n×n):
-// fixed-size maps for the servo loop's n = 7, m = 2 (the run-time-size lazyProduct cost
-// 250–300 cycles each there, measured), run-time-size lazy products otherwise.
-template <bool TA, bool TB, Accumulate Acc = Accumulate::kAssign, typename MA, typename MB,
-          typename MC>
+// The thin products of the solver (n×n by n×m, n×m by m×n, m×n by n×n).
+template <Transpose TA, Transpose TB, Accumulate Acc = Accumulate::kAssign, typename MA,
+          typename MB, typename MC>
 void ThinProduct(const MA& A, const MB& B, MC& C) {
   if (FixedProduct<7, 7, 2, TA, TB, Acc>(A, B, C)) return;
   if (FixedProduct<7, 2, 7, TA, TB, Acc>(A, B, C)) return;
@@ -145,8 +148,9 @@ void ThinProduct(const MA& A, const MB& B, MC& C) {
   Assign<Acc>(Op<TA>(A), Op<TB>(B), C);
 }
 
-template <bool TA, bool TB, Accumulate Acc = Accumulate::kAssign, typename MA, typename MB,
-          typename MC>
+// The n×n by n×n products.
+template <Transpose TA, Transpose TB, Accumulate Acc = Accumulate::kAssign, typename MA,
+          typename MB, typename MC>
 void SquareProduct(const MA& A, const MB& B, MC& C) {
   if (A.rows() == 7) {
     using F7 = Eigen::Matrix<double, 7, 7>;
@@ -206,6 +210,14 @@ std::string_view ToString(CareStatus s) {
   return "unknown";
 }
 
+std::string_view ToString(CareMethod m) {
+  switch (m) {
+    case CareMethod::kFast: return "fast";
+    case CareMethod::kReference: return "reference";
+  }
+  return "unknown";
+}
+
 std::string_view ToString(CarePath p) {
   switch (p) {
     case CarePath::kNone: return "none";
@@ -221,7 +233,17 @@ CareSolver::CareSolver(const CareOptions& options)
       diagnosis_eigen_(kMaxCareStates) {
   const std::string problems = options_.Validate();
   if (!problems.empty()) throw std::invalid_argument("CareOptions: " + problems);
+  const bool fast = options_.method == CareMethod::kFast;
+  chords_ = fast && options_.chord_residual > 0.0;
+  hints_enabled_ = fast && options_.shift_hints;
+  schur_reuse_tolerance_ = fast ? options_.schur_reuse_tolerance : 0.0;
   result_.message.reserve(kMessageCapacity);
+}
+
+void CareSolver::ResidualTerms::swap(ResidualTerms& other) {
+  atp.swap(other.atp);
+  pgp.swap(other.pgp);
+  residual.swap(other.residual);
 }
 
 void CareSolver::ResetResult() {
@@ -240,10 +262,8 @@ void CareSolver::ResetResult() {
   result_.newton_iterations = 0;
   result_.chord_iterations = 0;
   result_.final_schur_reused = false;
-  tc_valid_ = false;
-  chord_basis_ = false;
-  basis_orthogonal_ = true;
-  pieces_of_ps_ = false;
+  closed_loop_.of_A = false;
+  closed_loop_.basis = Basis::kNone;
 }
 
 void CareSolver::Fail(CareStatus status, const char* format, ...) {
@@ -281,8 +301,7 @@ bool CareSolver::Prepare(const Eigen::Ref<const Eigen::MatrixXd>& A,
     m.Add("K0 is %d×%d, it must be m×n = %d×%d; ", static_cast<int>(K0->rows()),
           static_cast<int>(K0->cols()), m_in, n);
   // The shapes fit the bounded members: copy, checking finiteness on the way (one pass per
-  // matrix; Eigen's allFinite and the copies were more than half of a warm solve's input
-  // handling, measured).
+  // matrix instead of a copy and Eigen's allFinite).
   if (m.length == 0) {
     if (!CopyFinite(A, A_)) m.Add("A has a non-finite entry; ");
     if (!CopyFinite(B, B_)) m.Add("B has a non-finite entry; ");
@@ -324,9 +343,8 @@ bool CareSolver::Prepare(const Eigen::Ref<const Eigen::MatrixXd>& A,
          lmin * lmin, 10.0 * kEps * rmax);
     return false;
   }
-  // W = B·L⁻ᵀ, so that G = B·R⁻¹·B' = W·W'.
-  // Column by column (W·L' = B, L lower triangular, m ≤ 4): Eigen's general triangular solve
-  // costs more than the rest of Prepare at these sizes.
+  // W = B·L⁻ᵀ, so that G = B·R⁻¹·B' = W·W'. Column by column (W·L' = B, L lower
+  // triangular, m ≤ 4): Eigen's general triangular solve is made for larger sizes.
   const auto& L = llt_.matrixLLT();
   W_.resize(n, m_in);
   for (int j = 0; j < m_in; ++j) {
@@ -340,15 +358,17 @@ bool CareSolver::Prepare(const Eigen::Ref<const Eigen::MatrixXd>& A,
 }
 
 void CareSolver::ComputeScaling() {
-  qs_norm_valid_ = false;
   const int n = n_;
-  ThinProduct<false, true>(W_, W_, Gs_);
+  ThinProduct<Transpose::kNo, Transpose::kYes>(W_, W_, Gs_);
   As_ = A_;
   Qs_ = Q_;
   Ws_ = W_;
   d_.setOnes(n);
   sigma_ = 1.0;
-  if (!options_.balance) return;
+  if (!options_.balance) {
+    qs_norm_ = Qs_.norm();
+    return;
+  }
 
   // σ = 4^k ≈ ‖Q‖/‖G‖ makes the two off-diagonal blocks of H equally large (√σ exact).
   const double qn = Qs_.norm(), gn = Gs_.norm();
@@ -402,19 +422,19 @@ void CareSolver::ComputeScaling() {
     }
     if (!changed) break;
   }
+  qs_norm_ = Qs_.norm();
 }
 
 void CareSolver::ApplyPreviousScaling() {
-  qs_norm_valid_ = false;
   // The previous solve's σ and D, applied as they are (exact: powers of two):
   // As = D⁻¹AD, Gs = σ·D⁻¹GD⁻¹, Qs = DQD/σ, Ws = √σ·D⁻¹W.
   const int n = n_;
-  ThinProduct<false, true>(W_, W_, Gs_);
+  ThinProduct<Transpose::kNo, Transpose::kYes>(W_, W_, Gs_);
   As_ = A_;
   Qs_ = Q_;
   Ws_ = W_;
   // σ and the dᵢ are powers of two: products with their reciprocals are exact, the same
-  // values as the quotients (which cost a division per entry).
+  // values as the quotients, without a division per entry.
   const double root_sigma = std::sqrt(sigma_), inv_sigma = 1.0 / sigma_;
   double inv_d[kMaxCareStates];
   for (int i = 0; i < n; ++i) inv_d[i] = 1.0 / d_[i];
@@ -427,28 +447,23 @@ void CareSolver::ApplyPreviousScaling() {
     }
   }
   for (int i = 0; i < n; ++i) Ws_.row(i) *= root_sigma * inv_d[i];
+  qs_norm_ = Qs_.norm();
 }
 
 double CareSolver::ResidualOf(const CareStateMatrix& A, const CareInputMatrix& W,
                               const CareStateMatrix& Q, double q_norm, const CareStateMatrix& P,
+                              CareStateMatrix& atp, CareStateMatrix& pgp,
                               CareStateMatrix& residual) {
-  // Coefficient-based (lazy) products throughout: at these sizes Eigen's blocked GEMM (chosen
-  // once rows + columns + depth ≥ 20, i.e. already at n = 7) spends most of its time packing.
-  SquareProduct<true, false>(A, P, work1_);
-  ThinProduct<false, false>(P, W, work_nm_);
-  ThinProduct<false, true>(work_nm_, work_nm_, work2_);
-  residual = work1_ + work1_.transpose() - work2_ + Q;
-  const double den = 2.0 * work1_.norm() + work2_.norm() + q_norm;
+  SquareProduct<Transpose::kYes, Transpose::kNo>(A, P, atp);
+  ThinProduct<Transpose::kNo, Transpose::kNo>(P, W, work_nm_);
+  ThinProduct<Transpose::kNo, Transpose::kYes>(work_nm_, work_nm_, pgp);
+  residual = atp + atp.transpose() - pgp + Q;
+  const double den = 2.0 * atp.norm() + pgp.norm() + q_norm;
   return den > 0.0 ? residual.norm() / den : 0.0;
 }
 
-double CareSolver::BalancedResidual(const CareStateMatrix& P, CareStateMatrix& residual) {
-  // ‖Qs‖_F once per scaling (the same bytes as evaluating it each time).
-  if (!qs_norm_valid_) {
-    qs_norm_ = Qs_.norm();
-    qs_norm_valid_ = true;
-  }
-  return ResidualOf(As_, Ws_, Qs_, qs_norm_, P, residual);
+double CareSolver::BalancedResidual(const CareStateMatrix& P, ResidualTerms& terms) {
+  return ResidualOf(As_, Ws_, Qs_, qs_norm_, P, terms.atp, terms.pgp, terms.residual);
 }
 
 bool CareSolver::KleinmanInSchurCoordinates(int max_steps, int& steps) {
@@ -458,177 +473,195 @@ bool CareSolver::KleinmanInSchurCoordinates(int max_steps, int& steps) {
   // residual are those of the balanced problem, and each step is one quasi-triangular
   // Lyapunov solve and one residual — no transformation of right-hand sides and corrections.
   // Â is formed by its two products, not as Tc + Ŵ·V̂: that differs from Uc'·As·Uc by the
-  // QR's backward error (~eps·‖Ac‖), and for the paper's nearly uncontrollable integrators
-  // (κ ~ 1e17) its solution had balanced residuals of 1e-11 in the real problem (measured).
+  // QR's backward error (~eps·‖Ac‖), and for nearly uncontrollable integrators (κ ~ 1e17)
+  // the chord steps then converge to the solution of a slightly different problem.
   // Returns true if the residual, evaluated here, reached residual_tolerance; false also when
   // the last chord step was left to the caller's balanced residual to check. Ps_ is set
   // either way.
-  SquareProduct<true, false>(Uc_, Qs_, Y_);
-  SquareProduct<false, false>(Y_, Uc_, Qh_);
-  ThinProduct<true, false>(Uc_, Ws_, Wh_);
-  ThinProduct<false, false>(V_, Uc_, Vh_);
+  const LyapunovMatrix& Uc = closed_loop_.U;
+  const LyapunovMatrix& Tc = closed_loop_.T;
+  SquareProduct<Transpose::kYes, Transpose::kNo>(Uc, Qs_, Y_);
+  SquareProduct<Transpose::kNo, Transpose::kNo>(Y_, Uc, Qh_);
+  ThinProduct<Transpose::kYes, Transpose::kNo>(Uc, Ws_, Wh_);
+  ThinProduct<Transpose::kNo, Transpose::kNo>(V_, Uc, Vh_);
   Ph_ = -Qh_;
-  ThinProduct<true, false, Accumulate::kMinus>(Vh_, Vh_, Ph_);
-  SolveQuasiTriangularLyapunov(Tc_, Ph_, lyapunov_factors_);
+  ThinProduct<Transpose::kYes, Transpose::kNo, Accumulate::kMinus>(Vh_, Vh_, Ph_);
+  SolveQuasiTriangularLyapunov(Tc, Ph_, lyapunov_factors_);
   Symmetrize(Ph_);
   ++steps;
   ++result_.newton_iterations;
-  SquareProduct<true, false>(Uc_, As_, Y_);
-  SquareProduct<false, false>(Y_, Uc_, Ah_);
+  SquareProduct<Transpose::kYes, Transpose::kNo>(Uc, As_, Y_);
+  SquareProduct<Transpose::kNo, Transpose::kNo>(Y_, Uc, Ah_);
   const double qh_norm = Qh_.norm();
-  double r = ResidualOf(Ah_, Wh_, Qh_, qh_norm, Ph_, Rh_);
+  double r = ResidualOf(Ah_, Wh_, Qh_, qh_norm, Ph_, hat_atp_, hat_pgp_, Rh_);
   bool chord = options_.chord_residual > 0.0 && r <= options_.chord_residual;
   double contraction = 1.0;  // of the last chord step
   bool verified = true;      // r is the residual of P̂
   while (chord && r > options_.residual_tolerance && steps < max_steps) {
     // Chord step: Tc'Δ + ΔTc = −R̂(P̂), Tc factoring Â − Ŵ·V̂ (Kleinman's closed loop), not
     // Â − Ĝ·P̂.
-    P_new_ = -Rh_;
-    SolveQuasiTriangularLyapunovAgain(Tc_, lyapunov_factors_, P_new_);
-    Symmetrize(P_new_);
-    P_new_ += Ph_;
+    P_trial_ = -Rh_;
+    SolveQuasiTriangularLyapunovAgain(Tc, lyapunov_factors_, P_trial_);
+    Symmetrize(P_trial_);
+    P_trial_ += Ph_;
     // The last step's contraction puts this one a hundredfold below the tolerance: its
     // residual is not evaluated here but in balanced coordinates by the caller, whose check
     // decides (and continues with Newton steps if it fails).
     verified = contraction * r > kUnverifiedChordFactor * options_.residual_tolerance;
     const double r_new =
-        verified ? ResidualOf(Ah_, Wh_, Qh_, qh_norm, P_new_, residual_new_) : 0.0;
+        verified ? ResidualOf(Ah_, Wh_, Qh_, qh_norm, P_trial_, hat_atp_, hat_pgp_, Rh_trial_)
+                 : 0.0;
     if (!(r_new < r)) break;  // discarded: Newton steps from P̂ take over
     ++steps;
     ++result_.newton_iterations;
     ++result_.chord_iterations;
-    Ph_.swap(P_new_);
+    Ph_.swap(P_trial_);
     if (!verified) break;
     contraction = r_new / r;
     chord = contraction <= kChordContraction;
-    Rh_.swap(residual_new_);
+    Rh_.swap(Rh_trial_);
     r = r_new;
   }
   // Back to balanced coordinates: Ps = Uc·P̂·Uc'.
-  SquareProduct<false, false>(Uc_, Ph_, Y_);
-  SquareProduct<false, true>(Y_, Uc_, Ps_);
+  SquareProduct<Transpose::kNo, Transpose::kNo>(Uc, Ph_, Y_);
+  SquareProduct<Transpose::kNo, Transpose::kYes>(Y_, Uc, Ps_);
   Symmetrize(Ps_);
   return verified && r <= options_.residual_tolerance;
 }
 
-int CareSolver::SchurOfClosedLoop(bool want_vectors) {
-  Tc_ = Ac_;
-  tc_valid_ = false;
-  chord_basis_ = false;
-  const std::span<const std::complex<double>> hints =
-      options_.shift_hints ? std::span<const std::complex<double>>(hints_.data(), hints_.size())
-                           : std::span<const std::complex<double>>();
-  if (!RealSchurInPlace(Tc_, Uc_, want_vectors, hints)) return 2;
-  tc_valid_ = true;
-  chord_basis_ = want_vectors;
-  basis_orthogonal_ = true;
-  UpdateShiftHints();
-  closed_loop_max_real_ = MaxRealPart(Tc_);
-  return closed_loop_max_real_ < 0.0 ? 0 : 1;
+std::span<const std::complex<double>> CareSolver::Hints(const CareEigenvalues& eigenvalues) const {
+  if (!hints_enabled_) return {};
+  return std::span<const std::complex<double>>(eigenvalues.data(), eigenvalues.size());
 }
 
-void CareSolver::UpdateShiftHints() {
-  hints_.resize(Tc_.rows());
-  QuasiTriangularEigenvalues(Tc_, hints_);
+CareSolver::SchurOutcome CareSolver::SchurOfClosedLoop(
+    SchurVectors vectors, std::span<const std::complex<double>> hints) {
+  // `hints` may view closed_loop_.eigenvalues: the QR reads them before they are replaced.
+  ClosedLoopForm& f = closed_loop_;
+  f.T = f.A;
+  f.of_A = false;
+  f.basis = Basis::kNone;
+  const bool want_vectors = vectors == SchurVectors::kYes;
+  if (!RealSchurInPlace(f.T, f.U, want_vectors, hints)) return SchurOutcome::kFailed;
+  f.of_A = true;
+  f.basis = want_vectors ? Basis::kOrthogonal : Basis::kNone;
+  f.eigenvalues.resize(f.T.rows());
+  QuasiTriangularEigenvalues(f.T, f.eigenvalues);
+  f.max_real_part = MaxRealPart(f.T);
+  return f.max_real_part < 0.0 ? SchurOutcome::kStable : SchurOutcome::kUnstable;
 }
 
-int CareSolver::FinalSchurOfClosedLoop() {
-  // Ac = As − Gs·Ps for the returned P. Tc_ is the Schur form of the last linearisation Ac_:
-  // Ac_ + F = Uc·Tc_·Uc' exactly, F the backward error of the QR algorithm (a few eps·‖Ac‖).
-  // If ‖Ac − Ac_‖_F ≤ schur_reuse_tolerance·‖Ac‖_F, Tc_ is a Schur form of Ac + F + (Ac_ − Ac),
-  // i.e. of A − BK within the same backward error as a fresh QR plus at most that much more,
-  // and the eigenvalues and κ are taken from it.
-  work1_ = As_;
-  SquareProduct<false, false, Accumulate::kMinus>(Gs_, Ps_, work1_);
-  if (options_.schur_reuse_tolerance > 0.0 && tc_valid_ && Ac_.rows() == n_) {
+CareSolver::SchurOutcome CareSolver::FinalSchurOfClosedLoop() {
+  // Ac = As − Gs·Ps for the returned P. closed_loop_.T is the Schur form of the last
+  // linearisation A₀ = closed_loop_.A: A₀ + F = U·T·U' exactly, F the backward error of the
+  // QR algorithm (a few eps·‖Ac‖). If ‖Ac − A₀‖_F ≤ schur_reuse_tolerance·‖Ac‖_F, T is a Schur
+  // form of Ac + F + (A₀ − Ac), i.e. of A − BK within the same backward error as a fresh QR
+  // plus at most that much more, and the eigenvalues and κ are taken from it.
+  ClosedLoopForm& f = closed_loop_;
+  ac_of_ps_ = As_;
+  SquareProduct<Transpose::kNo, Transpose::kNo, Accumulate::kMinus>(Gs_, Ps_, ac_of_ps_);
+  if (schur_reuse_tolerance_ > 0.0 && f.of_A && f.A.rows() == n_) {
     double diff_sq = 0.0, norm_sq = 0.0;
     for (int j = 0; j < n_; ++j) {
       for (int i = 0; i < n_; ++i) {
-        const double d = work1_(i, j) - Ac_(i, j);
+        const double d = ac_of_ps_(i, j) - f.A(i, j);
         diff_sq += d * d;
-        norm_sq += work1_(i, j) * work1_(i, j);
+        norm_sq += ac_of_ps_(i, j) * ac_of_ps_(i, j);
       }
     }
-    const double tol = options_.schur_reuse_tolerance;
+    const double tol = schur_reuse_tolerance_;
     if (diff_sq <= tol * tol * norm_sq) {
       result_.final_schur_reused = true;
-      return closed_loop_max_real_ < 0.0 ? 0 : 1;
+      return f.max_real_part < 0.0 ? SchurOutcome::kStable : SchurOutcome::kUnstable;
     }
   }
-  Ac_ = work1_;
-  return SchurOfClosedLoop(false);  // eigenvalues and κ need Tc_ only
+  f.A = ac_of_ps_;
+  return SchurOfClosedLoop(SchurVectors::kNo, Hints(f.eigenvalues));  // T alone serves
 }
 
 void CareSolver::SolveLyapunovInPlace(LyapunovMatrix& C) {
   // Ac = Uc·Tc·Uc':  Tc'(Uc'XUc) + (Uc'XUc)Tc = Uc'CUc, X = Uc·Y·Uc'; for the Hamiltonian
   // basis Uc = U11 and X = U11⁻ᵀ·Y·U11⁻¹.
-  SquareProduct<true, false>(Uc_, C, Y_);
-  SquareProduct<false, false>(Y_, Uc_, C);
-  SolveQuasiTriangularLyapunov(Tc_, C);
-  if (basis_orthogonal_) {
-    SquareProduct<false, false>(Uc_, C, Y_);
-    SquareProduct<false, true>(Y_, Uc_, C);
+  const ClosedLoopForm& f = closed_loop_;
+  assert(f.basis != Basis::kNone);
+  SquareProduct<Transpose::kYes, Transpose::kNo>(f.U, C, Y_);
+  SquareProduct<Transpose::kNo, Transpose::kNo>(Y_, f.U, C);
+  SolveQuasiTriangularLyapunov(f.T, C);
+  if (f.basis == Basis::kOrthogonal) {
+    SquareProduct<Transpose::kNo, Transpose::kNo>(f.U, C, Y_);
+    SquareProduct<Transpose::kNo, Transpose::kYes>(Y_, f.U, C);
   } else {
-    SquareProduct<true, false>(Wc_, C, Y_);
-    SquareProduct<false, false>(Y_, Wc_, C);
+    SquareProduct<Transpose::kYes, Transpose::kNo>(f.U_inverse, C, Y_);
+    SquareProduct<Transpose::kNo, Transpose::kNo>(Y_, f.U_inverse, C);
   }
   Symmetrize(C);
 }
 
-CareSolver::NewtonOutcome CareSolver::NewtonSteps(int max_steps, bool from_gain) {
+CareSolver::NewtonResult CareSolver::NewtonSteps(int max_steps, NewtonStart start) {
+  ClosedLoopForm& f = closed_loop_;
   int steps = 0;
-  if (from_gain) {
+  double r = std::numeric_limits<double>::quiet_NaN();  // balanced residual of Ps_
+  bool chord = false;
+  if (start == NewtonStart::kFromGain) {
     // Kleinman's first step from the gain: (As − Ws·V)'P + P(As − Ws·V) = −(Qs + V'V).
-    Ac_ = As_;
-    ThinProduct<false, false, Accumulate::kMinus>(Ws_, V_, Ac_);
-    const int s = SchurOfClosedLoop(true);
-    if (s != 0) return s == 1 ? NewtonOutcome::kUnstable : NewtonOutcome::kSchurFailed;
-    const bool converged = KleinmanInSchurCoordinates(max_steps, steps);
-    balanced_residual_ = BalancedResidual(Ps_, residual_);
-    pieces_of_ps_ = true;
-    // Converged in Schur coordinates: the balanced residual differs from that one by the
-    // rounding of the transformation only, and is what the result reports.
-    if (converged) return NewtonOutcome::kConverged;
-    chord_basis_ = false;  // chord steps with this basis were had or not worth it: Newton next
+    f.A = As_;
+    ThinProduct<Transpose::kNo, Transpose::kNo, Accumulate::kMinus>(Ws_, V_, f.A);
+    const SchurOutcome s = SchurOfClosedLoop(SchurVectors::kYes, Hints(warm_hints_));
+    if (s == SchurOutcome::kUnstable) return {NewtonOutcome::kUnstable, r};
+    if (s == SchurOutcome::kFailed) return {NewtonOutcome::kSchurFailed, r};
+    if (options_.method == CareMethod::kFast) {
+      const bool converged = KleinmanInSchurCoordinates(max_steps, steps);
+      r = BalancedResidual(Ps_, ps_terms_);
+      // Converged in Schur coordinates: the balanced residual differs from that one by the
+      // rounding of the transformation only, and is what the result reports. Otherwise
+      // chord steps with this basis were had or not worth it: full Newton steps follow.
+      if (converged) return {NewtonOutcome::kConverged, r};
+    } else {
+      Ps_ = -Qs_;
+      ThinProduct<Transpose::kYes, Transpose::kNo, Accumulate::kMinus>(V_, V_, Ps_);
+      SolveLyapunovInPlace(Ps_);
+      ++steps;
+      ++result_.newton_iterations;
+      r = BalancedResidual(Ps_, ps_terms_);
+    }
   } else {
-    balanced_residual_ = BalancedResidual(Ps_, residual_);
-    pieces_of_ps_ = true;
+    r = BalancedResidual(Ps_, ps_terms_);
+    // The Hamiltonian basis factors Ac of the Schur solution itself (not of an earlier P):
+    // its chord step is a Newton step up to the QR's backward error, whatever the residual.
+    chord = chords_ && (f.basis == Basis::kHamiltonian ||
+                        (f.basis == Basis::kOrthogonal && r <= options_.chord_residual));
   }
-  // The Hamiltonian basis factors Ac of the Schur solution itself (not of an earlier P):
-  // its chord step is a Newton step up to the QR's backward error, whatever the residual.
-  bool chord = chord_basis_ && (!basis_orthogonal_ || balanced_residual_ <= options_.chord_residual);
   for (;;) {
-    if (balanced_residual_ <= options_.residual_tolerance) return NewtonOutcome::kConverged;
-    if (steps >= max_steps) return NewtonOutcome::kMaxIterations;
+    if (r <= options_.residual_tolerance) return {NewtonOutcome::kConverged, r};
+    if (steps >= max_steps) return {NewtonOutcome::kMaxIterations, r};
     // Newton step in correction form: Ac'Δ + ΔAc = −Res(P), Ac = As − Gs·P; a chord step
     // solves it with the basis at hand, which factors Ac of an earlier P (or, for the
     // Hamiltonian basis, of the Schur solution up to the QR's backward error).
     if (!chord) {
-      Ac_ = As_;
-      SquareProduct<false, false, Accumulate::kMinus>(Gs_, Ps_, Ac_);
-      const int s = SchurOfClosedLoop(true);
-      if (s != 0) return s == 1 ? NewtonOutcome::kUnstable : NewtonOutcome::kSchurFailed;
+      f.A = As_;
+      SquareProduct<Transpose::kNo, Transpose::kNo, Accumulate::kMinus>(Gs_, Ps_, f.A);
+      const SchurOutcome s = SchurOfClosedLoop(SchurVectors::kYes, Hints(f.eigenvalues));
+      if (s == SchurOutcome::kUnstable) return {NewtonOutcome::kUnstable, r};
+      if (s == SchurOutcome::kFailed) return {NewtonOutcome::kSchurFailed, r};
     }
-    P_new_ = -residual_;
-    SolveLyapunovInPlace(P_new_);
-    P_new_ += Ps_;
-    const double r_new = BalancedResidual(P_new_, residual_new_);
-    pieces_of_ps_ = false;
+    P_trial_ = -ps_terms_.residual;
+    SolveLyapunovInPlace(P_trial_);
+    P_trial_ += Ps_;
+    const double r_new = BalancedResidual(P_trial_, trial_terms_);
     if (chord) {
       // The chord's convergence is linear; keep chording only while it contracts strongly.
       // A chord step that does not lower the residual is discarded (a full step follows).
-      chord = r_new <= kChordContraction * balanced_residual_;
-      if (!(r_new < balanced_residual_)) continue;
+      chord = r_new <= kChordContraction * r;
+      if (!(r_new < r)) continue;
       ++result_.chord_iterations;
     } else {
-      if (!(r_new < balanced_residual_)) return NewtonOutcome::kStagnated;  // rounding floor
-      chord = r_new <= options_.chord_residual;
+      if (!(r_new < r)) return {NewtonOutcome::kStagnated, r};  // rounding floor
+      chord = chords_ && r_new <= options_.chord_residual;
     }
     ++steps;
-    pieces_of_ps_ = true;
-    Ps_.swap(P_new_);
-    residual_.swap(residual_new_);
-    balanced_residual_ = r_new;
+    Ps_.swap(P_trial_);
+    ps_terms_.swap(trial_terms_);
+    r = r_new;
     ++result_.newton_iterations;
   }
 }
@@ -739,12 +772,14 @@ void CareSolver::SolveCold() {
     return;
   }
 
-  // P = U21·U11⁻¹ (balanced coordinates).
-  work1_ = U_.topLeftCorner(n, n);
-  u11_lu_.compute(work1_);
-  work2_ = u11_lu_.inverse();
-  const double cond = work1_.cwiseAbs().colwise().sum().maxCoeff() *
-                      work2_.cwiseAbs().colwise().sum().maxCoeff();
+  // P = U21·U11⁻¹ (balanced coordinates). U11 and U11⁻¹ go straight into the closed-loop
+  // form: with T11 they are the basis of the refinement's chord steps (below).
+  ClosedLoopForm& f = closed_loop_;
+  f.U = U_.topLeftCorner(n, n);
+  u11_lu_.compute(f.U);
+  f.U_inverse = u11_lu_.inverse();
+  const double cond = f.U.cwiseAbs().colwise().sum().maxCoeff() *
+                      f.U_inverse.cwiseAbs().colwise().sum().maxCoeff();
   result_.u11_condition = cond;
   if (!std::isfinite(cond) || cond > options_.max_u11_condition) {
     std::snprintf(what, sizeof what,
@@ -754,31 +789,28 @@ void CareSolver::SolveCold() {
     Diagnose(CareStatus::kIllConditioned, what);
     return;
   }
-  Ps_.noalias() = U_.bottomLeftCorner(n, n).lazyProduct(work2_);
+  Ps_.noalias() = U_.bottomLeftCorner(n, n).lazyProduct(f.U_inverse);
   Symmetrize(Ps_);
   // A − GP = U11·T11·U11⁻¹ up to the QR's backward error (the first block row of
   // H·[U11; U21] = [U11; U21]·T11): the basis of the refinement's chord steps, and T11's
   // eigenvalues (those of A − GP) the shift hints of the closed-loop QRs.
-  Tc_ = T_.topLeftCorner(n, n);
-  UpdateShiftHints();
-  if (options_.chord_residual > 0.0) {
-    Uc_ = work1_;
-    Wc_ = work2_;
-    chord_basis_ = true;
-    basis_orthogonal_ = false;
-  }
+  f.T = T_.topLeftCorner(n, n);
+  f.eigenvalues.resize(n);
+  QuasiTriangularEigenvalues(f.T, f.eigenvalues);
+  f.basis = Basis::kHamiltonian;
+  f.of_A = false;  // T11 is not the Schur form of f.A
 
-  const NewtonOutcome outcome = NewtonSteps(options_.max_refinement_iterations, false);
-  if (outcome == NewtonOutcome::kSchurFailed) {
+  const NewtonResult newton = NewtonSteps(options_.max_refinement_iterations, NewtonStart::kFromP);
+  if (newton.outcome == NewtonOutcome::kSchurFailed) {
     Fail(CareStatus::kNotConverged, "the QR algorithm did not converge on A − BK");
     return;
   }
   // kUnstable (the Schur solution is not stabilizing to working precision) is diagnosed in
-  // Finish() from the eigenvalues of the returned K.
-  Finish();
+  // Finish from the eigenvalues of the returned K.
+  Finish(newton.residual);
 }
 
-void CareSolver::UnscaleAndGain() {
+void CareSolver::UnscaleAndGain(const ResidualTerms& terms_of_ps, double balanced_residual) {
   const int n = n_;
   // Back to the caller's coordinates: P = σ·D⁻¹·Ps·D⁻¹ (exact, powers of two).
   // f_ij = σ/(dᵢdⱼ), a power of two, formed by products with exact reciprocals.
@@ -791,7 +823,7 @@ void CareSolver::UnscaleAndGain() {
   }
   const CareStateMatrix& P = result_.P;
   // K = R⁻¹B'P = L⁻ᵀ·W'·P.
-  ThinProduct<true, false>(W_, P, work_mn_);
+  ThinProduct<Transpose::kYes, Transpose::kNo>(W_, P, work_mn_);
   // L'·K = W'P by back substitution (m ≤ 4 rows).
   const auto& L = llt_.matrixLLT();
   const int m = m_;
@@ -805,23 +837,14 @@ void CareSolver::UnscaleAndGain() {
   }
   // Both relative residuals from one evaluation: with P = σ·D⁻¹·Ps·D⁻¹ every term of entry
   // (i, j) of A'P, PGP and Q is the balanced one times σ/(dᵢdⱼ), a power of two, so the
-  // caller's pieces are the balanced ones scaled entrywise, exactly (as for P above).
-  // The last residual evaluation of NewtonSteps was for Ps_ unless its last step was
-  // rejected (pieces_of_ps_): then work1_ = As'Ps, work2_ = Ps·Gs·Ps and residual_ are the
-  // pieces of Ps_ already (the same bytes a new evaluation would give).
-  const CareStateMatrix* residual = &residual_;
-  if (pieces_of_ps_) {
-    result_.balanced_residual = balanced_residual_;
-  } else {
-    result_.balanced_residual = BalancedResidual(Ps_, residual_new_);
-    residual = &residual_new_;
-  }
-  pieces_of_ps_ = false;  // work1_ is scratch from here on
+  // caller's pieces are the balanced ones of Ps scaled entrywise, exactly (as for P above).
+  result_.balanced_residual = balanced_residual;
   double atp_sq = 0.0, pgp_sq = 0.0, res_sq = 0.0;
   for (int j = 0; j < n; ++j) {
     for (int i = 0; i < n; ++i) {
       const double f = sigma_ * inv_d[j] * inv_d[i];
-      const double a = f * work1_(i, j), g = f * work2_(i, j), r = f * (*residual)(i, j);
+      const double a = f * terms_of_ps.atp(i, j), g = f * terms_of_ps.pgp(i, j);
+      const double r = f * terms_of_ps.residual(i, j);
       atp_sq += a * a;
       pgp_sq += g * g;
       res_sq += r * r;
@@ -834,42 +857,38 @@ void CareSolver::UnscaleAndGain() {
 bool CareSolver::PolishInOriginalCoordinates() {
   // The Frobenius-relative residual is not invariant under the balancing D: when the caller's
   // residual is much worse than the balanced one, Newton steps on the caller's data reduce
-  // it (CAREX 2.7: 2e-11 → 1e-15). The κ estimate stays the balanced one.
+  // it (CAREX 2.7: docs/riccati.md). The κ estimate stays the balanced one.
   As_ = A_;
   Qs_ = Q_;
-  qs_norm_valid_ = false;
+  qs_norm_ = Qs_.norm();
   Ws_ = W_;
-  ThinProduct<false, true>(W_, W_, Gs_);
+  ThinProduct<Transpose::kNo, Transpose::kYes>(W_, W_, Gs_);
   sigma_ = 1.0;
   d_.setOnes(n_);
   Ps_ = result_.P;
-  chord_basis_ = false;  // the basis at hand is of the balanced problem
-  const NewtonOutcome outcome = NewtonSteps(options_.max_refinement_iterations, false);
-  if (outcome == NewtonOutcome::kSchurFailed) return false;
-  UnscaleAndGain();
-  return FinalSchurOfClosedLoop() == 0;
+  closed_loop_.basis = Basis::kNone;  // the basis at hand is of the balanced problem
+  const NewtonResult newton = NewtonSteps(options_.max_refinement_iterations, NewtonStart::kFromP);
+  if (newton.outcome == NewtonOutcome::kSchurFailed) return false;
+  UnscaleAndGain(ps_terms_, newton.residual);
+  return FinalSchurOfClosedLoop() == SchurOutcome::kStable;
 }
 
-void CareSolver::Finish() {
+void CareSolver::Finish(double balanced_residual) {
   const int n = n_;
-  UnscaleAndGain();
+  UnscaleAndGain(ps_terms_, balanced_residual);
 
   // Closed loop A − BK, similar to As − Gs·Ps (balanced), and the condition estimate.
-  const int s = FinalSchurOfClosedLoop();
-  if (s == 2) {
+  const SchurOutcome s = FinalSchurOfClosedLoop();
+  if (s == SchurOutcome::kFailed) {
     Fail(CareStatus::kNotConverged, "the QR algorithm did not converge on A − BK");
     return;
   }
-  if (s == 0) {
+  if (s == SchurOutcome::kStable) {
     // ‖Ω⁻¹(I)‖_F = ‖Y‖_F with Tc'Y + YTc = −I (Uc orthogonal).
     Y_ = -LyapunovMatrix::Identity(n, n);
-    SolveQuasiTriangularLyapunov(Tc_, Y_);
+    SolveQuasiTriangularLyapunov(closed_loop_.T, Y_);
     const double omega = Y_.norm();
     const double pn = Ps_.norm();
-    if (!qs_norm_valid_) {
-      qs_norm_ = Qs_.norm();
-      qs_norm_valid_ = true;
-    }
     result_.condition_estimate =
         pn > 0.0 ? omega * (qs_norm_ + 2.0 * As_.norm() * pn + Gs_.norm() * pn * pn) / pn
                  : 0.0;
@@ -882,13 +901,13 @@ void CareSolver::Finish() {
       }
     }
   }
-  result_.closed_loop_eigenvalues = hints_;  // λ(Tc_), extracted when Tc_ was set
-  if (closed_loop_max_real_ >= 0.0) {
+  result_.closed_loop_eigenvalues = closed_loop_.eigenvalues;
+  if (closed_loop_.max_real_part >= 0.0) {
     char what[256];
     std::snprintf(what, sizeof what,
                   "A − BK is not stable (max Re λ = %.3g): no stabilizing solution to working "
                   "precision",
-                  closed_loop_max_real_);
+                  closed_loop_.max_real_part);
     Diagnose(CareStatus::kIllConditioned, what);
     return;
   }
@@ -920,7 +939,6 @@ const CareResult& CareSolver::Solve(const Eigen::Ref<const Eigen::MatrixXd>& A,
                                     const Eigen::Ref<const Eigen::MatrixXd>& B,
                                     const Eigen::Ref<const Eigen::MatrixXd>& Q,
                                     const Eigen::Ref<const Eigen::MatrixXd>& R) {
-  hints_.resize(0);  // a cold solve uses no hint from an earlier solve
   if (!Prepare(A, B, Q, R, nullptr)) return result_;
   ComputeScaling();
   SolveCold();
@@ -936,14 +954,15 @@ const CareResult& CareSolver::SolveWarm(const Eigen::Ref<const Eigen::MatrixXd>&
                                         const Eigen::Ref<const Eigen::MatrixXd>& K0) {
   // The previous solve's closed loop is the nearest Schur form at hand for Kleinman's QR.
   if (result_.ok())
-    hints_ = result_.closed_loop_eigenvalues;
+    warm_hints_ = result_.closed_loop_eigenvalues;
   else
-    hints_.resize(0);
+    warm_hints_.resize(0);
   if (!Prepare(A, B, Q, R, &K0)) return result_;
   // The warm path follows a sequence of slowly varying problems (the frozen times of a run):
   // the previous solve's balancing serves again, which saves the balancing sweeps. The cold
   // fallback balances afresh.
-  const bool reused = scaling_reusable_ && scaled_n_ == n_;
+  const bool reused =
+      options_.method == CareMethod::kFast && scaling_reusable_ && scaled_n_ == n_;
   if (reused) {
     ApplyPreviousScaling();
   } else {
@@ -961,17 +980,19 @@ const CareResult& CareSolver::SolveWarm(const Eigen::Ref<const Eigen::MatrixXd>&
       V_(i, j) = v * f;
     }
   }
-  NewtonOutcome outcome = NewtonSteps(options_.max_newton_iterations, true);
+  const NewtonResult newton =
+      NewtonSteps(options_.max_newton_iterations, NewtonStart::kFromGain);
+  NewtonOutcome outcome = newton.outcome;
   // A step that does not lower the residual is the rounding floor only near the solution: far
   // from it (a poor warm start, where Newton–Kleinman's residual need not fall monotonically)
   // it is a failed warm start.
   if (outcome == NewtonOutcome::kStagnated &&
-      !(balanced_residual_ <= options_.acceptable_residual)) {
+      !(newton.residual <= options_.acceptable_residual)) {
     outcome = NewtonOutcome::kMaxIterations;
   }
   if (outcome == NewtonOutcome::kConverged || outcome == NewtonOutcome::kStagnated) {
     result_.path = CarePath::kWarm;
-    Finish();
+    Finish(newton.residual);
     if (result_.status != CareStatus::kNotConverged || !options_.warm_fallback_to_cold) {
       scaling_reusable_ = options_.balance && result_.ok();
       scaled_n_ = n_;
@@ -985,12 +1006,12 @@ const CareResult& CareSolver::SolveWarm(const Eigen::Ref<const Eigen::MatrixXd>&
       Fail(CareStatus::kNotConverged,
            "Newton–Kleinman from K0 stopped: the closed loop is not stable (max Re λ = %.3g) "
            "and warm_fallback_to_cold is off",
-           closed_loop_max_real_);
+           closed_loop_.max_real_part);
     else
       Fail(CareStatus::kNotConverged,
            "Newton–Kleinman from K0 did not converge in %d steps (residual %.3g) and "
            "warm_fallback_to_cold is off",
-           options_.max_newton_iterations, balanced_residual_);
+           options_.max_newton_iterations, newton.residual);
     return result_;
   }
   result_.warm_start_rejected = true;

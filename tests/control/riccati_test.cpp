@@ -45,6 +45,13 @@ double RelativeDifference(const MatrixXd& X, const MatrixXd& Y) {
   return den > 0 ? (X - Y).norm() / den : 0.0;
 }
 
+// The reference path (CareMethod::kReference), the oracle of the fast path's tests.
+CareOptions ReferenceOptions() {
+  CareOptions o;
+  o.method = CareMethod::kReference;
+  return o;
+}
+
 // Every property the brief asks for, checked independently of the solver's own figures.
 void ExpectStabilizingSolution(const CareProblem& p, const CareResult& r,
                                double residual_tolerance = kResidualTolerance) {
@@ -718,6 +725,17 @@ TEST(Care, SolvesAllocateNothing) {
     EXPECT_TRUE(ok);
     EXPECT_EQ(count, 0u);
   }
+  // The reference path (the tests' oracle) allocates nothing either.
+  {
+    CareSolver reference(ReferenceOptions());
+    Eigen::internal::set_is_malloc_allowed(false);
+    testing::AllocationScope scope;
+    const bool ok = reference.Solve(A, B, Q, R).ok() && reference.SolveWarm(A1, B, Q, R, K0).ok();
+    const std::size_t count = scope.count();
+    Eigen::internal::set_is_malloc_allowed(true);
+    EXPECT_TRUE(ok);
+    EXPECT_EQ(count, 0u);
+  }
   // The largest size, n = 16, m = 4, including the fallback from a destabilizing K0.
   std::mt19937_64 rng(3);
   const CareProblem big = RandomProblem(rng, 16, 4);
@@ -971,7 +989,7 @@ TEST(RealSchur, ShiftHintsChangeOnlyTheSpeed) {
   }
 }
 
-// Chord steps (docs/riccati.md "Fourth round") against the solver without them: the same
+// Chord steps (docs/riccati.md, "Chord steps") against the solver without them: the same
 // solutions on the random, badly scaled, servo and CAREX families, and the chord path taken.
 CareOptions WithoutChordsOrHints() {
   CareOptions o;
@@ -1044,6 +1062,207 @@ TEST(Care, WarmChordStepsFollowKleinmanAndAgreeWithTheColdPath) {
     EXPECT_LE(RelativeDifference(P, rc.P), kWarmColdTolerance) << "seed " << seed;
   }
   EXPECT_GE(chord_solves, 40);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The fast path against the reference path (CareMethod::kReference: the Schur method and
+// Newton–Kleinman with a fresh Schur form per step, no chord steps, no shift hints, no
+// recorded factorisations, no reused Schur form or balancing) as the oracle.
+
+// Both paths stop at a balanced residual ≤ 1e-14 (or at its rounding floor), so their P agree
+// to the conditioning of P: ≲ κ·eps relative. 1e-12 covers the well-conditioned problems
+// (κ·eps ≤ 1e-13); above that the bound is 10·κ·eps, κ the reference's estimate.
+constexpr double kFastReferenceTolerance = 1e-12;
+
+double FastReferenceTolerance(const CareResult& reference) {
+  return std::max(kFastReferenceTolerance,
+                  10 * reference.condition_estimate * std::numeric_limits<double>::epsilon());
+}
+
+// Compares one solve of each path (r_fast copied out before the reference solve runs).
+struct FastReferenceComparison {
+  int problems = 0;
+  int fast_chords = 0;        // solves where the fast path took chord steps
+  int bitwise_different = 0;  // P differs in some bit
+  double worst_difference = 0.0;  // of P, relative, over the problems with κ·eps ≤ 1e-13
+  void Compare(const std::string& name, const CareResult& fast_result,
+               const CareResult& reference) {
+    ++problems;
+    fast_chords += fast_result.chord_iterations > 0;
+    ASSERT_EQ(fast_result.status, reference.status)
+        << name << ": fast " << fast_result.message << "; reference " << reference.message;
+    EXPECT_EQ(fast_result.path, reference.path) << name;
+    EXPECT_EQ(fast_result.warm_start_rejected, reference.warm_start_rejected) << name;
+    EXPECT_EQ(reference.chord_iterations, 0) << name;
+    EXPECT_FALSE(reference.final_schur_reused) << name;
+    if (!fast_result.ok()) return;
+    const double tol = FastReferenceTolerance(reference);
+    const double difference = RelativeDifference(fast_result.P, reference.P);
+    if (tol == kFastReferenceTolerance) worst_difference = std::max(worst_difference, difference);
+    EXPECT_LE(difference, tol)
+        << name << ", κ " << reference.condition_estimate;
+    EXPECT_LE(RelativeDifference(fast_result.K, reference.K), tol)
+        << name << ", κ " << reference.condition_estimate;
+    if (fast_result.P != reference.P) ++bitwise_different;
+  }
+};
+
+TEST(Care, FastPathMatchesTheReferencePathOnColdSolves) {
+  std::mt19937_64 rng(0xFA57);
+  CareSolver fast, reference(ReferenceOptions());
+  FastReferenceComparison c;
+  auto compare = [&](const CareProblem& p) {
+    const CareResult rf = fast.Solve(p.A, p.B, p.Q, p.R);  // a copy: both results kept
+    c.Compare(p.name, rf, reference.Solve(p.A, p.B, p.Q, p.R));
+  };
+  for (int k = 0; k < 300; ++k) {
+    const auto [n, m] = RandomDimensions(rng);
+    CareProblem p = RandomProblem(rng, n, m);
+    if (k % 2 == 1) p = BadlyScaled(rng, p);
+    p.name = (k % 2 == 1 ? "scaled #" : "random #") + std::to_string(k);
+    compare(p);
+  }
+  for (std::uint64_t seed = 1; seed <= 100; ++seed) compare(care_test::ServoProblem(seed));
+  for (const CareProblem& p : care_test::CarexProblems()) compare(p);
+  RecordProperty("fast_chords", c.fast_chords);
+  RecordProperty("bitwise_different", c.bitwise_different);
+  std::ostringstream worst;
+  worst << std::scientific << c.worst_difference;
+  RecordProperty("worst_difference", worst.str());
+  // The comparison must be between different computations: in most solves the fast path
+  // took chord steps where the reference took full Newton steps (a Schur solution that
+  // already meets the tolerance takes no step on either path, with the same bits).
+  EXPECT_GT(c.fast_chords, c.problems / 2);
+  EXPECT_GT(c.bitwise_different, c.problems / 5);
+}
+
+TEST(Care, FastPathMatchesTheReferencePathAlongWarmSequences) {
+  // Sequences of frozen times as a run makes them (each solve warm from the previous gain,
+  // the fast solver keeping its balancing and shift hints from one solve to the next), on
+  // servo systems drifting 1 % per step and random systems from a rough 1.25·K start.
+  std::mt19937_64 rng(0x5EC);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  FastReferenceComparison c;
+  int warm = 0;
+  for (std::uint64_t seed = 1; seed <= 40; ++seed) {
+    CareSolver fast, reference(ReferenceOptions());
+    CareProblem p = care_test::ServoProblem(seed);
+    MatrixXd K = fast.Solve(p.A, p.B, p.Q, p.R).K;
+    reference.Solve(p.A, p.B, p.Q, p.R);
+    for (int step = 1; step <= 5; ++step) {
+      for (int j = 2; j < 7; ++j)
+        for (int i = 2; i < 7; ++i) p.A(i, j) *= 1.0 + 0.01 * normal(rng);
+      const CareResult rf = fast.SolveWarm(p.A, p.B, p.Q, p.R, K);
+      const CareResult& rr = reference.SolveWarm(p.A, p.B, p.Q, p.R, K);
+      c.Compare(p.name + " step " + std::to_string(step), rf, rr);
+      warm += rf.path == CarePath::kWarm;
+      K = rf.K;
+    }
+  }
+  CareSolver fast, reference(ReferenceOptions());
+  for (int k = 0; k < 200; ++k) {
+    const auto [n, m] = RandomDimensions(rng);
+    CareProblem p = RandomProblem(rng, n, m);
+    if (k % 2 == 1) p = BadlyScaled(rng, p);
+    p.name = (k % 2 == 1 ? "scaled #" : "random #") + std::to_string(k);
+    const CareResult& r0 = reference.Solve(p.A, p.B, p.Q, p.R);
+    ASSERT_TRUE(r0.ok()) << p.name << ": " << r0.message;
+    const MatrixXd K0 = 1.25 * r0.K;
+    const CareResult rf = fast.SolveWarm(p.A, p.B, p.Q, p.R, K0);
+    c.Compare(p.name, rf, reference.SolveWarm(p.A, p.B, p.Q, p.R, K0));
+    warm += rf.path == CarePath::kWarm;
+  }
+  RecordProperty("fast_chords", c.fast_chords);
+  RecordProperty("bitwise_different", c.bitwise_different);
+  std::ostringstream worst;
+  worst << std::scientific << c.worst_difference;
+  RecordProperty("worst_difference", worst.str());
+  EXPECT_GT(warm, c.problems * 3 / 4);
+  EXPECT_GT(c.fast_chords, c.problems / 2);
+  EXPECT_GT(c.bitwise_different, c.problems / 2);
+}
+
+TEST(Care, FastAndReferencePathsReportTheSameFailures) {
+  // The problems of the failure-status tests above, with their options; both paths must give
+  // the status and the message's cause.
+  struct Case {
+    CareProblem p;
+    CareOptions options;
+    CareStatus status;
+    const char* cause;
+  };
+  std::vector<Case> cases;
+  const MatrixXd I2 = MatrixXd::Identity(2, 2), One = MatrixXd::Ones(1, 1);
+  {
+    CareProblem p{"uncontrollable unstable mode", MatrixXd::Zero(2, 2), MatrixXd(2, 1), I2, One,
+                  std::nullopt};
+    p.A.diagonal() << 1, -1;
+    p.B << 0, 1;
+    cases.push_back({p, {}, CareStatus::kNotStabilizable, "(A, B) is not stabilizable"});
+  }
+  {
+    CareProblem p{"unobservable integrator", MatrixXd::Zero(2, 2), MatrixXd(2, 1),
+                  MatrixXd::Zero(2, 2), One, std::nullopt};
+    p.A(0, 1) = 1;
+    p.B << 0, 1;
+    p.Q(1, 1) = 1;
+    cases.push_back({p, {}, CareStatus::kNotDetectable, "(Q, A) is not detectable"});
+  }
+  cases.push_back({{"indefinite Q", MatrixXd::Zero(1, 1), One, -One, One, std::nullopt},
+                   {},
+                   CareStatus::kHamiltonianEigenvalueOnAxis,
+                   "on the imaginary axis"});
+  {
+    const double eps = 1e-7;
+    CareProblem p{"CAREX 2.4, eps = 1e-7", MatrixXd::Ones(2, 2), I2, eps * eps * I2, I2,
+                  std::nullopt};
+    p.A.diagonal().array() += eps;
+    CareOptions o;
+    o.max_condition_estimate = 1e6;
+    cases.push_back({p, o, CareStatus::kIllConditioned, "ill-conditioned (condition estimate"});
+  }
+  {
+    CareOptions o;
+    o.max_refinement_iterations = 0;
+    o.residual_tolerance = 1e-30;
+    o.acceptable_residual = 1e-30;
+    cases.push_back({care_test::ServoProblem(3), o, CareStatus::kNotConverged,
+                     "exceeds acceptable_residual"});
+  }
+  for (const Case& c : cases) {
+    CareOptions reference_options = c.options;
+    reference_options.method = CareMethod::kReference;
+    CareSolver fast(c.options), reference(reference_options);
+    const CareResult& rf = fast.Solve(c.p.A, c.p.B, c.p.Q, c.p.R);
+    const CareResult& rr = reference.Solve(c.p.A, c.p.B, c.p.Q, c.p.R);
+    EXPECT_EQ(rf.status, c.status) << c.p.name << ": " << rf.message;
+    EXPECT_EQ(rr.status, c.status) << c.p.name << ": " << rr.message;
+    EXPECT_THAT(rf.message, HasSubstr(c.cause)) << c.p.name;
+    EXPECT_THAT(rr.message, HasSubstr(c.cause)) << c.p.name;
+  }
+}
+
+TEST(Care, ReferencePathTakesNoShortcut) {
+  // Same system and warm start as BM_CareWarm: the fast path takes chord steps there; the
+  // reference path takes none and does not reuse the final Schur form.
+  const CareProblem p = care_test::ServoProblem(5);
+  CareProblem next = p;
+  next.A.bottomRightCorner(5, 5) *= 1.01;
+  CareSolver fast, reference(ReferenceOptions());
+  const MatrixXd K = fast.Solve(p.A, p.B, p.Q, p.R).K;
+  EXPECT_GT(fast.Solve(next.A, next.B, next.Q, next.R).chord_iterations, 0);
+  EXPECT_GT(fast.SolveWarm(next.A, next.B, next.Q, next.R, K).chord_iterations, 0);
+  const CareResult& cold = reference.Solve(next.A, next.B, next.Q, next.R);
+  ExpectStabilizingSolution(next, cold);
+  EXPECT_EQ(cold.chord_iterations, 0);
+  EXPECT_GE(cold.newton_iterations, 1);
+  const CareResult& warm = reference.SolveWarm(next.A, next.B, next.Q, next.R, K);
+  ExpectStabilizingSolution(next, warm);
+  EXPECT_EQ(warm.path, CarePath::kWarm);
+  EXPECT_EQ(warm.chord_iterations, 0);
+  EXPECT_FALSE(warm.final_schur_reused);
+  EXPECT_EQ(ToString(CareMethod::kReference), "reference");
+  EXPECT_EQ(ToString(CareMethod::kFast), "fast");
 }
 
 TEST(CareOptions, ChordResidualOutsideItsRangeIsReported) {

@@ -7,12 +7,14 @@
 ///
 /// for small dense systems (n ≤ kMaxCareStates, m ≤ kMaxCareInputs). Cold path: Laub's
 /// Schur method on the balanced Hamiltonian, then Newton–Kleinman refinement; warm path:
-/// Newton–Kleinman from a previous gain. Steps reuse a factorisation already at hand where
-/// it contracts (chord steps: the Hamiltonian's stable block, Kleinman's Schur form). Method,
-/// scaling, tolerances and measured accuracy are in docs/riccati.md.
+/// Newton–Kleinman from a previous gain. The default method (CareMethod::kFast) lets steps
+/// reuse a factorisation already at hand where it contracts (chord steps: the Hamiltonian's
+/// stable block, Kleinman's Schur form); CareMethod::kReference is the plain method, kept as
+/// the oracle of the tests. Method, scaling, tolerances and accuracy are in docs/riccati.md.
 
 #include <complex>
 #include <limits>
+#include <span>
 #include <string>
 #include <string_view>
 
@@ -44,7 +46,23 @@ using CareWeightMatrix =
 using CareEigenvalues =
     Eigen::Matrix<std::complex<double>, Eigen::Dynamic, 1, 0, kMaxCareStates, 1>;
 
+/// Which algorithm solves the equation (docs/riccati.md, "Fast and reference paths").
+enum class CareMethod {
+  /// Chord steps, shift hints, recorded Lyapunov factorisations, reuse of the final Schur
+  /// form and (warm path) of the previous solve's balancing, Kleinman's step worked in the
+  /// Schur coordinates of A − BK0, as the options below allow.
+  kFast,
+  /// The plain method: every Newton step (Kleinman's included) solves its Lyapunov equation
+  /// through a fresh Schur form of its own A − GP, no shift hints, a fresh Schur form of the
+  /// returned A − BK and fresh balancing for every solve. chord_residual, shift_hints and
+  /// schur_reuse_tolerance are ignored. Slower; the tests' oracle for kFast.
+  kReference,
+};
+std::string_view ToString(CareMethod m);
+
 struct CareOptions {
+  /// The algorithm (kFast by default).
+  CareMethod method = CareMethod::kFast;
   /// Scale the problem before the Schur method: G and Q to equal norm (a power-of-4 factor σ)
   /// and a symplectic diagonal balancing diag(D⁻¹, D) of the Hamiltonian with powers of 2
   /// (the state transformation x = D·x̃). Both are exact in binary arithmetic.
@@ -65,7 +83,7 @@ struct CareOptions {
   /// plus a perturbation of at most this relative size on top of the QR's own backward error
   /// (docs/riccati.md). eps; 0 always recomputes. At most 1e-12.
   double schur_reuse_tolerance = std::numeric_limits<double>::epsilon();
-  /// Chord steps (docs/riccati.md "Fourth round"): a Newton correction may be solved with
+  /// Chord steps (docs/riccati.md, "Chord steps"): a Newton correction may be solved with
   /// the Schur basis the solver already has instead of a new QR of A − GP — the reordered
   /// Hamiltonian's stable block T11 (similar to A − GP through U11) after the Schur method,
   /// the last linearisation's Schur form after a Newton step — when the balanced residual is
@@ -84,7 +102,7 @@ struct CareOptions {
   /// Newton steps from the warm-start gain (warm path).
   int max_newton_iterations = 20;
   /// The warm path falls back to the cold path when A − BK0 is not stable or Newton does
-  /// not converge; false reports kNotConverged / kNotStabilizable-free failure instead.
+  /// not converge; false reports kNotConverged instead.
   bool warm_fallback_to_cold = true;
   /// A final relative residual (original coordinates) above this gives kNotConverged.
   double acceptable_residual = 1e-8;
@@ -185,6 +203,43 @@ class CareSolver {
  private:
   using Vec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxCareStates, 1>;
 
+  // The pieces of Res(P) = A'P + PA − P·W·W'·P + Q for one P (ResidualOf).
+  struct ResidualTerms {
+    CareStateMatrix atp;       // A'·P
+    CareStateMatrix pgp;       // P·W·W'·P
+    CareStateMatrix residual;  // Res(P)
+    void swap(ResidualTerms& other);
+  };
+  enum class SchurOutcome { kStable, kUnstable, kFailed };
+  enum class SchurVectors { kNo, kYes };
+  // What `closed_loop_.U` (with U_inverse) holds beside the quasi-triangular T.
+  enum class Basis {
+    kNone,         // nothing usable: T alone (a form without vectors, or of another problem)
+    kOrthogonal,   // Ac = U·T·U', U orthogonal (a closed-loop QR with vectors)
+    kHamiltonian,  // A − GP ≈ U·T·U⁻¹ with U = U11, U_inverse = U11⁻¹, T = T11 (cold path)
+  };
+  // The closed-loop Schur form at hand, kept from step to step (chord steps and the final
+  // eigenvalues reuse it; its eigenvalues seed the next closed-loop QR).
+  struct ClosedLoopForm {
+    LyapunovMatrix A;  // the matrix factored, when of_A (else stale)
+    LyapunovMatrix T, U, U_inverse;
+    CareEigenvalues eigenvalues;  // λ(T), set together with T
+    double max_real_part = 0.0;   // max Re λ(T)
+    Basis basis = Basis::kNone;
+    bool of_A = false;  // T is the Schur form of A, computed in this solve
+  };
+  enum class NewtonStart {
+    kFromP,     // from Ps_ (Schur solution, or P to polish)
+    kFromGain,  // Kleinman's step from the warm-start gain V_ first
+  };
+  enum class NewtonOutcome { kConverged, kStagnated, kMaxIterations, kUnstable, kSchurFailed };
+  struct NewtonResult {
+    NewtonOutcome outcome;
+    // Balanced relative residual of Ps_ (its terms in ps_terms_); NaN for a Schur failure
+    // before the first evaluation.
+    double residual;
+  };
+
   bool Prepare(const Eigen::Ref<const Eigen::MatrixXd>& A,
                const Eigen::Ref<const Eigen::MatrixXd>& B,
                const Eigen::Ref<const Eigen::MatrixXd>& Q,
@@ -193,33 +248,43 @@ class CareSolver {
   void ComputeScaling();
   void ApplyPreviousScaling();  // warm path: σ and D of the previous successful solve
   void SolveCold();
-  enum class NewtonOutcome { kConverged, kStagnated, kMaxIterations, kUnstable, kSchurFailed };
-  NewtonOutcome NewtonSteps(int max_steps, bool from_gain);
-  // Relative residual of A'P + PA − PWW'P + Q (A, W, Q given; leaves A'P in work1_ and
-  // PWW'P in work2_); BalancedResidual is it for As, Ws, Qs.
+  // Newton–Kleinman on the balanced problem from Ps_ or from V_ (start), at most max_steps
+  // steps; leaves the last accepted iterate in Ps_ and its residual terms in ps_terms_.
+  NewtonResult NewtonSteps(int max_steps, NewtonStart start);
+  // Relative residual ‖Res‖_F / (2‖A'P‖_F + ‖PWW'P‖_F + q_norm) of Res = A'P + PA − PWW'P + Q;
+  // its pieces go to atp = A'P, pgp = PWW'P and residual = Res.
   double ResidualOf(const CareStateMatrix& A, const CareInputMatrix& W, const CareStateMatrix& Q,
-                    double q_norm, const CareStateMatrix& P, CareStateMatrix& residual);
-  double BalancedResidual(const CareStateMatrix& P, CareStateMatrix& residual);
-  // Warm path: Kleinman's step and its chord steps in the Schur coordinates of A − BK0.
+                    double q_norm, const CareStateMatrix& P, CareStateMatrix& atp,
+                    CareStateMatrix& pgp, CareStateMatrix& residual);
+  // ResidualOf for As, Ws, Qs.
+  double BalancedResidual(const CareStateMatrix& P, ResidualTerms& terms);
+  // Warm path (kFast): Kleinman's step and its chord steps in the Schur coordinates of
+  // A − BK0 (closed_loop_, orthogonal). Sets Ps_; true if the residual evaluated there reached
+  // residual_tolerance. `steps` counts the steps taken.
   bool KleinmanInSchurCoordinates(int max_steps, int& steps);
-  // Schur of Ac_ into Tc_ (and Uc_ if want_vectors): 0 stable, 1 unstable, 2 failed.
-  int SchurOfClosedLoop(bool want_vectors);
-  // Schur form of Ac(Ps_) for the eigenvalues and κ: reuses Tc_ when Ac_ is close enough
-  // (CareOptions::schur_reuse_tolerance), else a fresh QR without vectors. Same returns.
-  int FinalSchurOfClosedLoop();
-  // Ac'X + XAc = C via Tc_ and the basis: Ac = Uc·Tc·Uc' (Uc orthogonal), or for the
-  // Hamiltonian basis (basis_orthogonal_ false) Ac = U11·T11·U11⁻¹ with U11 in Uc_, U11⁻¹ in
-  // Wc_ (Ac'X + XAc = C ⇔ T11'(U11'XU11) + (U11'XU11)T11 = U11'CU11).
+  // Schur form of closed_loop_.A into closed_loop_ (U if vectors), the QR seeded with hints.
+  SchurOutcome SchurOfClosedLoop(SchurVectors vectors, std::span<const std::complex<double>> hints);
+  // The shift hints for the next closed-loop QR: `eigenvalues`, or none when hints are off.
+  std::span<const std::complex<double>> Hints(const CareEigenvalues& eigenvalues) const;
+  // Schur form of As − Gs·Ps_ for the eigenvalues and κ: closed_loop_ as it is when its A is
+  // close enough (CareOptions::schur_reuse_tolerance), else a fresh QR without vectors.
+  SchurOutcome FinalSchurOfClosedLoop();
+  // Ac'X + XAc = C via closed_loop_: Ac = U·T·U' (kOrthogonal), or for kHamiltonian
+  // Ac = U11·T11·U11⁻¹ (Ac'X + XAc = C ⇔ T11'(U11'XU11) + (U11'XU11)T11 = U11'CU11).
   void SolveLyapunovInPlace(LyapunovMatrix& C);
-  void UpdateShiftHints();  // hints_ ← λ(Tc_)
-  void Finish();
-  void UnscaleAndGain();
+  // Unscales Ps_ into P, forms K and both relative residuals from Ps_'s residual terms.
+  void Finish(double balanced_residual);
+  void UnscaleAndGain(const ResidualTerms& terms_of_ps, double balanced_residual);
   bool PolishInOriginalCoordinates();
   void Diagnose(CareStatus fallback, const char* what);
   void Fail(CareStatus status, const char* format, ...);
   void ResetResult();
 
   CareOptions options_;
+  // Effective switches of options_.method: kReference turns all three off.
+  bool chords_ = true;         // chord steps (chord_residual > 0)
+  bool hints_enabled_ = true;  // shift hints
+  double schur_reuse_tolerance_ = 0.0;
   CareResult result_;
   int n_ = 0, m_ = 0;
 
@@ -231,6 +296,8 @@ class CareSolver {
   CareGainMatrix K0_;   // warm-start gain as given
   CareGainMatrix V_;    // balanced gain factor: Bs·K = Ws·V, K'RK/σ = V'V (V = L'K·D/√σ)
   CareGainMatrix work_mn_;
+  // The previous solve's λ(A − BK), the hints of Kleinman's QR (empty if it failed).
+  CareEigenvalues warm_hints_;
 
   // Balanced problem: As = D⁻¹AD, Ws = √σ·D⁻¹W, Gs = WsWs', Qs = DQD/σ; Ps = DPD/σ.
   double sigma_ = 1.0;
@@ -238,36 +305,28 @@ class CareSolver {
   int scaled_n_ = 0;
   Vec d_;
   CareStateMatrix As_, Gs_, Qs_, Ps_;
-  double qs_norm_ = 0.0;       // ‖Qs‖_F, valid while qs_norm_valid_ (cleared where Qs_ is set)
-  bool qs_norm_valid_ = false;
+  double qs_norm_ = 0.0;  // ‖Qs‖_F, set wherever Qs_ is
   CareInputMatrix Ws_;
+  ResidualTerms ps_terms_;  // of Ps_, set by NewtonSteps
 
   // Hamiltonian and its ordered Schur form.
   SchurMatrix H_, T_, U_;
   Eigen::PartialPivLU<CareStateMatrix> u11_lu_;
 
-  // Newton–Kleinman / Bartels–Stewart workspace.
-  LyapunovMatrix Ac_, Tc_, Uc_, Wc_, Y_;
-  // Tc_ with Uc_ (and Wc_) is a basis for chord steps: Ac(Ps_) ≈ the matrix it factors.
-  bool chord_basis_ = false;
-  bool basis_orthogonal_ = true;
-  // Shift hints for the next closed-loop QR (CareOptions::shift_hints): λ(Tc_) whenever Tc_
-  // holds a Schur form (set together with it; Finish reports them as the closed-loop
-  // eigenvalues), or the previous solve's λ(A − BK) at the start of a warm solve.
-  CareEigenvalues hints_;
-  // KleinmanInSchurCoordinates: Â, Q̂, P̂, R̂(P̂), Ŵ, V̂.
-  CareStateMatrix Ah_, Qh_, Ph_, Rh_;
+  // Newton–Kleinman / Bartels–Stewart.
+  ClosedLoopForm closed_loop_;
+  LyapunovMatrix Y_;          // scratch of one product pair
+  CareStateMatrix P_trial_;   // a step's candidate P (balanced or Schur coordinates)
+  ResidualTerms trial_terms_;  // of P_trial_ (balanced)
+  // KleinmanInSchurCoordinates: Â, Q̂, P̂, R̂(P̂), the candidate's residual, Ŵ, V̂; the pieces
+  // Â'P̂, P̂ĜP̂ of its residuals go to hat_atp_, hat_pgp_ and are not read (the balanced
+  // residual of the result decides).
+  CareStateMatrix Ah_, Qh_, Ph_, Rh_, Rh_trial_, hat_atp_, hat_pgp_;
   CareInputMatrix Wh_;
   CareGainMatrix Vh_;
-  LyapunovFactors lyapunov_factors_;  // of Tc_ for the chord steps in Schur coordinates
-  CareStateMatrix residual_, residual_new_, P_new_, work1_, work2_;
-  double closed_loop_max_real_ = 0.0;  // of Tc_
-  bool tc_valid_ = false;  // Tc_ is the Schur form of Ac_ (this solve)
-  CareInputMatrix work_nm_;
-  double balanced_residual_ = 0.0;
-  // work1_ = As'·Ps_, work2_ = Ps_·Gs·Ps_, residual_ = Res(Ps_) and balanced_residual_ belong
-  // to the current Ps_ (set by NewtonSteps; UnscaleAndGain then needs no new evaluation).
-  bool pieces_of_ps_ = false;
+  LyapunovFactors lyapunov_factors_;  // of closed_loop_.T for the chord steps there
+  CareInputMatrix work_nm_;           // P·W inside ResidualOf
+  CareStateMatrix ac_of_ps_;          // As − Gs·Ps_ (FinalSchurOfClosedLoop)
 
   Eigen::EigenSolver<CareStateMatrix> diagnosis_eigen_;
 };

@@ -42,12 +42,13 @@ ServoInputs MakeInputs() {
   return in;
 }
 
-// Benchmark argument → solver options, to attribute the fourth round of docs/riccati.md:
-// 0 the defaults; 1 chord steps and shift hints off (the solver before that round);
-// 2 shift hints on, chord steps only from the Hamiltonian basis (chord_residual 1e-12 is
-// never reached by Kleinman's step here); 3 chord steps on, shift hints off.
+// Benchmark argument → solver options, to attribute the fast path's devices: 0 the defaults;
+// 1 chord steps and shift hints off; 2 shift hints on, chord steps only from the Hamiltonian
+// basis (chord_residual 1e-12 is never reached by Kleinman's step here); 3 chord steps on,
+// shift hints off; 4 the reference path (CareMethod::kReference).
 CareOptions Options(std::int64_t variant) {
   CareOptions o;
+  if (variant == 4) o.method = CareMethod::kReference;
   if (variant == 1) {
     o.chord_residual = 0.0;
     o.shift_hints = false;
@@ -70,7 +71,7 @@ void BM_CareCold(benchmark::State& state) {
   state.counters["chord_steps"] = r.chord_iterations;
   state.counters["residual"] = r.relative_residual;
 }
-BENCHMARK(BM_CareCold)->Arg(0)->Arg(1);
+BENCHMARK(BM_CareCold)->Arg(0)->Arg(1)->Arg(4);
 
 void BM_CareWarm(benchmark::State& state) {
   // The sequence of a run: the solver last solved the previous frozen time (A, whose
@@ -95,7 +96,7 @@ void BM_CareWarm(benchmark::State& state) {
   state.counters["chord_steps"] = r.chord_iterations;
   state.counters["residual"] = r.relative_residual;
 }
-BENCHMARK(BM_CareWarm)->Arg(0)->Arg(1)->Arg(2)->Arg(3)->UseManualTime();
+BENCHMARK(BM_CareWarm)->Arg(0)->Arg(1)->Arg(2)->Arg(3)->Arg(4)->UseManualTime();
 
 void BM_SlicotSb02md(benchmark::State& state) {
   const ServoInputs in = MakeInputs();
@@ -158,9 +159,9 @@ void BM_LapackeOrderedSchur(benchmark::State& state) {
 }
 BENCHMARK(BM_LapackeOrderedSchur);
 
-// Kernels of the solver on the same system, for the cost model of docs/riccati.md
-// ("Performance work"): a 7×7 closed-loop Schur form with and without vectors, the 14×14
-// Hamiltonian's, the reordering of the latter, and a 7×7 quasi-triangular Lyapunov solve.
+// Kernels of the solver on the same system: a 7×7 closed-loop Schur form with and without
+// vectors, the 14×14 Hamiltonian's, the reordering of the latter, and a 7×7 quasi-triangular
+// Lyapunov solve.
 struct KernelInputs {
   LyapunovMatrix Ac;     // A − BK of the cold solution (n = 7)
   SchurMatrix H;         // the unbalanced Hamiltonian (2n = 14)
