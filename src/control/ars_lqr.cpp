@@ -206,9 +206,9 @@ void ArsLqrController::Configure() {
 void ArsLqrController::Eigenvalues(const LoopMatrix& M, LoopEigenvalues* out,
                                    std::span<const std::complex<double>> hints) {
   // Real Schur form without vectors by the CARE solver's own Hessenberg + double-shift QR
-  // kernel (Eigen's RealSchur algorithm, several times cheaper than an EigenSolver at these
-  // orders), eigenvalues read off the diagonal blocks. Eigen's EigenSolver only if the QR
-  // iteration did not converge.
+  // kernel (Eigen's RealSchur algorithm with scalar loops, cheaper than an EigenSolver at
+  // these orders), eigenvalues read off the diagonal blocks. Eigen's EigenSolver only if the
+  // QR iteration did not converge.
   const int n = static_cast<int>(M.rows());
   out->resize(n);
   schur_T_ = M;

@@ -84,8 +84,8 @@ inline double FindPivot(const double (&M)[4][4], int k, int dim, int& pr, int& p
 
 // Solves M·x = rhs (dim ≤ 4, M and rhs destroyed) by Gaussian elimination with complete
 // pivoting. Returns the modulus of the last pivot (0 if elimination met an exactly zero
-// remaining block; x is then not set). Allocation-free, no Eigen decomposition object (a
-// 4×4 FullPivLU cost more than the rest of a 7×7 Lyapunov solve).
+// remaining block; x is then not set). Allocation-free, on stack arrays of the true size: an
+// Eigen decomposition object is made for larger matrices and its set-up dominates here.
 double SolveCompletePivoting(double (&M)[4][4], double (&rhs)[4], int dim, double (&x)[4]) {
   int col_of[4] = {0, 1, 2, 3};
   double inv_pivot[4];
@@ -546,7 +546,7 @@ bool SwapSchurBlocks(SchurMatrix& T, SchurMatrix& U, int j, int n1, int n2) {
   }
   const int k = n1 + n2;
   // Everything below works on k×k stack arrays (k ≤ 4), A[r][c] = row r, column c; no Eigen
-  // decomposition objects (a 4×2 HouseholderQR and its 4×4 Q cost more than the rest).
+  // decomposition objects (their set-up dominates at k ≤ 4).
   double D[4][4];
   double dnorm = 0.0;
   for (int r = 0; r < k; ++r) {
@@ -556,8 +556,8 @@ bool SwapSchurBlocks(SchurMatrix& T, SchurMatrix& U, int j, int n1, int n2) {
     }
   }
   // LAPACK dlaexc uses 10·eps·‖D‖ for its weak test; our strong test re-forms Z·D̃·Z' with two
-  // more 4×4 products, whose own rounding reaches ~2e1·eps·‖D‖ (measured on random
-  // Hamiltonians), so both tests use 100·eps·‖D‖.
+  // more 4×4 products, whose own rounding reaches ~20·eps·‖D‖ on random Hamiltonians, so both
+  // tests use 100·eps·‖D‖.
   const double thresh = std::max(kSwapTolerance * kEps * dnorm, kSafeMin / kEps);
 
   double X[2][2] = {{0.0, 0.0}, {0.0, 0.0}};
@@ -689,8 +689,9 @@ namespace {
 
 // One block equation T_kk'·Y + Y·T_ll = F of SolveQuasiTriangularLyapunov, T_kk SK×SK at k0,
 // T_ll SL×SL at l0, through its Kronecker form with complete pivoting (block sizes known at
-// compile time; same operations in the same order as the former run-time-size code, so the
-// same bytes). A compile-time-dimension copy of SolveCompletePivoting was measured slower.
+// compile time). kOneShot eliminates and solves; kFactor records the elimination in `factor`
+// and solves; kReuse replays a recorded elimination on F: the same operations on the
+// right-hand side in all three, so the same bytes.
 enum class BlockMode { kOneShot, kFactor, kReuse };
 
 template <int SK, int SL, BlockMode Mode>
@@ -753,8 +754,8 @@ inline void SolveLyapunovBlock(const double* t, int ld, int k0, int l0, const do
 //   [ t01  t00+t11  t10 ] [Y10] = [(F10 + F01) / 2]
 //   [  0    2t01    2t11] [Y11]   [F11            ]
 // a 3×3 elimination instead of the 4×4 Kronecker form's. The elimination branches repeat
-// SolveLyapunovBlock's: one shared helper for both measured 1.7–3.8 % slower on BM_CareWarm
-// (GCC 12, even forced inline), so the few lines stay twice.
+// SolveLyapunovBlock's on purpose: a helper shared by both made the warm CARE solve slower
+// (docs/performance.md, "CARE core refactor").
 template <BlockMode Mode>
 inline void SolveLyapunovDiagonalBlock(const double* t, int ld, int k0, const double (&F)[2][2],
                                        double smin, double (&Y)[2][2], PivotedFactor* factor) {

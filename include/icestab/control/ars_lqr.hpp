@@ -83,7 +83,7 @@ struct ArsLqrOptions {
   /// Sequential structure: the outer loop's virtual inputs are [w, q] as in Eq. 60 (true) or
   /// q alone (false, default). The inner loop has one input (δe) and so can integrate one
   /// error, q − q_cmd; with [w, q] the outer design counts on a w it cannot command
-  /// (measured: the climb stalls, docs/controller.md).
+  /// (the climb then stalls, docs/controller.md).
   bool outer_uses_w = false;
   CareOptions care;
   /// Solve each redesign warm from the previous gain (falls back to cold).
@@ -92,7 +92,7 @@ struct ArsLqrOptions {
   /// loop (0: the previous gain; 1: 2K₁ − K₂; 2: 3K₁ − 3K₂ + K₃), for redesigns at equal
   /// intervals. A better initial gain for Newton–Kleinman, nothing more: the solution is still
   /// accepted only at the residual tolerance, and a non-stabilizing guess falls back to cold
-  /// (docs/riccati.md). 2 cuts the Newton steps of a climb by a third.
+  /// (docs/riccati.md). For designs δ apart, order k leaves an O(δ^(k+1)) error in the guess.
   int warm_start_extrapolation = 2;
   std::string Validate() const;
 };

@@ -29,15 +29,15 @@ using LyapunovMatrix =
 /// reduction by Householder reflections, then the Francis double-shift QR iteration with
 /// Wilkinson's and MATLAB's exceptional shifts — the algorithm of Eigen's RealSchur (EISPACK
 /// hqr2), rewritten with scalar loops because Eigen's block expressions dominate its run time
-/// at these sizes (a 14×14 Hamiltonian: 19 µs there). Real eigenvalue pairs are split (a 2×2
-/// block always holds a complex pair); every entry below the blocks is exactly zero.
+/// at these sizes. Real eigenvalue pairs are split (a 2×2 block always holds a complex pair);
+/// every entry below the blocks is exactly zero.
 /// @param T in: A (N×N); out: T.  @param Z out: Z if want_z (resized), untouched otherwise.
 /// @param shift_hints approximate eigenvalues of A (any number, any order, conjugates
 ///   optional; e.g. those of a nearby matrix): the first double-shift sweep on each new
 ///   active window uses the hint nearest the trailing 2×2 block's eigenvalue instead of the
-///   Francis shift. Only the number of sweeps depends on them (hints within 1e-8 relative
-///   halve it on the servo closed loops, docs/riccati.md); the result is a backward-stable
-///   Schur form whatever they are. Empty: the plain algorithm.
+///   Francis shift. Close hints save sweeps; the result is a backward-stable Schur form
+///   whatever they are (its rounding, not its guarantees, depends on them). Empty: the plain
+///   algorithm.
 /// @returns false if the QR iteration needed more than 40·N iterations.
 bool RealSchurInPlace(SchurMatrix& T, SchurMatrix& Z, bool want_z,
                       std::span<const std::complex<double>> shift_hints = {});
