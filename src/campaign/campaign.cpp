@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "icestab/campaign/random.hpp"
+#include "icestab/common/io.hpp"
 #include "icestab/common/toml_reader.hpp"
 
 namespace icestab {
@@ -663,12 +664,7 @@ Campaign LoadCampaign(const std::filesystem::path& path) {
   TomlSection root = doc.Root();
   Campaign c;
   c.path = path;
-  {
-    std::ifstream in(path, std::ios::binary);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    c.text = ss.str();
-  }
+  c.text = ReadFile(path);  // TomlDocument has read it already: this cannot fail but for a race
   c.hash = Fnv1a64(c.text);
   c.name = root.String("name", {}, path.stem().string());
   c.description = root.String("description", {}, "");

@@ -66,7 +66,7 @@ AnNdiResult SimulateAnNdi(const Aircraft& ac, const IcingModel& icing, const Ful
   if (problem.empty()) problem = copt.Validate();
   if (problem.empty() && substeps < 1) problem = "substeps must be >= 1";
   if (!problem.empty()) {
-    sum.status = ClosedLoopStatus::kBadInput;
+    sum.status = FlightStatus::kBadInput;
     sum.message = problem;
     return result;
   }
@@ -116,7 +116,7 @@ AnNdiResult SimulateAnNdi(const Aircraft& ac, const IcingModel& icing, const Ful
   auto before = [&](int, double t) {
     ControlVector next;
     if (!ctl.Sample(y.head<kNumStates>(), u, o.h_ref_m, o.u_ref_mps, &next)) {
-      skeleton.Stop(ClosedLoopStatus::kNdiSingular, t, ctl.failure());
+      skeleton.Stop(FlightStatus::kNdiSingular, t, ctl.failure());
       sampled_ok = false;
       return false;
     }

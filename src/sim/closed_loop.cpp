@@ -81,19 +81,6 @@ std::string_view ToString(ControlUpdate u) {
   return u == ControlUpdate::kContinuous ? "continuous" : "discrete";
 }
 
-std::string_view ToString(ClosedLoopStatus s) {
-  switch (s) {
-    case ClosedLoopStatus::kOk: return "ok";
-    case ClosedLoopStatus::kDiverged: return "diverged";
-    case ClosedLoopStatus::kStalled: return "stalled";
-    case ClosedLoopStatus::kRiccatiFailed: return "riccati_failed";
-    case ClosedLoopStatus::kSaturated: return "saturated";
-    case ClosedLoopStatus::kNdiSingular: return "ndi_singular";
-    case ClosedLoopStatus::kBadInput: return "bad_input";
-  }
-  return "?";
-}
-
 std::string ClosedLoopOptions::Validate() const {
   if (std::string p = simulation.Validate(); !p.empty()) return p;
   if (steps < 1) return "steps (N) must be >= 1";
@@ -105,43 +92,43 @@ std::string ClosedLoopOptions::Validate() const {
   return {};
 }
 
-ClosedLoopResult SimulateArsLqr(const Aircraft& ac, const IcingModel& icing, const FullState& x0,
-                                const ControlVector& u0, ArsLqrController* controller,
-                                const ClosedLoopOptions& o) {
-  ClosedLoopResult result;
-  ClosedLoopSummary& sum = result.summary;
-  if (std::string problem = o.Validate(); !problem.empty()) {
-    sum.status = ClosedLoopStatus::kBadInput;
-    sum.message = problem;
-    return result;
-  }
-  const int n_steps = o.simulation.steps();
-  const double dt = o.simulation.dt_s;
-  const int loops = controller->loops();
-  if (o.record_time_series) result.samples.reserve(static_cast<std::size_t>(n_steps) + 1);
-  if (o.record_frozen) {
-    result.frozen.reserve(static_cast<std::size_t>((n_steps / o.steps + 1) * loops));
-  }
-  const detail::ControlLimits lim(ac);
+namespace {
 
-  Y y;
-  y.head<kNumStates + 1>() = x0;
-  y[kDe] = u0[kElevator];
-  y[kDt] = u0[kThrottle];
-  y[kWcmd] = x0[kW];
-  y[kQcmd] = x0[kQ];
+// One ARS-LQR run: the closed-loop state, the field it integrates, the redesigns and the
+// records. SimulateArsLqr runs it in the loop skeleton.
+class ArsLqrLoop {
+ public:
+  ArsLqrLoop(const Aircraft& ac, const IcingModel& icing, ArsLqrController* controller,
+             const ClosedLoopOptions& o, ClosedLoopResult* result)
+      : ac_(ac), icing_(icing), ctl_(*controller), o_(o), lim_(ac), result_(*result),
+        sum_(result->summary) {}
 
-  auto derivative = [&](double tau, const Y& yy, ServoRates* rates_out) {
-    const ControlVector u = Clamp(yy, lim);
+  // Starts from x0 with controls u0: the commands start at the state's w and q.
+  void Start(const FullState& x0, const ControlVector& u0) {
+    y_.head<kNumStates + 1>() = x0;
+    y_[kDe] = u0[kElevator];
+    y_[kDt] = u0[kThrottle];
+    y_[kWcmd] = x0[kW];
+    y_[kQcmd] = x0[kQ];
+    sum_.lambda_min = std::numeric_limits<double>::infinity();
+    sum_.lambda_max = -std::numeric_limits<double>::infinity();
+    sum_.max_cl_abscissa = -std::numeric_limits<double>::infinity();
+    sum_.min_certificate_margin = std::numeric_limits<double>::infinity();
+    sum_.max_climb_rate_mps = -std::numeric_limits<double>::infinity();
+  }
+
+  // The closed-loop field at (tau, yy); the controller's rates into *rates_out when asked.
+  Y Derivative(double tau, const Y& yy, ServoRates* rates_out) const {
+    const ControlVector u = Clamp(yy, lim_);
     const StateVector x = yy.head<kNumStates>();
-    const StateVector f = LongitudinalDerivative<double>(ac, icing.At(tau), x, u);
-    ServoRates r = controller->Rate(Signals(yy, f, o));
-    AntiWindup(yy, lim, &r.control_rate);
+    const StateVector f = LongitudinalDerivative<double>(ac_, icing_.At(tau), x, u);
+    ServoRates r = ctl_.Rate(Signals(yy, f, o_));
+    AntiWindup(yy, lim_, &r.control_rate);
     if (rates_out != nullptr) *rates_out = r;
     Y dy;
     dy.head<kNumStates>() = f;
     dy[kGroundDistance] = GroundSpeed(x);
-    if (o.update == ControlUpdate::kContinuous) {
+    if (o_.update == ControlUpdate::kContinuous) {
       dy[kDe] = r.control_rate[0];
       dy[kDt] = r.control_rate[1];
     } else {
@@ -151,117 +138,156 @@ ClosedLoopResult SimulateArsLqr(const Aircraft& ac, const IcingModel& icing, con
     dy[kWcmd] = r.w_cmd_rate;
     dy[kQcmd] = r.q_cmd_rate;
     return dy;
-  };
+  }
 
-  sum.lambda_min = std::numeric_limits<double>::infinity();
-  sum.lambda_max = -std::numeric_limits<double>::infinity();
-  sum.max_cl_abscissa = -std::numeric_limits<double>::infinity();
-  sum.min_certificate_margin = std::numeric_limits<double>::infinity();
-  sum.max_climb_rate_mps = -std::numeric_limits<double>::infinity();
-
-  auto record_sample = [&](double t, const ServoRates& r) {
-    if (!o.record_time_series) return;
-    const FullState xs = y.head<kNumStates + 1>();
+  void RecordSample(double t) {
+    if (!o_.record_time_series) return;
+    const FullState xs = y_.head<kNumStates + 1>();
     ClosedLoopSample s;
-    s.base = MakeSample(t, xs, Clamp(y, lim), icing.Fraction(t));
-    s.mu_e = r.control_rate[0];
-    s.mu_t = r.control_rate[1];
-    s.lambda = controller->design(0).lambda;
-    s.sat_e = lim.AtLimit(0, y[kDe]);
-    s.sat_t = lim.AtLimit(1, y[kDt]);
-    s.w_cmd = y[kWcmd];
-    s.q_cmd = y[kQcmd];
-    result.samples.push_back(s);
-  };
+    s.base = MakeSample(t, xs, Clamp(y_, lim_), icing_.Fraction(t));
+    s.mu_e = rates_.control_rate[0];
+    s.mu_t = rates_.control_rate[1];
+    s.lambda = ctl_.design(0).lambda;
+    s.sat_e = lim_.AtLimit(0, y_[kDe]);
+    s.sat_t = lim_.AtLimit(1, y_[kDt]);
+    s.w_cmd = y_[kWcmd];
+    s.q_cmd = y_[kQcmd];
+    result_.samples.push_back(s);
+  }
 
-  int substeps = 1;
-  auto choose_substeps = [&]() {
-    substeps = 1;
-    if (o.rk4_max_eig_step <= 0.0) return;
-    double max_abs = 0.0;
-    for (int l = 0; l < loops; ++l) {
-      const LoopDesign& d = controller->design(l);
-      for (int i = 0; i < d.eig_closed.size(); ++i) max_abs = std::max(max_abs, std::abs(d.eig_closed[i]));
-    }
-    const double needed = std::ceil(max_abs * dt / o.rk4_max_eig_step);
-    substeps = static_cast<int>(std::clamp(needed, 1.0, static_cast<double>(o.max_substeps)));
-    sum.max_substeps_used = std::max(sum.max_substeps_used, substeps);
-  };
-
-  auto redesign = [&](double t) {
-    const ControlVector u = Clamp(y, lim);
+  // Linearizes at the current state, controls and ice, redesigns every loop and records the
+  // designs. False when a CARE failed.
+  bool Redesign(double t) {
+    const ControlVector u = Clamp(y_, lim_);
     Linearization lin;
-    Linearize(ac, icing.At(t), y.head<kNumStates>(), u, &lin);
-    const bool ok = controller->Redesign(lin.A, lin.B);
-    ++sum.n_redesigns;
+    Linearize(ac_, icing_.At(t), y_.head<kNumStates>(), u, &lin);
+    const bool ok = ctl_.Redesign(lin.A, lin.B);
+    ++sum_.n_redesigns;
     CoupledEigenvalues coupled_eig;
     double coupled = std::numeric_limits<double>::quiet_NaN();
-    if (ok && o.coupled_spectrum) {
-      coupled = CoupledSpectrum(y, [&](const Y& yy) { return derivative(t, yy, nullptr); },
+    if (ok && o_.coupled_spectrum) {
+      coupled = CoupledSpectrum(y_, [&](const Y& yy) { return Derivative(t, yy, nullptr); },
                                 &coupled_eig);
-      sum.max_coupled_abscissa = std::isnan(sum.max_coupled_abscissa)
-                                     ? coupled
-                                     : std::max(sum.max_coupled_abscissa, coupled);
+      sum_.max_coupled_abscissa = std::isnan(sum_.max_coupled_abscissa)
+                                      ? coupled
+                                      : std::max(sum_.max_coupled_abscissa, coupled);
     }
-    for (int l = 0; l < loops; ++l) {
-      const LoopDesign& d = controller->design(l);
-      if (o.record_frozen) result.frozen.push_back(FrozenRecord{t, l, d, coupled, coupled_eig});
+    for (int l = 0; l < ctl_.loops(); ++l) {
+      const LoopDesign& d = ctl_.design(l);
+      if (o_.record_frozen) result_.frozen.push_back(FrozenRecord{t, l, d, coupled, coupled_eig});
       // Ill-conditioned designs are used (their closed loop is certified from K): count them.
       if (d.care_status != CareStatus::kOk && d.care_status != CareStatus::kIllConditioned) {
         continue;
       }
-      sum.lambda_min = std::min(sum.lambda_min, d.lambda);
-      sum.lambda_max = std::max(sum.lambda_max, d.lambda);
-      sum.max_cl_abscissa = std::max(sum.max_cl_abscissa, d.closed_abscissa);
-      sum.min_certificate_margin = std::min(sum.min_certificate_margin, d.certificate_margin);
-      sum.max_riccati_rel_residual = std::max(sum.max_riccati_rel_residual, d.care_residual);
+      sum_.lambda_min = std::min(sum_.lambda_min, d.lambda);
+      sum_.lambda_max = std::max(sum_.lambda_max, d.lambda);
+      sum_.max_cl_abscissa = std::max(sum_.max_cl_abscissa, d.closed_abscissa);
+      sum_.min_certificate_margin = std::min(sum_.min_certificate_margin, d.certificate_margin);
+      sum_.max_riccati_rel_residual = std::max(sum_.max_riccati_rel_residual, d.care_residual);
     }
-    choose_substeps();
+    ChooseSubsteps();
     return ok;
-  };
+  }
 
-  if (!redesign(0.0)) {
-    sum.status = ClosedLoopStatus::kRiccatiFailed;
+  // One simulation step from t: RK4 sub-steps (continuous update) or the held rate applied
+  // after the step (discrete update), then the controls clamped to their limits.
+  void Advance(double t) {
+    const double dt = o_.simulation.dt_s;
+    ServoRates r0;
+    auto f = [&](double tau, const Y& yy) { return Derivative(tau, yy, nullptr); };
+    if (o_.update == ControlUpdate::kDiscrete) Derivative(t, y_, &r0);
+    const double h = dt / substeps_;
+    for (int j = 0; j < substeps_; ++j) Rk4Step(f, t + j * h, h, &y_);
+    if (o_.update == ControlUpdate::kDiscrete) {
+      y_[kDe] += dt * r0.control_rate[0];
+      y_[kDt] += dt * r0.control_rate[1];
+    }
+    y_[kDe] = lim_.Clamp(0, y_[kDe]);
+    y_[kDt] = lim_.Clamp(1, y_[kDt]);
+  }
+
+  // The end of a step: the rates there, the sample, the running LQR cost.
+  detail::StepEnd After(double t_next) {
+    const Y dy = Derivative(t_next, y_, &rates_);
+    RecordSample(t_next);
+    sum_.cost_lqr +=
+        o_.simulation.dt_s * ctl_.LqrRunningCost(Signals(y_, dy.head<kNumStates>(), o_), rates_);
+    return detail::StepEnd{y_.head<kNumStates>(), Clamp(y_, lim_), dy[kH]};
+  }
+
+  // The rates at the start (for the first sample).
+  void StartRates() { Derivative(0.0, y_, &rates_); }
+  FullState state() const { return y_.head<kNumStates + 1>(); }
+  bool finite() const { return y_.allFinite(); }
+
+ private:
+  // The fewest equal RK4 sub-steps that keep |λ|·h within the bound for every closed-loop
+  // eigenvalue of the current design.
+  void ChooseSubsteps() {
+    substeps_ = 1;
+    if (o_.rk4_max_eig_step <= 0.0) return;
+    double max_abs = 0.0;
+    for (int l = 0; l < ctl_.loops(); ++l) {
+      const LoopDesign& d = ctl_.design(l);
+      for (int i = 0; i < d.eig_closed.size(); ++i) max_abs = std::max(max_abs, std::abs(d.eig_closed[i]));
+    }
+    const double needed = std::ceil(max_abs * o_.simulation.dt_s / o_.rk4_max_eig_step);
+    substeps_ = static_cast<int>(std::clamp(needed, 1.0, static_cast<double>(o_.max_substeps)));
+    sum_.max_substeps_used = std::max(sum_.max_substeps_used, substeps_);
+  }
+
+  const Aircraft& ac_;
+  const IcingModel& icing_;
+  ArsLqrController& ctl_;
+  const ClosedLoopOptions& o_;
+  const detail::ControlLimits lim_;
+  ClosedLoopResult& result_;
+  ClosedLoopSummary& sum_;
+  Y y_;
+  ServoRates rates_;  // the controller's rates at the last sample
+  int substeps_ = 1;
+};
+
+}  // namespace
+
+ClosedLoopResult SimulateArsLqr(const Aircraft& ac, const IcingModel& icing, const FullState& x0,
+                                const ControlVector& u0, ArsLqrController* controller,
+                                const ClosedLoopOptions& o) {
+  ClosedLoopResult result;
+  ClosedLoopSummary& sum = result.summary;
+  if (std::string problem = o.Validate(); !problem.empty()) {
+    sum.status = FlightStatus::kBadInput;
+    sum.message = problem;
+    return result;
+  }
+  const int n_steps = o.simulation.steps();
+  if (o.record_time_series) result.samples.reserve(static_cast<std::size_t>(n_steps) + 1);
+  if (o.record_frozen) {
+    result.frozen.reserve(static_cast<std::size_t>((n_steps / o.steps + 1) * controller->loops()));
+  }
+  ArsLqrLoop run(ac, icing, controller, o, &result);
+  run.Start(x0, u0);
+  if (!run.Redesign(0.0)) {
+    sum.status = FlightStatus::kRiccatiFailed;
     sum.message = detail::StopMessage(0.0, controller->failure());
     sum.t_end_s = 0.0;
     return result;
   }
-  ServoRates rates;
-  derivative(0.0, y, &rates);
-  record_sample(0.0, rates);
-  detail::LoopSkeleton loop(ac, o, y.head<kNumStates>(), u0, &sum);
+  run.StartRates();
+  run.RecordSample(0.0);
+  detail::LoopSkeleton loop(ac, o, x0.head<kNumStates>(), u0, &sum);
   auto before = [&](int k, double t) {
-    if (k > 0 && k % o.steps == 0 && !redesign(t)) {
-      loop.Stop(ClosedLoopStatus::kRiccatiFailed, t, controller->failure());
+    if (k > 0 && k % o.steps == 0 && !run.Redesign(t)) {
+      loop.Stop(FlightStatus::kRiccatiFailed, t, controller->failure());
       return false;
     }
     return true;
   };
-  auto advance = [&](double t) {
-    ServoRates r0;
-    auto f = [&](double tau, const Y& yy) { return derivative(tau, yy, nullptr); };
-    if (o.update == ControlUpdate::kDiscrete) derivative(t, y, &r0);
-    const double h = dt / substeps;
-    for (int j = 0; j < substeps; ++j) Rk4Step(f, t + j * h, h, &y);
-    if (o.update == ControlUpdate::kDiscrete) {
-      y[kDe] += dt * r0.control_rate[0];
-      y[kDt] += dt * r0.control_rate[1];
-    }
-    y[kDe] = lim.Clamp(0, y[kDe]);
-    y[kDt] = lim.Clamp(1, y[kDt]);
-  };
-  auto state = [&]() -> FullState { return y.head<kNumStates + 1>(); };
   auto on_envelope_stop = [&](double t_next) {
-    if (y.allFinite()) record_sample(t_next, rates);
+    if (run.finite()) run.RecordSample(t_next);
   };
-  auto after = [&](double t_next) {
-    const Y dy = derivative(t_next, y, &rates);
-    record_sample(t_next, rates);
-    // Running costs and errors at the end of the step.
-    sum.cost_lqr += dt * controller->LqrRunningCost(Signals(y, dy.head<kNumStates>(), o), rates);
-    return detail::StepEnd{y.head<kNumStates>(), Clamp(y, lim), dy[kH]};
-  };
-  loop.Finish(loop.Run(before, advance, state, on_envelope_stop, after));
+  loop.Finish(loop.Run(before, [&](double t) { run.Advance(t); }, [&] { return run.state(); },
+                       on_envelope_stop, [&](double t_next) { return run.After(t_next); }));
   if (sum.n_redesigns == 0 || !std::isfinite(sum.lambda_min)) {
     sum.lambda_min = sum.lambda_max = 0.0;
   }

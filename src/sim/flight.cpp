@@ -14,35 +14,10 @@ struct Overloaded : F... {
   using F::operator()...;
 };
 
-FlightStatus FromLoop(ClosedLoopStatus s) {
-  switch (s) {
-    case ClosedLoopStatus::kOk: return FlightStatus::kOk;
-    case ClosedLoopStatus::kDiverged: return FlightStatus::kDiverged;
-    case ClosedLoopStatus::kStalled: return FlightStatus::kStalled;
-    case ClosedLoopStatus::kRiccatiFailed: return FlightStatus::kRiccatiFailed;
-    case ClosedLoopStatus::kSaturated: return FlightStatus::kSaturated;
-    case ClosedLoopStatus::kNdiSingular: return FlightStatus::kNdiSingular;
-    case ClosedLoopStatus::kBadInput: return FlightStatus::kBadInput;
-  }
-  return FlightStatus::kBadInput;
-}
-
-FlightStatus FromOpenLoop(RunStatus s) {
-  switch (s) {
-    case RunStatus::kOk: return FlightStatus::kOk;
-    case RunStatus::kDiverged: return FlightStatus::kDiverged;
-    case RunStatus::kStalled: return FlightStatus::kStalled;
-    case RunStatus::kBadInput: return FlightStatus::kBadInput;
-  }
-  return FlightStatus::kBadInput;
-}
-
 // The open loop's summary: the drift from the trim it started from.
 void SummarizeOpenLoop(const OpenLoopResult& r, const TrimResult& trim, FlightResult* out) {
   ClosedLoopSummary& sum = out->loop.summary;
-  sum.status = out->status == FlightStatus::kOk ? ClosedLoopStatus::kOk
-               : r.status == RunStatus::kStalled ? ClosedLoopStatus::kStalled
-                                                 : ClosedLoopStatus::kDiverged;
+  sum.status = r.status;
   sum.message = r.message;
   MetricsAccumulator metrics(trim.alpha_rad, trim.x[kH], trim.x[kU]);
   out->loop.samples.reserve(r.samples.size());
@@ -72,20 +47,6 @@ std::string_view ControllerName(const ControllerSpec& c) {
                                [](const ArsLqrSpec&) { return std::string_view("ars_lqr"); },
                                [](const AnNdiSpec&) { return std::string_view("an_ndi"); }},
                     c);
-}
-
-std::string_view ToString(FlightStatus s) {
-  switch (s) {
-    case FlightStatus::kOk: return "ok";
-    case FlightStatus::kDiverged: return "diverged";
-    case FlightStatus::kStalled: return "stalled";
-    case FlightStatus::kRiccatiFailed: return "riccati_failed";
-    case FlightStatus::kSaturated: return "saturated";
-    case FlightStatus::kNdiSingular: return "ndi_singular";
-    case FlightStatus::kTrimFailed: return "trim_failed";
-    case FlightStatus::kBadInput: return "bad_input";
-  }
-  return "?";
 }
 
 StateVector PerturbedState(const StateVector& trim, const IcDelta& d, bool third_is_w) {
@@ -153,7 +114,7 @@ FlightResult Fly(const FlightSpec& spec) {
       Overloaded{
           [&](const OpenLoopSpec&) {
             const OpenLoopResult r = SimulateOpenLoop(ac, icing, x0, out.trim.u, o.simulation);
-            out.status = FromOpenLoop(r.status);
+            out.status = r.status;
             out.message = r.message;
             SummarizeOpenLoop(r, out.trim, &out);
           },
@@ -170,7 +131,7 @@ FlightResult Fly(const FlightSpec& spec) {
           }},
       spec.controller);
   if (!std::holds_alternative<OpenLoopSpec>(spec.controller)) {
-    out.status = FromLoop(out.loop.summary.status);
+    out.status = out.loop.summary.status;
     out.message = out.loop.summary.message;
   }
   return out;

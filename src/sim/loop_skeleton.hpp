@@ -55,11 +55,11 @@ class LoopSkeleton {
                  o.u_ref_mps) {
     metrics_.Start(x0, u0);
     sum_->max_climb_rate_mps = -std::numeric_limits<double>::infinity();
-    sum_->status = ClosedLoopStatus::kOk;
+    sum_->status = FlightStatus::kOk;
     sum_->message = "completed " + std::to_string(o.simulation.steps()) + " steps";
   }
 
-  void Stop(ClosedLoopStatus status, double t, const std::string& why) {
+  void Stop(FlightStatus status, double t, const std::string& why) {
     sum_->status = status;
     sum_->message = StopMessage(t, why);
   }
@@ -83,16 +83,16 @@ class LoopSkeleton {
       const double t_next = (k + 1) * dt;
       t = t_next;
       std::string why;
-      const RunStatus env = CheckEnvelope(state(), o_.simulation, &why);
-      if (env != RunStatus::kOk) {
-        Stop(env == RunStatus::kStalled ? ClosedLoopStatus::kStalled : ClosedLoopStatus::kDiverged,
+      const FlightStatus env = CheckEnvelope(state(), o_.simulation, &why);
+      if (env != FlightStatus::kOk) {
+        Stop(env == FlightStatus::kStalled ? FlightStatus::kStalled : FlightStatus::kDiverged,
              t_next, why);
         on_envelope_stop(t_next);
         break;
       }
       const StepEnd end = after(t_next);
       if (const char* saturated = Count(dt, t_next, end)) {
-        Stop(ClosedLoopStatus::kSaturated, t_next, saturated);
+        Stop(FlightStatus::kSaturated, t_next, saturated);
         break;
       }
     }

@@ -23,12 +23,16 @@ std::string SimulationOptions::Validate() const {
 
 int SimulationOptions::steps() const { return static_cast<int>(std::lround(t_end_s / dt_s)); }
 
-std::string_view ToString(RunStatus s) {
+std::string_view ToString(FlightStatus s) {
   switch (s) {
-    case RunStatus::kOk: return "ok";
-    case RunStatus::kDiverged: return "diverged";
-    case RunStatus::kStalled: return "stalled";
-    case RunStatus::kBadInput: return "bad_input";
+    case FlightStatus::kOk: return "ok";
+    case FlightStatus::kDiverged: return "diverged";
+    case FlightStatus::kStalled: return "stalled";
+    case FlightStatus::kRiccatiFailed: return "riccati_failed";
+    case FlightStatus::kSaturated: return "saturated";
+    case FlightStatus::kNdiSingular: return "ndi_singular";
+    case FlightStatus::kTrimFailed: return "trim_failed";
+    case FlightStatus::kBadInput: return "bad_input";
   }
   return "?";
 }
@@ -52,11 +56,11 @@ void StepHeldControls(const Aircraft& ac, const IcingModel& icing, double t, dou
   Rk4Step(f, t, dt, x);
 }
 
-RunStatus CheckEnvelope(const FullState& x, const SimulationOptions& o, std::string* why) {
+FlightStatus CheckEnvelope(const FullState& x, const SimulationOptions& o, std::string* why) {
   // The message is built only when the run stops, so a passing check does not allocate.
   if (!x.allFinite()) {
     *why = "state became non-finite";
-    return RunStatus::kDiverged;
+    return FlightStatus::kDiverged;
   }
   const StateVector s = x.head<kNumStates>();
   const double v = Airspeed(s);
@@ -64,7 +68,7 @@ RunStatus CheckEnvelope(const FullState& x, const SimulationOptions& o, std::str
   const bool airspeed_bad = v < o.min_airspeed_mps || v > o.max_airspeed_mps;
   const bool altitude_bad = x[kH] < o.min_altitude_m || x[kH] > o.max_altitude_m;
   const bool stalled = std::abs(alpha) > o.stall_alpha_rad;
-  if (!airspeed_bad && !altitude_bad && !stalled) return RunStatus::kOk;
+  if (!airspeed_bad && !altitude_bad && !stalled) return FlightStatus::kOk;
   std::ostringstream msg;
   msg.precision(5);
   if (airspeed_bad) {
@@ -79,14 +83,14 @@ RunStatus CheckEnvelope(const FullState& x, const SimulationOptions& o, std::str
         << " deg";
   }
   *why = msg.str();
-  return stalled && !airspeed_bad && !altitude_bad ? RunStatus::kStalled : RunStatus::kDiverged;
+  return stalled && !airspeed_bad && !altitude_bad ? FlightStatus::kStalled : FlightStatus::kDiverged;
 }
 
 OpenLoopResult SimulateOpenLoop(const Aircraft& ac, const IcingModel& icing, const FullState& x0,
                                 const ControlVector& u, const SimulationOptions& options) {
   OpenLoopResult result;
   if (std::string problem = options.Validate(); !problem.empty()) {
-    result.status = RunStatus::kBadInput;
+    result.status = FlightStatus::kBadInput;
     result.message = problem;
     return result;
   }
@@ -99,8 +103,8 @@ OpenLoopResult SimulateOpenLoop(const Aircraft& ac, const IcingModel& icing, con
     StepHeldControls(ac, icing, t, options.dt_s, u, &x);
     const double t_next = (k + 1) * options.dt_s;
     std::string why;
-    const RunStatus status = CheckEnvelope(x, options, &why);
-    if (status != RunStatus::kOk) {
+    const FlightStatus status = CheckEnvelope(x, options, &why);
+    if (status != FlightStatus::kOk) {
       result.status = status;
       result.message = detail::StopMessage(t_next, why);
       if (x.allFinite()) result.samples.push_back(MakeSample(t_next, x, u, icing.Fraction(t_next)));
@@ -108,7 +112,7 @@ OpenLoopResult SimulateOpenLoop(const Aircraft& ac, const IcingModel& icing, con
     }
     result.samples.push_back(MakeSample(t_next, x, u, icing.Fraction(t_next)));
   }
-  result.status = RunStatus::kOk;
+  result.status = FlightStatus::kOk;
   result.message = "completed " + std::to_string(n) + " steps";
   return result;
 }

@@ -53,7 +53,7 @@ void BM_AnNdi100s(benchmark::State& state) {
   const AnNdiOptions c = climb ? PaperClimbAnNdi() : PaperCruiseAnNdi();
   for (auto _ : state) {
     const AnNdiResult r = SimulateAnNdi(s.ac, s.icing, s.x0, s.trim.u, c, o);
-    if (r.loop.summary.status != ClosedLoopStatus::kOk) state.SkipWithError("run failed");
+    if (r.loop.summary.status != FlightStatus::kOk) state.SkipWithError("run failed");
     benchmark::DoNotOptimize(r.loop.summary.cost_J);
   }
 }
@@ -67,7 +67,7 @@ void BM_ArsLqr100sClimbBeside(benchmark::State& state) {
   for (auto _ : state) {
     ArsLqrController c(ArsLqrOptions{}, s.clean.A, s.clean.B);
     const ClosedLoopResult r = SimulateArsLqr(s.ac, s.icing, s.x0, s.trim.u, &c, o);
-    if (r.summary.status != ClosedLoopStatus::kOk) state.SkipWithError("run failed");
+    if (r.summary.status != FlightStatus::kOk) state.SkipWithError("run failed");
     benchmark::DoNotOptimize(r.summary.cost_J);
   }
 }

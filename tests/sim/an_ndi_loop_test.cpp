@@ -33,7 +33,7 @@ TEST(AnNdiLoop, WithoutIceOrEstimateItIsPlainNdiAndTracksAnAltitudeStep) {
   o.u_ref_mps = s.trim.x[kU];
   const AnNdiResult r = SimulateAnNdi(TwinOtter(), Ice(1.0, IcingConfiguration::kNone), s.x0,
                                       s.trim.u, c, o);
-  ASSERT_EQ(r.loop.summary.status, ClosedLoopStatus::kOk) << r.loop.summary.message;
+  ASSERT_EQ(r.loop.summary.status, FlightStatus::kOk) << r.loop.summary.message;
   const ClosedLoopSummary& m = r.loop.summary;
   // The observer's model is the plant: its error stays at rounding level, so Eq. 31 is the
   // nominal inversion ẋ = ẋ_d − k_b(x − x_d) of the cascade.
@@ -62,7 +62,7 @@ TEST(AnNdiLoop, VelocityChannelFollowsTheImposedFirstOrderDynamics) {
   o.simulation.t_end_s = 4.0;
   const AnNdiResult r = SimulateAnNdi(TwinOtter(), Ice(1.0, IcingConfiguration::kNone), s.x0,
                                       s.trim.u, c, o);
-  ASSERT_EQ(r.loop.summary.status, ClosedLoopStatus::kOk) << r.loop.summary.message;
+  ASSERT_EQ(r.loop.summary.status, FlightStatus::kOk) << r.loop.summary.message;
   for (int k : {10, 20, 40}) {
     const double rate = c.k_u + c.k_b[kChannelU];
     const double expected = -0.5 * std::pow(1.0 - rate * o.simulation.dt_s, k);
@@ -79,7 +79,7 @@ TEST(AnNdiLoop, RbfLearnsTheIcingDisturbanceOfTheVelocityChannel) {
   o.h_ref_m = s.trim.x[kH];
   const AnNdiResult r =
       SimulateAnNdi(TwinOtter(), Ice(3.0), s.x0, s.trim.u, PaperCruiseAnNdi(), o);
-  ASSERT_EQ(r.loop.summary.status, ClosedLoopStatus::kOk) << r.loop.summary.message;
+  ASSERT_EQ(r.loop.summary.status, FlightStatus::kOk) << r.loop.summary.message;
   const AnNdiDiagnostic& end = r.diagnostics.back();
   EXPECT_GT(std::abs(end.d_true[kChannelU]), 0.5);  // the ice matters: > 0.5 m/s²
   EXPECT_NEAR(end.d_hat[kChannelU], end.d_true[kChannelU], 0.1 * std::abs(end.d_true[kChannelU]));
@@ -121,7 +121,7 @@ TEST(AnNdiLoop, ComparisonMetricsAgreeWithTheRecordedTimeSeries) {
   o.h_ref_m = 1800.0;
   o.alpha_trim_rad = s.trim.alpha_rad;
   const AnNdiResult r = SimulateAnNdi(TwinOtter(), Ice(3.0), s.x0, s.trim.u, AnNdiOptions{}, o);
-  ASSERT_EQ(r.loop.summary.status, ClosedLoopStatus::kOk) << r.loop.summary.message;
+  ASSERT_EQ(r.loop.summary.status, FlightStatus::kOk) << r.loop.summary.message;
   ASSERT_EQ(r.loop.samples.size(), 1001u);
   ExpectMetricsMatchSamples(r.loop.samples, s.trim.u, o.h_ref_m, s.trim.alpha_rad,
                             r.loop.summary.metrics);
@@ -132,7 +132,7 @@ TEST(AnNdiLoop, ComparisonMetricsAgreeWithTheRecordedTimeSeries) {
   Linearize(TwinOtter(), TwinOtter().aero, s.trim.x, s.trim.u, &clean);
   ArsLqrController lqr(ArsLqrOptions{}, clean.A, clean.B);
   const ClosedLoopResult q = SimulateArsLqr(TwinOtter(), Ice(3.0), s.x0, s.trim.u, &lqr, o);
-  ASSERT_EQ(q.summary.status, ClosedLoopStatus::kOk) << q.summary.message;
+  ASSERT_EQ(q.summary.status, FlightStatus::kOk) << q.summary.message;
   ExpectMetricsMatchSamples(q.samples, s.trim.u, o.h_ref_m, s.trim.alpha_rad, q.summary.metrics);
 }
 
@@ -147,7 +147,7 @@ TEST(AnNdiLoop, RunAllocatesOnlyItsRecordBuffers) {
     const testing::AllocationScope scope;
     const AnNdiResult r = SimulateAnNdi(TwinOtter(), Ice(3.0), s.x0, s.trim.u, AnNdiOptions{}, o);
     counts[i] = scope.count();
-    ASSERT_EQ(r.loop.summary.status, ClosedLoopStatus::kOk);
+    ASSERT_EQ(r.loop.summary.status, FlightStatus::kOk);
   }
   EXPECT_EQ(counts[0], counts[1]);
   EXPECT_LE(counts[1], 8u);
@@ -161,7 +161,7 @@ TEST(AnNdiLoop, SingularControlMatrixEndsTheRunWithItsStatus) {
   o.h_ref_m = 1800.0;
   const AnNdiResult r =
       SimulateAnNdi(ac, IcingModel(ac, IcingSchedule{}), s.x0, s.trim.u, AnNdiOptions{}, o);
-  EXPECT_EQ(r.loop.summary.status, ClosedLoopStatus::kNdiSingular);
+  EXPECT_EQ(r.loop.summary.status, FlightStatus::kNdiSingular);
   EXPECT_EQ(ToString(r.loop.summary.status), "ndi_singular");
   EXPECT_NE(r.loop.summary.message.find("at t = 0 s"), std::string::npos) << r.loop.summary.message;
 }

@@ -34,7 +34,7 @@ TEST(ClosedLoop, CleanTrimAtReferenceStaysPut) {
   o.u_ref_mps = s.trim.x[kU];
   const ClosedLoopResult r =
       SimulateArsLqr(TwinOtter(), Ice(1.0, IcingConfiguration::kNone), s.x0, s.trim.u, &c, o);
-  ASSERT_EQ(r.summary.status, ClosedLoopStatus::kOk) << r.summary.message;
+  ASSERT_EQ(r.summary.status, FlightStatus::kOk) << r.summary.message;
   EXPECT_LT(r.summary.max_abs_h_err_m, 1e-6);
   EXPECT_LT(r.summary.max_abs_u_err_mps, 1e-6);
   EXPECT_LT(r.summary.cost_J, 1e-9);
@@ -69,7 +69,7 @@ TEST(ClosedLoop, RiccatiFailureIsAStatusWithTheRecordSoFar) {
   a.care.residual_tolerance = 1e-300;
   ArsLqrController c(a, s.clean.A, s.clean.B);
   const ClosedLoopResult r = SimulateArsLqr(TwinOtter(), Ice(3.0), s.x0, s.trim.u, &c, {});
-  EXPECT_EQ(r.summary.status, ClosedLoopStatus::kRiccatiFailed);
+  EXPECT_EQ(r.summary.status, FlightStatus::kRiccatiFailed);
   EXPECT_NE(r.summary.message.find("Riccati"), std::string::npos) << r.summary.message;
   EXPECT_EQ(r.frozen.size(), 1u);  // the failing design is recorded
 }
@@ -88,7 +88,7 @@ TEST(ClosedLoop, RunAllocatesOnlyItsRecordBuffers) {
     const testing::AllocationScope scope;
     const ClosedLoopResult r = SimulateArsLqr(TwinOtter(), Ice(3.0), s.x0, s.trim.u, &c, o);
     counts[i] = scope.count();
-    ASSERT_EQ(r.summary.status, ClosedLoopStatus::kOk);
+    ASSERT_EQ(r.summary.status, FlightStatus::kOk);
   }
   EXPECT_EQ(counts[0], counts[1]);
   EXPECT_LE(counts[1], 8u);
@@ -108,7 +108,7 @@ TEST(ClosedLoop, ExtrapolatedWarmStartGivesTheSameDesignsInFewerNewtonSteps) {
     a.warm_start_extrapolation = i == 0 ? 0 : 2;
     ArsLqrController c(a, s.clean.A, s.clean.B);
     r[i] = SimulateArsLqr(TwinOtter(), Ice(3.0), s.x0, s.trim.u, &c, o);
-    ASSERT_EQ(r[i].summary.status, ClosedLoopStatus::kOk) << r[i].summary.message;
+    ASSERT_EQ(r[i].summary.status, FlightStatus::kOk) << r[i].summary.message;
     for (const FrozenRecord& f : r[i].frozen) {
       newton[i] += f.design.newton_iterations;
       ASSERT_LE(f.design.care_residual, 1e-12);

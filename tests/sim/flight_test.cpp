@@ -89,16 +89,16 @@ TEST(Flight, LoopFunctionsRejectBadOptionsWithoutSimulating) {
   Linearize(TwinOtter(), TwinOtter().aero, s.trim.x, s.trim.u, &clean);
   ArsLqrController c(ArsLqrOptions{}, clean.A, clean.B);
   const ClosedLoopResult lqr = SimulateArsLqr(TwinOtter(), ice, s.x0, s.trim.u, &c, o);
-  EXPECT_EQ(lqr.summary.status, ClosedLoopStatus::kBadInput);
+  EXPECT_EQ(lqr.summary.status, FlightStatus::kBadInput);
   EXPECT_EQ(ToString(lqr.summary.status), "bad_input");
   EXPECT_TRUE(lqr.samples.empty());
   const AnNdiResult ndi =
       SimulateAnNdi(TwinOtter(), ice, s.x0, s.trim.u, PaperClimbAnNdi(), ClosedLoopOptions{}, 0);
-  EXPECT_EQ(ndi.loop.summary.status, ClosedLoopStatus::kBadInput);
+  EXPECT_EQ(ndi.loop.summary.status, FlightStatus::kBadInput);
   SimulationOptions sim;
   sim.dt_s = -1.0;
   const OpenLoopResult open = SimulateOpenLoop(TwinOtter(), ice, s.x0, s.trim.u, sim);
-  EXPECT_EQ(open.status, RunStatus::kBadInput);
+  EXPECT_EQ(open.status, FlightStatus::kBadInput);
   EXPECT_TRUE(open.samples.empty());
 }
 

@@ -34,7 +34,7 @@ TEST(OpenLoop, CleanTrimStaysTrimmedFor100s) {
   const Fixture f;
   const IcingModel clean(TwinOtter(), Ice(IcingConfiguration::kNone, 1.0));
   const OpenLoopResult r = SimulateOpenLoop(TwinOtter(), clean, f.x0, f.trim.u, {});
-  ASSERT_EQ(r.status, RunStatus::kOk) << r.message;
+  ASSERT_EQ(r.status, FlightStatus::kOk) << r.message;
   ASSERT_EQ(r.samples.size(), 1001u);
   const TimeSample& end = r.samples.back();
   EXPECT_DOUBLE_EQ(end.t, 100.0);
@@ -51,7 +51,7 @@ TEST(OpenLoop, IceCostsAltitudeAndMoreIceCostsMore) {
   for (double kappa : {1.0, 2.0, 3.0}) {
     const IcingModel ice(TwinOtter(), Ice(IcingConfiguration::kWingAndTail, kappa));
     const OpenLoopResult r = SimulateOpenLoop(TwinOtter(), ice, f.x0, f.trim.u, {});
-    ASSERT_EQ(r.status, RunStatus::kOk);
+    ASSERT_EQ(r.status, FlightStatus::kOk);
     const double dh = r.samples.back().h - 1713.0;
     EXPECT_LT(dh, previous - 50.0) << "kappa " << kappa;
     previous = dh;
@@ -69,7 +69,7 @@ TEST(OpenLoop, StepDoesNotAllocate) {
   const testing::AllocationScope scope;
   for (int k = 0; k < 1000; ++k) {
     StepHeldControls(TwinOtter(), ice, 0.1 * k, 0.1, f.trim.u, &x);
-    ASSERT_EQ(CheckEnvelope(x, options, &why), RunStatus::kOk);
+    ASSERT_EQ(CheckEnvelope(x, options, &why), FlightStatus::kOk);
   }
   EXPECT_EQ(scope.count(), 0u);
 }
@@ -89,7 +89,7 @@ TEST(OpenLoop, DivergenceIsAStatusNotACrash) {
   // Full nose-down elevator and no throttle: the aircraft leaves its envelope.
   const OpenLoopResult r =
       SimulateOpenLoop(TwinOtter(), clean, f.x0, ControlVector(0.43, 0.0), {});
-  EXPECT_NE(r.status, RunStatus::kOk);
+  EXPECT_NE(r.status, FlightStatus::kOk);
   EXPECT_NE(r.message.find("at t = "), std::string::npos) << r.message;
   EXPECT_LT(r.samples.size(), 1001u);
   EXPECT_GT(r.samples.size(), 1u);

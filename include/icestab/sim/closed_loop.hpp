@@ -60,18 +60,6 @@ struct ClosedLoopOptions {
   std::string Validate() const;
 };
 
-/// kNdiSingular: AN-NDI only (g(x) of Eq. 31 singular or a non-finite control). kBadInput:
-/// the options failed Validate() (the message says what); nothing was simulated.
-enum class ClosedLoopStatus {
-  kOk,
-  kDiverged,
-  kStalled,
-  kRiccatiFailed,
-  kSaturated,
-  kNdiSingular,
-  kBadInput,
-};
-std::string_view ToString(ClosedLoopStatus s);
 
 /// One time-series row: the open-loop columns plus μ, Λ (loop 0) and saturation flags.
 struct ClosedLoopSample {
@@ -102,7 +90,7 @@ struct FrozenRecord {
 };
 
 struct ClosedLoopSummary {
-  ClosedLoopStatus status = ClosedLoopStatus::kOk;
+  FlightStatus status = FlightStatus::kOk;
   std::string message = "not run";
   /// J = Σ dt·[(h − h_ref)² + (u − u_ref)² + (δe − δe₀)² + (δt − δt₀)²] over the steps
   /// (values after each step; δe₀, δt₀ the trim controls). docs/controller.md.

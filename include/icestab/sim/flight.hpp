@@ -88,20 +88,6 @@ struct FlightSpec {
   std::string Validate() const;
 };
 
-/// How a flight ended. The closed-loop statuses of sim/closed_loop.hpp, plus the two that end
-/// a flight before it starts.
-enum class FlightStatus {
-  kOk,
-  kDiverged,
-  kStalled,
-  kRiccatiFailed,
-  kSaturated,
-  kNdiSingular,
-  kTrimFailed,  ///< no level-flight trim at the requested point (message says why)
-  kBadInput,    ///< FlightSpec::Validate() failed (message says what)
-};
-std::string_view ToString(FlightStatus s);
-
 struct FlightResult {
   FlightStatus status = FlightStatus::kBadInput;
   std::string message = "not run";

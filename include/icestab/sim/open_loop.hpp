@@ -36,9 +36,18 @@ struct SimulationOptions {
   int steps() const;
 };
 
-/// kBadInput: the options failed Validate() (nothing was simulated).
-enum class RunStatus { kOk, kDiverged, kStalled, kBadInput };
-std::string_view ToString(RunStatus s);
+/// How a run ended: the one status of every flight (open loop, ARS-LQR, AN-NDI, Fly()).
+enum class FlightStatus {
+  kOk,
+  kDiverged,       ///< left the envelope (airspeed, altitude) or became non-finite
+  kStalled,        ///< |α| beyond the stall angle
+  kRiccatiFailed,  ///< ARS-LQR: a CARE failed
+  kSaturated,      ///< a control held at its limit longer than the saturation limit
+  kNdiSingular,    ///< AN-NDI: g(x) of Eq. 31 singular or a non-finite control
+  kTrimFailed,     ///< Fly(): no level-flight trim at the requested point
+  kBadInput,       ///< the options failed Validate() (the message says what); nothing simulated
+};
+std::string_view ToString(FlightStatus s);
 
 /// One row of a time series (SI units, radians): the CSV columns of docs/results-format.md.
 struct TimeSample {
@@ -54,10 +63,10 @@ void StepHeldControls(const Aircraft& ac, const IcingModel& icing, double t, dou
 
 /// Status check after a step: kOk, or why the run must stop (message in *why, not allocated
 /// unless the run stops).
-RunStatus CheckEnvelope(const FullState& x, const SimulationOptions& options, std::string* why);
+FlightStatus CheckEnvelope(const FullState& x, const SimulationOptions& options, std::string* why);
 
 struct OpenLoopResult {
-  RunStatus status = RunStatus::kOk;
+  FlightStatus status = FlightStatus::kOk;
   std::string message = "not run";
   std::vector<TimeSample> samples;  ///< t = 0, dt, …, up to t_end or the stop
 };
