@@ -468,19 +468,20 @@ def fraction_stable_figure(w, rows):
 # Eigenvalue clouds (clouds.csv, hulls.csv)
 
 
-def eigen_clouds_figure(w, clouds, hulls, step_rows, env_rows):
-    name = "eigen_clouds"
-    clouds, hulls = clouds or [], hulls or []
-    if not clouds and not hulls:
-        w.skip(name, "clouds.csv and hulls.csv missing or empty (eigenvalues not recorded)")
-        return
+def cloud_points(clouds):
+    """{(group, kind): ([re], [im])} of the finite cloud points."""
     pts = {}
     for r in clouds:
         re_, im_ = num(r.get("re")), num(r.get("im"))
         if finite(re_) and finite(im_):
-            pts.setdefault((group_key(r), r.get("kind", "closed")), ([], []))
-            pts[(group_key(r), r.get("kind", "closed"))][0].append(re_)
-            pts[(group_key(r), r.get("kind", "closed"))][1].append(im_)
+            x, y = pts.setdefault((group_key(r), r.get("kind", "closed")), ([], []))
+            x.append(re_)
+            y.append(im_)
+    return pts
+
+
+def hull_polygons(hulls):
+    """{(group, kind): [(vertex, re, im)]} of the whole-run hulls (window all)."""
     polys = {}
     for r in hulls:
         if r.get("window", "all") != "all":
@@ -489,6 +490,71 @@ def eigen_clouds_figure(w, clouds, hulls, step_rows, env_rows):
         if finite(re_) and finite(im_):
             polys.setdefault((group_key(r), r.get("kind", "closed")), []).append(
                 (num(r.get("vertex")), re_, im_))
+    return polys
+
+
+def group_run_counts(step_rows, env_rows):
+    """Runs per (variant, kappa, N): from the step table, else from the envelopes."""
+    runs = {}
+    for r in step_rows or []:
+        runs[(r.get("variant", ""), num(r.get("kappa")), int(num(r.get("steps"))))] = num(r.get("runs"))
+    if not runs:
+        for r in env_rows or []:
+            k = group_key(r)
+            runs[k[:3]] = max(runs.get(k[:3], 0), num(r.get("n")))
+    return runs
+
+
+def draw_cloud_panel(ax, k, pts, polys, zoomed, raster):
+    """One panel of a group's points and hulls; returns the points right of -ZOOM_RE (zoom)."""
+    zoom_pts = []
+    for kind, color, z in (("open", OPEN_COLOR, 1), ("closed", CLOSED_COLOR, 2)):
+        if (k, kind) in pts:
+            x, y = pts[(k, kind)]
+            ax.plot(x, y, linestyle="none", marker="o", markersize=1.6 if not zoomed else 2.0,
+                    markeredgewidth=0, color=color, alpha=0.4, zorder=z)
+            if zoomed:
+                zoom_pts += [(a, b) for a, b in zip(x, y) if a >= -ZOOM_RE]
+        if (k, kind) in polys:
+            vs = [(a, b) for (_, a, b) in sorted(polys[(k, kind)])]
+            ls = "-" if kind == "closed" else "--"
+            if len(vs) >= 3:
+                ax.add_patch(Polygon(vs, closed=True, fill=False, edgecolor=color,
+                                     linewidth=1.0, linestyle=ls, zorder=z + 2))
+            else:
+                ax.plot([a for a, _ in vs], [b for _, b in vs], color=color,
+                        linewidth=1.0, linestyle=ls, zorder=z + 2)
+            ax.update_datalim(vs)
+            if zoomed:
+                zoom_pts += [(a, b) for a, b in vs if a >= -ZOOM_RE]
+    if raster:  # all points of the panel in one raster (zorder below the hulls)
+        ax.set_rasterization_zorder(2.5)
+    ax.autoscale_view()
+    ax.axvline(0.0, color="0.25", linewidth=0.7, linestyle=":", zorder=5)
+    ax.set_xlabel("Re λ (1/s)")
+    ax.set_ylabel("Im λ (rad/s)")
+    return zoom_pts
+
+
+def set_zoom_limits(zax, zoom_pts):
+    """Zoom limits: the points and hull vertices right of -ZOOM_RE (axis limits only)."""
+    if not zoom_pts:
+        zax.set_visible(False)
+        return
+    right = max(0.0, max(a for a, _ in zoom_pts))
+    top = max(abs(b) for _, b in zoom_pts)
+    top = top if top > 0 else 0.1
+    zax.set_xlim(-ZOOM_RE - 0.04 * (ZOOM_RE + right), right + 0.04 * (ZOOM_RE + right) + 1e-3)
+    zax.set_ylim(-1.08 * top, 1.08 * top)
+
+
+def eigen_clouds_figure(w, clouds, hulls, step_rows, env_rows):
+    name = "eigen_clouds"
+    clouds, hulls = clouds or [], hulls or []
+    if not clouds and not hulls:
+        w.skip(name, "clouds.csv and hulls.csv missing or empty (eigenvalues not recorded)")
+        return
+    pts, polys = cloud_points(clouds), hull_polygons(hulls)
     keys = sorted({k for (k, _) in pts} | {k for (k, _) in polys})
     if not keys:
         w.skip(name, "no finite eigenvalues in clouds.csv / hulls.csv")
@@ -499,13 +565,7 @@ def eigen_clouds_figure(w, clouds, hulls, step_rows, env_rows):
         loops_by_variant.setdefault(v, set()).add(lp)
     lnames = loop_names(loops_by_variant)
     variants = sorted(loops_by_variant)
-    runs = {}
-    for r in step_rows or []:
-        runs[(r.get("variant", ""), num(r.get("kappa")), int(num(r.get("steps"))))] = num(r.get("runs"))
-    if not runs:
-        for r in env_rows or []:
-            k = group_key(r)
-            runs[k[:3]] = max(runs.get(k[:3], 0), num(r.get("n")))
+    runs = group_run_counts(step_rows, env_rows)
     n_points = sum(len(pts[(k, kind)][0]) for k in keys for kind in ("closed", "open")
                    if (k, kind) in pts)
     raster = n_points > RASTER_POINTS
@@ -514,43 +574,9 @@ def eigen_clouds_figure(w, clouds, hulls, step_rows, env_rows):
     counts = []
     for i, k in enumerate(keys):
         v, kappa, steps, lp = k
-        zoom_pts = []
-        for zoomed, ax in ((False, axes[2 * i]), (True, axes[2 * i + 1])):
-            for kind, color, z in (("open", OPEN_COLOR, 1), ("closed", CLOSED_COLOR, 2)):
-                if (k, kind) in pts:
-                    x, y = pts[(k, kind)]
-                    ax.plot(x, y, linestyle="none", marker="o", markersize=1.6 if not zoomed else 2.0,
-                            markeredgewidth=0, color=color, alpha=0.4, zorder=z)
-                    if zoomed:
-                        zoom_pts += [(a, b) for a, b in zip(x, y) if a >= -ZOOM_RE]
-                if (k, kind) in polys:
-                    vs = [(a, b) for (_, a, b) in sorted(polys[(k, kind)])]
-                    ls = "-" if kind == "closed" else "--"
-                    if len(vs) >= 3:
-                        ax.add_patch(Polygon(vs, closed=True, fill=False, edgecolor=color,
-                                             linewidth=1.0, linestyle=ls, zorder=z + 2))
-                    else:
-                        ax.plot([a for a, _ in vs], [b for _, b in vs], color=color,
-                                linewidth=1.0, linestyle=ls, zorder=z + 2)
-                    ax.update_datalim(vs)
-                    if zoomed:
-                        zoom_pts += [(a, b) for a, b in vs if a >= -ZOOM_RE]
-            if raster:  # all points of the panel in one raster (zorder below the hulls)
-                ax.set_rasterization_zorder(2.5)
-            ax.autoscale_view()
-            ax.axvline(0.0, color="0.25", linewidth=0.7, linestyle=":", zorder=5)
-            ax.set_xlabel("Re λ (1/s)")
-            ax.set_ylabel("Im λ (rad/s)")
-        # Zoom limits: the points and hull vertices right of −ZOOM_RE (axis limits only).
+        draw_cloud_panel(axes[2 * i], k, pts, polys, False, raster)
         zax = axes[2 * i + 1]
-        if zoom_pts:
-            right = max(0.0, max(a for a, _ in zoom_pts))
-            top = max(abs(b) for _, b in zoom_pts)
-            top = top if top > 0 else 0.1
-            zax.set_xlim(-ZOOM_RE - 0.04 * (ZOOM_RE + right), right + 0.04 * (ZOOM_RE + right) + 1e-3)
-            zax.set_ylim(-1.08 * top, 1.08 * top)
-        else:
-            zax.set_visible(False)
+        set_zoom_limits(zax, draw_cloud_panel(zax, k, pts, polys, True, raster))
         counts.append(runs.get((v, kappa, steps), math.nan))
         parts = [v] if len(variants) > 1 else []
         if lnames.get((v, lp)):

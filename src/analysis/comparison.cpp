@@ -50,112 +50,143 @@ const std::vector<ComparisonMetric>& ComparedMetrics() {
   return k;
 }
 
-ControllerComparison CompareControllers(const std::vector<RunRow>& runs) {
-  ControllerComparison out;
-  const auto& metrics = ComparedMetrics();
-  // Closed-loop variants in first-appearance (run id) order.
+namespace {
+
+// The closed-loop variants of a store in first-appearance (run id) order, with their
+// controllers and first N, and their runs by (variant, κ, ic) at that N.
+struct ComparedRuns {
   std::vector<std::string> variants;
   std::map<std::string, std::string> controller_of;
   std::map<std::string, int> first_steps;
-  for (const RunRow& r : runs) {
-    if (r.controller == "open_loop") continue;
-    if (controller_of.emplace(r.variant, r.controller).second) {
-      variants.push_back(r.variant);
-      first_steps[r.variant] = r.steps;
-    }
-  }
-  if (variants.size() < 2) return out;
-  // The reference of a variant: the nearest ARS-LQR variant before it in the file, else the
-  // first ARS-LQR variant, else (no ARS-LQR at all) the first variant. ARS-LQR variants are
-  // references only.
-  std::map<std::string, std::string> reference_of;
-  std::string first_lqr;
-  for (const std::string& v : variants) {
-    if (controller_of[v] == "ars_lqr" && first_lqr.empty()) first_lqr = v;
-  }
-  {
-    std::string last_lqr;
-    for (const std::string& v : variants) {
-      if (controller_of[v] == "ars_lqr") {
-        last_lqr = v;
-      } else if (!first_lqr.empty()) {
-        reference_of[v] = last_lqr.empty() ? first_lqr : last_lqr;
-      } else if (v != variants.front()) {
-        reference_of[v] = variants.front();
+  std::map<std::tuple<std::string, double, int>, const RunRow*> by_key;
+  std::map<std::string, std::set<double>> kappas;
+
+  explicit ComparedRuns(const std::vector<RunRow>& runs) {
+    for (const RunRow& r : runs) {
+      if (r.controller == "open_loop") continue;
+      if (controller_of.emplace(r.variant, r.controller).second) {
+        variants.push_back(r.variant);
+        first_steps[r.variant] = r.steps;
       }
     }
+    for (const RunRow& r : runs) {
+      if (r.controller == "open_loop" || r.steps != first_steps[r.variant]) continue;
+      by_key[{r.variant, r.kappa, r.ic_index}] = &r;
+      kappas[r.variant].insert(r.kappa);
+    }
   }
+
+  // The variant's κ values, then NaN (all κ together) when there are several.
+  std::vector<double> KappaGroups(const std::string& v) const {
+    const std::set<double>& k = kappas.at(v);
+    std::vector<double> ks(k.begin(), k.end());
+    if (ks.size() > 1) ks.push_back(kNaN);
+    return ks;
+  }
+
+  static bool InGroup(const std::tuple<std::string, double, int>& key, const std::string& v,
+                      double k) {
+    return std::get<0>(key) == v && (std::isnan(k) || std::get<1>(key) == k);
+  }
+};
+
+// The reference of a variant: the nearest ARS-LQR variant before it in the file, else the
+// first ARS-LQR variant, else (no ARS-LQR at all) the first variant. ARS-LQR variants are
+// references only.
+std::map<std::string, std::string> References(const ComparedRuns& c) {
+  std::map<std::string, std::string> reference_of;
+  std::string first_lqr;
+  for (const std::string& v : c.variants) {
+    if (c.controller_of.at(v) == "ars_lqr" && first_lqr.empty()) first_lqr = v;
+  }
+  std::string last_lqr;
+  for (const std::string& v : c.variants) {
+    if (c.controller_of.at(v) == "ars_lqr") {
+      last_lqr = v;
+    } else if (!first_lqr.empty()) {
+      reference_of[v] = last_lqr.empty() ? first_lqr : last_lqr;
+    } else if (v != c.variants.front()) {
+      reference_of[v] = c.variants.front();
+    }
+  }
+  return reference_of;
+}
+
+// Each metric's spread over the ok runs of variant v at κ (NaN: all κ), and the failures.
+VariantSummary Summarize(const ComparedRuns& c, const std::string& v, double k) {
+  const auto& metrics = ComparedMetrics();
+  VariantSummary s;
+  s.variant = v;
+  s.controller = c.controller_of.at(v);
+  s.kappa = k;
+  std::vector<std::vector<double>> values(metrics.size());
+  for (const auto& [key, r] : c.by_key) {
+    if (!ComparedRuns::InGroup(key, v, k)) continue;
+    ++s.runs;
+    if (!Ok(*r)) {
+      ++s.failures;
+      continue;
+    }
+    for (std::size_t m = 0; m < metrics.size(); ++m) values[m].push_back(metrics[m].get(*r));
+  }
+  for (auto& vals : values) s.metrics.push_back(Spread(std::move(vals)));
+  return s;
+}
+
+// Variant minus reference, run by run on the same (κ, initial condition), where both are ok;
+// the failures counted by side.
+PairedDifference Pair(const ComparedRuns& c, const std::string& v, const std::string& reference,
+                      double k) {
+  const auto& metrics = ComparedMetrics();
+  PairedDifference p;
+  p.variant = v;
+  p.reference = reference;
+  p.kappa = k;
+  std::vector<std::vector<double>> diffs(metrics.size());
+  std::vector<int> better(metrics.size(), 0);
+  for (const auto& [key, r] : c.by_key) {
+    if (!ComparedRuns::InGroup(key, v, k)) continue;
+    const auto ref = c.by_key.find({reference, std::get<1>(key), std::get<2>(key)});
+    if (ref == c.by_key.end()) continue;
+    const bool a = Ok(*ref->second), b = Ok(*r);
+    if (!a && !b) ++p.both_failed;
+    if (!a && b) ++p.reference_only_failed;
+    if (a && !b) ++p.variant_only_failed;
+    if (!a || !b) continue;
+    ++p.pairs;
+    for (std::size_t m = 0; m < metrics.size(); ++m) {
+      const double x = metrics[m].get(*r), y = metrics[m].get(*ref->second);
+      diffs[m].push_back(x - y);
+      if (y < x) ++better[m];
+    }
+  }
+  for (std::size_t m = 0; m < metrics.size(); ++m) {
+    p.difference.push_back(Spread(std::move(diffs[m])));
+    p.reference_better.push_back(p.pairs > 0 ? static_cast<double>(better[m]) / p.pairs
+                                             : kNaN);
+  }
+  return p;
+}
+
+}  // namespace
+
+ControllerComparison CompareControllers(const std::vector<RunRow>& runs) {
+  ControllerComparison out;
+  const ComparedRuns c(runs);
+  if (c.variants.size() < 2) return out;
+  const std::map<std::string, std::string> reference_of = References(c);
   if (reference_of.empty()) return out;
   out.reference = reference_of.begin()->second;
   for (const auto& [v, ref] : reference_of) {
     if (ref != out.reference) out.reference = "per variant";
   }
-  // Runs by (variant, κ, ic) at the variant's first N.
-  std::map<std::tuple<std::string, double, int>, const RunRow*> by_key;
-  std::map<std::string, std::set<double>> kappas;
-  for (const RunRow& r : runs) {
-    if (r.controller == "open_loop" || r.steps != first_steps[r.variant]) continue;
-    by_key[{r.variant, r.kappa, r.ic_index}] = &r;
-    kappas[r.variant].insert(r.kappa);
+  for (const std::string& v : c.variants) {
+    for (double k : c.KappaGroups(v)) out.summaries.push_back(Summarize(c, v, k));
   }
-  for (const std::string& v : variants) {
-    std::vector<double> ks(kappas[v].begin(), kappas[v].end());
-    if (ks.size() > 1) ks.push_back(kNaN);
-    for (double k : ks) {
-      VariantSummary s;
-      s.variant = v;
-      s.controller = controller_of[v];
-      s.kappa = k;
-      std::vector<std::vector<double>> values(metrics.size());
-      for (const auto& [key, r] : by_key) {
-        if (std::get<0>(key) != v || (!std::isnan(k) && std::get<1>(key) != k)) continue;
-        ++s.runs;
-        if (!Ok(*r)) {
-          ++s.failures;
-          continue;
-        }
-        for (std::size_t m = 0; m < metrics.size(); ++m) values[m].push_back(metrics[m].get(*r));
-      }
-      for (auto& vals : values) s.metrics.push_back(Spread(std::move(vals)));
-      out.summaries.push_back(std::move(s));
-    }
-  }
-  for (const std::string& v : variants) {
-    const auto has_ref = reference_of.find(v);
-    if (has_ref == reference_of.end()) continue;
-    const std::string& reference = has_ref->second;
-    std::vector<double> ks(kappas[v].begin(), kappas[v].end());
-    if (ks.size() > 1) ks.push_back(kNaN);
-    for (double k : ks) {
-      PairedDifference p;
-      p.variant = v;
-      p.reference = reference;
-      p.kappa = k;
-      std::vector<std::vector<double>> diffs(metrics.size());
-      std::vector<int> better(metrics.size(), 0);
-      for (const auto& [key, r] : by_key) {
-        if (std::get<0>(key) != v || (!std::isnan(k) && std::get<1>(key) != k)) continue;
-        const auto ref = by_key.find({reference, std::get<1>(key), std::get<2>(key)});
-        if (ref == by_key.end()) continue;
-        const bool a = Ok(*ref->second), b = Ok(*r);
-        if (!a && !b) ++p.both_failed;
-        if (!a && b) ++p.reference_only_failed;
-        if (a && !b) ++p.variant_only_failed;
-        if (!a || !b) continue;
-        ++p.pairs;
-        for (std::size_t m = 0; m < metrics.size(); ++m) {
-          const double x = metrics[m].get(*r), y = metrics[m].get(*ref->second);
-          diffs[m].push_back(x - y);
-          if (y < x) ++better[m];
-        }
-      }
-      for (std::size_t m = 0; m < metrics.size(); ++m) {
-        p.difference.push_back(Spread(std::move(diffs[m])));
-        p.reference_better.push_back(p.pairs > 0 ? static_cast<double>(better[m]) / p.pairs
-                                                 : kNaN);
-      }
-      out.pairs.push_back(std::move(p));
-    }
+  for (const std::string& v : c.variants) {
+    const auto ref = reference_of.find(v);
+    if (ref == reference_of.end()) continue;
+    for (double k : c.KappaGroups(v)) out.pairs.push_back(Pair(c, v, ref->second, k));
   }
   return out;
 }

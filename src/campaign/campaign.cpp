@@ -657,19 +657,24 @@ void FinishDocument(TomlDocument* doc, std::vector<InputProblem> aircraft_proble
   if (!aircraft_problems.empty()) throw InputError(std::move(aircraft_problems));
 }
 
+// The campaign's own keys: name (default: the file's stem), description, seed, output folder.
+void ReadCampaignKeys(TomlSection root, Campaign* c) {
+  c->name = root.String("name", {}, c->path.stem().string());
+  c->description = root.String("description", {}, "");
+  c->seed = static_cast<std::uint64_t>(root.Integer("seed", 0, INT64_MAX, 1));
+  c->output = root.String("output", {}, (fs::path("results") / c->name).string());
+}
+
 }  // namespace
 
 Campaign LoadCampaign(const std::filesystem::path& path) {
   TomlDocument doc(path);
-  TomlSection root = doc.Root();
   Campaign c;
   c.path = path;
   c.text = ReadFile(path);  // TomlDocument has read it already: this cannot fail but for a race
   c.hash = Fnv1a64(c.text);
-  c.name = root.String("name", {}, path.stem().string());
-  c.description = root.String("description", {}, "");
-  c.seed = static_cast<std::uint64_t>(root.Integer("seed", 0, INT64_MAX, 1));
-  c.output = root.String("output", {}, (std::filesystem::path("results") / c.name).string());
+  TomlSection root = doc.Root();
+  ReadCampaignKeys(root, &c);
 
   AircraftCache aircraft(path);
   const FileSections sections = ReadFileSections(&doc, root);
