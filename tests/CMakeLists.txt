@@ -6,6 +6,7 @@ function(icestab_add_test)
   cmake_parse_arguments(ARG "" "NAME" "SOURCES;LIBS" ${ARGN})
   add_executable(${ARG_NAME} ${ARG_SOURCES})
   target_link_libraries(${ARG_NAME} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main icestab_warnings)
+  target_include_directories(${ARG_NAME} PRIVATE "${CMAKE_CURRENT_FUNCTION_LIST_DIR}")
   target_compile_definitions(${ARG_NAME} PRIVATE
     ICESTAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     ICESTAB_BINARY_DIR="${PROJECT_BINARY_DIR}")

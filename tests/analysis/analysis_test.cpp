@@ -13,6 +13,8 @@
 
 #include <gtest/gtest.h>
 
+#include "support/temp_dir.hpp"
+
 #include "icestab/analysis/clouds.hpp"
 #include "icestab/analysis/comparison.hpp"
 #include "icestab/analysis/envelope.hpp"
@@ -84,11 +86,8 @@ TEST(QuantileSketch, MergeInAFixedOrderIsDeterministic) {
   EXPECT_EQ(a.count(), 3000u);
 }
 
-// This test program's own folder, so that concurrent test runs do not collide.
-const fs::path& Root() {
-  static const fs::path root = MakeUniqueTempFolder("icestab_analysis_test");
-  return root;
-}
+// This test process's own folder (removed at exit), so that concurrent test runs do not collide.
+const fs::path& Root() { return icestab::testing::TempDir(); }
 
 fs::path SmokeStore(const std::string& name, std::int64_t stop_after = -1) {
   const fs::path dir = Root() / name;

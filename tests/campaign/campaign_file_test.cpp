@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include "support/temp_dir.hpp"
+
 #include "icestab/campaign/campaign.hpp"
 #include "icestab/common/input_error.hpp"
 
@@ -135,7 +137,7 @@ std::vector<BadCase> Cases() {
 }
 
 TEST(CampaignFile, ControllerStringIsShorthandForItsType) {
-  const fs::path dir = fs::temp_directory_path() / "icestab_campaign_file_test";
+  const fs::path dir = icestab::testing::TempDir("icestab_campaign_file_test");
   fs::create_directories(dir);
   // In a [[scenario]], beside the file's [controller] table.
   std::string text = Base() + "[[scenario]]\nname = \"lqr\"\n[[scenario]]\nname = \"ndi\"\n"
@@ -168,7 +170,7 @@ TEST(CampaignFile, ControllerStringIsShorthandForItsType) {
 }
 
 TEST(CampaignFile, BaseFileIsValid) {
-  const fs::path p = fs::temp_directory_path() / "icestab_campaign_file_test" / "base.toml";
+  const fs::path p = icestab::testing::TempDir("icestab_campaign_file_test") / "base.toml";
   fs::create_directories(p.parent_path());
   std::ofstream(p) << Base();
   const Campaign c = LoadCampaign(p);
@@ -184,7 +186,7 @@ TEST(CampaignFile, EveryMalformedFileNamesFileLineKeyAndWhatIsAllowed) {
     ASSERT_NE(pos, std::string::npos) << bc.name;
     text.replace(pos, bc.from.size(), bc.to);
     const fs::path p =
-        fs::temp_directory_path() / "icestab_campaign_file_test" / (std::string(bc.name) + ".toml");
+        icestab::testing::TempDir("icestab_campaign_file_test") / (std::string(bc.name) + ".toml");
     std::ofstream(p) << text;
     try {
       LoadCampaign(p);
@@ -211,7 +213,7 @@ TEST(CampaignFile, ProblemsAreReportedAllAtOnce) {
   text.replace(text.find("seed = 3"), 8, "seed = \"x\"");
   text.replace(text.find("count = 4"), 9, "count = 0");
   text.replace(text.find("frozen = \"all\""), 14, "frozen = 1");
-  const fs::path p = fs::temp_directory_path() / "icestab_campaign_file_test" / "many.toml";
+  const fs::path p = icestab::testing::TempDir("icestab_campaign_file_test") / "many.toml";
   std::ofstream(p) << text;
   try {
     LoadCampaign(p);
@@ -222,7 +224,7 @@ TEST(CampaignFile, ProblemsAreReportedAllAtOnce) {
 }
 
 TEST(CampaignFile, KappaRangeAndDistributionExpand) {
-  const fs::path p = fs::temp_directory_path() / "icestab_campaign_file_test" / "kappas.toml";
+  const fs::path p = icestab::testing::TempDir("icestab_campaign_file_test") / "kappas.toml";
   std::string text = Base();
   text.replace(text.find("kappa = [1.0, 3.0]"), 18, "kappa = { from = 1.0, to = 3.0, count = 9 }");
   std::ofstream(p) << text;
@@ -245,7 +247,7 @@ TEST(CampaignFile, KappaRangeAndDistributionExpand) {
 }
 
 TEST(CampaignFile, ExplicitInitialConditionsFromCsv) {
-  const fs::path dir = fs::temp_directory_path() / "icestab_campaign_file_test";
+  const fs::path dir = icestab::testing::TempDir("icestab_campaign_file_test");
   std::ofstream(dir / "ics.csv") << "dh,du,dalpha_deg,dq_deg_s,dtheta_deg\n1,0,0.5,0,0\n-2,0.5,0,1,0\n";
   std::string text = Base();
   text.replace(text.find("count = 4\n"), 10, "file = \"" + (dir / "ics.csv").string() + "\"\n");
@@ -261,7 +263,7 @@ TEST(CampaignFile, ExplicitInitialConditionsAsAList) {
   std::string text = Base();
   text.replace(text.find("count = 4\n"), 10, "list = [[1.0, 0.0, 0.5, 0.0, 0.0], [-2, 0.5, 0, 1, 0]]\n");
   text.replace(text.find("h = { distribution = \"uniform\", min = -5.0, max = 5.0 }\n"), 56, "");
-  const fs::path p = fs::temp_directory_path() / "icestab_campaign_file_test" / "list.toml";
+  const fs::path p = icestab::testing::TempDir("icestab_campaign_file_test") / "list.toml";
   std::ofstream(p) << text;
   const Campaign c = LoadCampaign(p);
   EXPECT_EQ(c.initial_conditions.count, 2);
@@ -276,7 +278,7 @@ TEST(CampaignFile, PerturbationDistributionsRespectTheirBounds) {
   text.replace(text.find("h = { distribution = \"uniform\", min = -5.0, max = 5.0 }"), 55,
                "h = { distribution = \"truncated_normal\", sigma = 3.0, min = -2.0, max = 1.0 }\n"
                "u = { distribution = \"normal\", mean = 1.0, sigma = 0.5 }");
-  const fs::path p = fs::temp_directory_path() / "icestab_campaign_file_test" / "dist.toml";
+  const fs::path p = icestab::testing::TempDir("icestab_campaign_file_test") / "dist.toml";
   std::ofstream(p) << text;
   const Campaign c = LoadCampaign(p);
   double mean_u = 0.0, var_u = 0.0;
@@ -313,7 +315,7 @@ TEST(CampaignFile, TheWorkedExamplesOfTheDocsLoad) {
     p = e + 3;
   }
   ASSERT_EQ(blocks.size(), 2u);
-  const fs::path dir = fs::temp_directory_path() / "icestab_campaign_file_test";
+  const fs::path dir = icestab::testing::TempDir("icestab_campaign_file_test");
   const fs::path cwd = fs::current_path();
   fs::current_path(kSource);  // the example names campaigns/aircraft/... relative to the root
   std::ofstream(dir / "worked.toml") << blocks[0];

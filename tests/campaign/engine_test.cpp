@@ -18,6 +18,8 @@
 #include <utility>
 
 #include <gtest/gtest.h>
+
+#include "support/temp_dir.hpp"
 #include <nlohmann/json.hpp>
 
 #include "icestab/campaign/results_store.hpp"
@@ -36,11 +38,8 @@ std::string Slurp(const fs::path& p) {
   return s.str();
 }
 
-// This test program's own folder, so that concurrent test runs do not collide.
-const fs::path& Root() {
-  static const fs::path root = MakeUniqueTempFolder("icestab_engine_test");
-  return root;
-}
+// This test process's own folder (removed at exit), so that concurrent test runs do not collide.
+const fs::path& Root() { return icestab::testing::TempDir(); }
 
 fs::path Fresh(const std::string& name) {
   const fs::path p = Root() / name;

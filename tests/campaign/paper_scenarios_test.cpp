@@ -12,6 +12,8 @@
 
 #include <gtest/gtest.h>
 
+#include "support/temp_dir.hpp"
+
 #include "icestab/campaign/scenario.hpp"
 #include "icestab/campaign/scenario_outputs.hpp"
 
@@ -131,7 +133,7 @@ TEST(PaperScenarios, AnNdiHoldsTheCruiseUnderSevereIce) {
   EXPECT_TRUE(o.loop.frozen.empty());  // no frozen-time design
   EXPECT_EQ(o.an_ndi.size(), o.loop.samples.size());
   // summary.json names the controller.
-  const fs::path dir = fs::temp_directory_path() / "icestab_paper_an_ndi";
+  const fs::path dir = icestab::testing::TempDir("icestab_paper_an_ndi");
   fs::remove_all(dir);
   WriteScenarioOutputs(dir, s, o);
   std::ifstream in(dir / "an_ndi" / "summary.json");

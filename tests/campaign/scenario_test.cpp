@@ -11,6 +11,8 @@
 
 #include <gtest/gtest.h>
 
+#include "support/temp_dir.hpp"
+
 #include "icestab/campaign/scenario_outputs.hpp"
 #include "icestab/common/input_error.hpp"
 #include "support/test_aircraft.hpp"
@@ -22,7 +24,7 @@ namespace fs = std::filesystem;
 const fs::path kSource(ICESTAB_SOURCE_DIR);
 
 fs::path Write(const std::string& name, const std::string& text) {
-  const fs::path dir = fs::temp_directory_path() / "icestab_scenario_test";
+  const fs::path dir = icestab::testing::TempDir("icestab_scenario_test");
   fs::create_directories(dir);
   const fs::path p = dir / (name + ".toml");
   std::ofstream(p) << text;
@@ -67,7 +69,7 @@ TEST(ScenarioFile, RelativeAircraftPathResolvesFromAncestorFolders) {
   // fig09 names "campaigns/aircraft/twin_otter.toml", relative to the repository root: it must
   // resolve from any working directory.
   const fs::path cwd = fs::current_path();
-  fs::current_path(fs::temp_directory_path());
+  fs::current_path(icestab::testing::TempDir());
   EXPECT_NO_THROW(LoadScenarioFile(kSource / "campaigns/paper/fig09_open_loop.toml"));
   fs::current_path(cwd);
 }
@@ -175,7 +177,7 @@ TEST(ScenarioFile, RunWritesTimeSeriesWithTheDocumentedHeader) {
   const ScenarioFile f = LoadScenarioFile(p);
   const FlightResult o = Fly(f.scenarios[0]);
   ASSERT_EQ(ToString(o.status), "ok") << o.message;
-  const fs::path out = fs::temp_directory_path() / "icestab_scenario_test" / "out";
+  const fs::path out = icestab::testing::TempDir("icestab_scenario_test") / "out";
   WriteScenarioOutputs(out, f.scenarios[0], o);
   std::ifstream csv(out / "s" / "timeseries.csv");
   std::string header;

@@ -10,6 +10,8 @@
 
 #include <gtest/gtest.h>
 
+#include "support/temp_dir.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -69,7 +71,7 @@ TEST(Cli, TrimThatDoesNotExistFailsWithReason) {
 }
 
 TEST(Cli, BadAircraftFileIsBadInputWithFileAndLine) {
-  const fs::path p = fs::temp_directory_path() / "icestab_cli_bad_aircraft.toml";
+  const fs::path p = icestab::testing::TempDir() / "icestab_cli_bad_aircraft.toml";
   std::ofstream(p) << "name = \"x\"\n[geometry]\nwing_area_m2 = -1\n";
   const Result r = RunIcestab("trim --aircraft " + p.string());
   EXPECT_EQ(r.exit_code, 1);
@@ -82,7 +84,7 @@ TEST(Cli, UnknownFlagIsRejected) {
 }
 
 TEST(Cli, SimulateFig09WritesEveryScenario) {
-  const fs::path out = fs::temp_directory_path() / "icestab_cli_fig09";
+  const fs::path out = icestab::testing::TempDir() / "icestab_cli_fig09";
   fs::remove_all(out);
   const Result r = RunIcestab("simulate campaigns/paper/fig09_open_loop.toml --out " + out.string());
   ASSERT_EQ(r.exit_code, 0) << r.out;
@@ -95,10 +97,10 @@ TEST(Cli, SimulateFig09WritesEveryScenario) {
 }
 
 TEST(Cli, SimulateBadScenarioFileWritesNothing) {
-  const fs::path p = fs::temp_directory_path() / "icestab_cli_bad_scenario.toml";
+  const fs::path p = icestab::testing::TempDir() / "icestab_cli_bad_scenario.toml";
   std::ofstream(p) << "aircraft = \"campaigns/aircraft/twin_otter.toml\"\n"
                       "[[scenario]]\nname = \"a\"\n[scenario.simulation]\nt_end = -1\n";
-  const fs::path out = fs::temp_directory_path() / "icestab_cli_bad_out";
+  const fs::path out = icestab::testing::TempDir() / "icestab_cli_bad_out";
   fs::remove_all(out);
   const Result r = RunIcestab("simulate " + p.string() + " --out " + out.string());
   EXPECT_EQ(r.exit_code, 1);

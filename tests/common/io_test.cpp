@@ -11,13 +11,19 @@
 
 #include <gtest/gtest.h>
 
+#include "support/temp_dir.hpp"
+
 namespace icestab {
 namespace {
 
 namespace fs = std::filesystem;
 
-// A fresh folder of its own for each test (concurrent test runs do not collide).
-fs::path FreshFolder() { return MakeUniqueTempFolder("icestab_io_test"); }
+// A fresh folder of its own for each test (concurrent test runs do not collide), inside the
+// process's temporary folder (removed at exit).
+fs::path FreshFolder() {
+  static int n = 0;
+  return icestab::testing::TempDir(("io_" + std::to_string(n++)).c_str());
+}
 
 TEST(ReadFile, ReturnsEveryByteAsWritten) {
   const fs::path dir = FreshFolder();

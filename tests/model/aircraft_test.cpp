@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include "support/temp_dir.hpp"
+
 #include "icestab/common/input_error.hpp"
 #include "support/test_aircraft.hpp"
 
@@ -30,7 +32,7 @@ fs::path Mutated(const std::string& test_name, const std::string& from, const st
   const std::size_t pos = text.find(from);
   EXPECT_NE(pos, std::string::npos) << from;
   if (pos != std::string::npos) text.replace(pos, from.size(), to);
-  const fs::path dir = fs::temp_directory_path() / "icestab_aircraft_test";
+  const fs::path dir = icestab::testing::TempDir("icestab_aircraft_test");
   fs::create_directories(dir);
   const fs::path p = dir / (test_name + ".toml");
   std::ofstream(p) << text;
@@ -147,7 +149,7 @@ TEST(AircraftFile, AllProblemsOfAFileAreReportedAtOnce) {
   replace("weight_N = 45100.0", "weight_N = -1.0");
   replace("wing_span_m = 19.812", "wing_spam_m = 19.812");
   replace("CX0 = -0.0488 ", "CX0 = \"x\" ");
-  const fs::path p = fs::temp_directory_path() / "icestab_aircraft_test" / "many.toml";
+  const fs::path p = icestab::testing::TempDir("icestab_aircraft_test") / "many.toml";
   std::ofstream(p) << text;
   const InputError e = LoadExpectingError(p);
   // weight out of range, wing_span_m missing, wing_spam_m unknown, CX0 wrong type.
@@ -184,7 +186,7 @@ TEST(AircraftFile, MissingTableIsReported) {
   const std::size_t a = text.find("[propulsion]");
   const std::size_t b = text.find("[limits]");
   text.erase(a, b - a);
-  const fs::path p = fs::temp_directory_path() / "icestab_aircraft_test" / "notable.toml";
+  const fs::path p = icestab::testing::TempDir("icestab_aircraft_test") / "notable.toml";
   std::ofstream(p) << text;
   const InputError e = LoadExpectingError(p);
   ASSERT_EQ(e.problems().size(), 1u) << e.what();
