@@ -3,10 +3,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <limits>
 #include <sstream>
 #include <tuple>
+
+#include "icestab/common/csv.hpp"
 
 namespace icestab {
 namespace {
@@ -38,13 +39,12 @@ const std::map<int, double>& PaperTable9() {
 
 std::map<std::int64_t, double> ReadTimings(const std::filesystem::path& dir) {
   std::map<std::int64_t, double> out;
-  std::ifstream in(dir / "timings.csv");
-  std::string line;
-  std::getline(in, line);
-  while (std::getline(in, line)) {
-    const std::size_t c = line.find(',');
-    if (c == std::string::npos) continue;
-    out[std::stoll(line.substr(0, c))] = std::strtod(line.c_str() + c + 1, nullptr);
+  const std::filesystem::path path = dir / "timings.csv";
+  if (!std::filesystem::exists(path)) return out;  // stores without timings: no cost column
+  const CsvTable t = CsvTable::Read(path);
+  const std::size_t id = t.Column("run_id"), wall = t.Column("wall_s");
+  for (std::size_t r = 0; r < t.records().size(); ++r) {
+    out[CsvInteger(t, r, id)] = CsvNumber(t, r, wall);
   }
   return out;
 }

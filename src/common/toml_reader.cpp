@@ -3,8 +3,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <sstream>
+
+#include "icestab/common/io.hpp"
 
 namespace icestab {
 namespace {
@@ -120,13 +121,12 @@ TomlDocument::TomlDocument(const std::filesystem::path& path, std::string label)
                                                   : "file not found",
                                    .allowed = "an existing TOML file"}});
   }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    throw InputError({InputProblem{.file = label_, .problem = "cannot be opened for reading"}});
+  std::string text;
+  try {
+    text = ReadFile(path);
+  } catch (const FileError& e) {
+    throw InputError({InputProblem{.file = label_, .problem = e.what()}});
   }
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  const std::string text = buffer.str();
   try {
     root_ = toml::parse(text, path.string());
   } catch (const toml::parse_error& err) {
