@@ -3,7 +3,7 @@
 # privately: nothing in the layer calls it yet; the constrained controllers planned for this
 # layer will. LAPACKE serves only the tests and benchmarks, which link it themselves.
 icestab_library(icestab_control
-  SOURCES riccati.cpp dense_kernels.cpp ars_lqr.cpp an_ndi.cpp
+  SOURCES riccati.cpp dense_kernels.cpp ars_lqr.cpp an_ndi.cpp margins.cpp
   PUBLIC icestab_model
   PRIVATE SuiteSparse::KLU SuiteSparse::UMFPACK)
 # The Schur and Lyapunov kernels take square roots of non-negative sums only: without

@@ -24,3 +24,9 @@ icestab_add_test(NAME ars_lqr_test
 icestab_add_test(NAME an_ndi_test
   SOURCES an_ndi_test.cpp
   LIBS icestab_control icestab_test_support)
+
+# Robustness margins: analytic loops, the LQR guarantee, the loop assembly, and the scipy
+# reference (tests/reference/margins_scipy.txt, tools/make_margins_reference.py).
+icestab_add_test(NAME margins_test
+  SOURCES margins_test.cpp
+  LIBS icestab_control icestab_test_support icestab_alloc_counter)

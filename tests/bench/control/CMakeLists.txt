@@ -6,3 +6,8 @@ icestab_add_benchmark(NAME riccati_bench
   LIBS icestab_control SLICOT::SLICOT LAPACKE::LAPACKE)
 # The servo-augmented test system and the sb02md declaration are shared with the tests.
 target_include_directories(riccati_bench PRIVATE "${PROJECT_SOURCE_DIR}/tests/control")
+
+# Robustness margins of one frozen-time design (docs/performance.md records the figures).
+icestab_add_benchmark(NAME margins_bench
+  SOURCES margins_bench.cpp
+  LIBS icestab_control icestab_model)

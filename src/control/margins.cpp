@@ -1,0 +1,945 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#include "icestab/control/margins.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <stdexcept>
+
+namespace icestab {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kEps = std::numeric_limits<double>::epsilon();
+constexpr double kPi = std::numbers::pi;
+
+double Db(double k) { return 20.0 * std::log10(k); }
+
+// Balanced disk (skew 0) of size α: gains in [(2 − α)/(2 + α), (2 + α)/(2 − α)] and phases
+// within ±2·atan(α/2) (Seiler, Packard & Gahinet 2020, §3).
+double DiskGainDb(double alpha) { return alpha >= 2.0 ? kInf : Db((2.0 + alpha) / (2.0 - alpha)); }
+double DiskPhaseDeg(double alpha) { return 2.0 * std::atan(0.5 * alpha) * 180.0 / kPi; }
+
+// μ of a complex 2×2 M over Δ = diag(δ1, δ2), δi complex: inf over D = diag(d, 1) of
+// σ̄(DMD⁻¹), exact for two scalar blocks. det(DMD⁻¹) = det M does not depend on d and σ̄² of
+// a 2×2 X is (‖X‖F² + √(‖X‖F⁴ − 4|det X|²))/2, increasing in ‖X‖F², which is least at
+// d² = |m21|/|m12|: there |x12| = |x21| = √(|m12||m21|). σ̄² is then taken as the largest
+// eigenvalue of X^H X = [[p, r], [r̄, q]], (p + q)/2 + √(((p − q)/2)² + |r|²), which has no
+// cancellation when the two singular values coincide (the ‖X‖F form loses half the digits).
+double Mu2x2(const Eigen::Matrix2cd& M) {
+  const double a12 = std::sqrt(std::norm(M(0, 1))), a21 = std::sqrt(std::norm(M(1, 0)));
+  std::complex<double> x12 = 0.0, x21 = 0.0;  // m12 or m21 = 0: d → 0 or ∞ decouples X
+  if (a12 > 0.0 && a21 > 0.0) {
+    const double d = std::sqrt(a21 / a12);
+    x12 = d * M(0, 1);
+    x21 = M(1, 0) / d;
+  }
+  const double g2 = std::norm(x12);  // = |x21|²
+  const double p = std::norm(M(0, 0)) + g2, q = std::norm(M(1, 1)) + g2;
+  const std::complex<double> r = std::conj(M(0, 0)) * x12 + std::conj(x21) * M(1, 1);
+  const double half_gap = 0.5 * (p - q);
+  return std::sqrt(0.5 * (p + q) + std::sqrt(half_gap * half_gap + std::norm(r)));
+}
+
+template <typename M>
+double MaxAbs(const M& m) {
+  double s = 0.0;
+  for (int j = 0; j < m.cols(); ++j) {
+    for (int i = 0; i < m.rows(); ++i) s = std::max(s, std::abs(m(i, j)));
+  }
+  return s;
+}
+
+// dst += a·b for small dense blocks, by scalar loops (no temporaries).
+template <typename Dst, typename A, typename B>
+void AddProduct(Dst&& dst, const A& a, const B& b, double scale = 1.0) {
+  for (int i = 0; i < a.rows(); ++i) {
+    for (int j = 0; j < b.cols(); ++j) {
+      double s = 0.0;
+      for (int k = 0; k < a.cols(); ++k) s += a(i, k) * b(k, j);
+      dst(i, j) += scale * s;
+    }
+  }
+}
+
+// Brent's minimisation of f on [a, b] from the interior point x with f(x) = fx, to the
+// absolute tolerance tol in x (Brent 1973, ch. 5: golden sections with parabolic steps).
+// Returns the minimiser; *f_min its value.
+template <typename F>
+double BrentMinimize(F&& f, double a, double b, double x, double fx, double tol, double* f_min) {
+  constexpr double kGolden = 0.3819660112501051;
+  double w = x, v = x, fw = fx, fv = fx, d = 0.0, e = 0.0;
+  for (int iter = 0; iter < 200; ++iter) {
+    const double m = 0.5 * (a + b);
+    const double tol1 = tol + 1e-15 * std::abs(x), tol2 = 2.0 * tol1;
+    if (std::abs(x - m) <= tol2 - 0.5 * (b - a)) break;
+    bool golden = true;
+    if (std::abs(e) > tol1) {
+      double r = (x - w) * (fx - fv), q = (x - v) * (fx - fw), p = (x - v) * q - (x - w) * r;
+      q = 2.0 * (q - r);
+      if (q > 0.0) p = -p;
+      q = std::abs(q);
+      if (std::abs(p) < std::abs(0.5 * q * e) && p > q * (a - x) && p < q * (b - x)) {
+        e = d;
+        d = p / q;
+        const double u = x + d;
+        if (u - a < tol2 || b - u < tol2) d = x < m ? tol1 : -tol1;
+        golden = false;
+      }
+    }
+    if (golden) {
+      e = (x < m ? b : a) - x;
+      d = kGolden * e;
+    }
+    const double u = std::abs(d) >= tol1 ? x + d : x + (d > 0.0 ? tol1 : -tol1);
+    const double fu = f(u);
+    if (fu <= fx) {
+      (u < x ? b : a) = x;
+      v = w, fv = fw, w = x, fw = fx, x = u, fx = fu;
+    } else {
+      (u < x ? a : b) = u;
+      if (fu <= fw || w == x) {
+        v = w, fv = fw, w = u, fw = fu;
+      } else if (fu <= fv || v == x || v == w) {
+        v = u, fv = fu;
+      }
+    }
+  }
+  *f_min = fx;
+  return x;
+}
+
+// Householder reflection P = I − τvv' with P·x = β·e1 for x = src[0..len); v overwrites
+// src (v[0] = 1 is not stored: src[0] holds β). Returns τ (0: x already β·e1).
+double MakeHouseholder(double* x, int len) {
+  double sigma = 0.0;
+  for (int i = 1; i < len; ++i) sigma += x[i] * x[i];
+  if (sigma == 0.0) return 0.0;
+  const double norm = std::sqrt(x[0] * x[0] + sigma);
+  const double beta = x[0] >= 0.0 ? -norm : norm;
+  const double v0 = x[0] - beta;
+  for (int i = 1; i < len; ++i) x[i] /= v0;
+  x[0] = beta;
+  return -v0 / beta;  // τ = (β − x0)/β (LAPACK dlarfg)
+}
+
+}  // namespace
+
+std::string_view ToString(MarginStatus s) {
+  switch (s) {
+    case MarginStatus::kNotRun:
+      return "not_run";
+    case MarginStatus::kOk:
+      return "ok";
+    case MarginStatus::kBadInput:
+      return "bad_input";
+    case MarginStatus::kIllPosed:
+      return "ill_posed";
+    case MarginStatus::kEigenFailed:
+      return "eigen_failed";
+  }
+  return "?";
+}
+
+std::string MarginOptions::Validate() const {
+  if (!(axis_tolerance > 0.0 && axis_tolerance < 1.0)) return "axis_tolerance must be in (0, 1)";
+  if (!(markov_tolerance > 0.0 && markov_tolerance < 1.0)) {
+    return "markov_tolerance must be in (0, 1)";
+  }
+  if (!(crossing_tolerance > 0.0 && crossing_tolerance < 1e-3)) {
+    return "crossing_tolerance must be in (0, 1e-3)";
+  }
+  if (max_newton_steps < 1 || max_newton_steps > 1000) return "max_newton_steps must be 1..1000";
+  if (grid_points_per_decade < 2 || grid_points_per_decade > 100) {
+    return "grid_points_per_decade must be 2..100";
+  }
+  if (!(peak_tolerance > 0.0 && peak_tolerance < 1e-2))
+    return "peak_tolerance must be in (0, 1e-2)";
+  return {};
+}
+
+MarginStatus ComposeLoop(const Eigen::Ref<const Eigen::MatrixXd>& A,
+                         const Eigen::Ref<const Eigen::MatrixXd>& B,
+                         const Eigen::Ref<const Eigen::MatrixXd>& Cp,
+                         const Eigen::Ref<const Eigen::MatrixXd>& Dp,
+                         const Eigen::Ref<const Eigen::MatrixXd>& Ac,
+                         const Eigen::Ref<const Eigen::MatrixXd>& Bc,
+                         const Eigen::Ref<const Eigen::MatrixXd>& Cc,
+                         const Eigen::Ref<const Eigen::MatrixXd>& Dc, LoopTransfer* out) {
+  const int n = static_cast<int>(A.rows()), nc = static_cast<int>(Ac.rows());
+  const int p = static_cast<int>(Cp.rows());
+  const bool sizes = A.cols() == n && B.rows() == n && B.cols() == 2 && Cp.cols() == n &&
+                     Dp.rows() == p && Dp.cols() == 2 && Ac.cols() == nc && Bc.rows() == nc &&
+                     Bc.cols() == p && Cc.rows() == 2 && Cc.cols() == nc && Dc.rows() == 2 &&
+                     Dc.cols() == p && n + nc <= kMaxMarginOrder && p <= kMaxMarginOutputs;
+  if (!sizes) return MarginStatus::kBadInput;
+  if (!(A.allFinite() && B.allFinite() && Cp.allFinite() && Dp.allFinite() && Ac.allFinite() &&
+        Bc.allFinite() && Cc.allFinite() && Dc.allFinite())) {
+    return MarginStatus::kBadInput;
+  }
+  const int N = n + nc;
+  out->A.setZero(N, N);
+  out->B.setZero(N, 2);
+  out->C.setZero(2, N);
+  out->D.setZero();
+  out->A.topLeftCorner(n, n) = A;
+  out->A.bottomRightCorner(nc, nc) = Ac;
+  AddProduct(out->A.bottomLeftCorner(nc, n), Bc, Cp);
+  out->B.topRows(n) = B;
+  AddProduct(out->B.bottomRows(nc), Bc, Dp);
+  AddProduct(out->C.leftCols(n), Dc, Cp, -1.0);
+  out->C.rightCols(nc) = -Cc;
+  AddProduct(out->D, Dc, Dp, -1.0);
+  return MarginStatus::kOk;
+}
+
+namespace {
+
+using ControllerMatrix =
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxMarginOutputs, kMaxMarginOutputs>;
+
+// The controller of the ARS-LQR loop: states [δe, δt (, q_cmd)], input y = [x; ẋ]
+// (columns 0–4: x, 5–9: ẋ), output δ.
+struct ServoController {
+  ControllerMatrix Ac, Bc, Cc, Dc;
+};
+
+bool DesignFits(const LoopDesign& d, int n_out, int n_plant, int n_in_min, int n_in_max) {
+  const int n = n_out + n_plant;
+  return d.n_out == n_out && d.n_plant == n_plant && d.n_in >= n_in_min && d.n_in <= n_in_max &&
+         d.Abar.rows() == n && d.Abar.cols() == n && d.K.rows() == d.n_in && d.K.cols() == n &&
+         d.K.allFinite() && d.Abar.allFinite();
+}
+
+// Eq. 56: δ̇ = −K̄[C x; ẋ], C the top-right block of Ā (the tracked outputs h, u).
+void FullController(const LoopDesign& d, ServoController* c) {
+  c->Ac.setZero(2, 2);
+  c->Bc.setZero(2, 2 * kNumStates);
+  for (int i = 0; i < 2; ++i) {
+    for (int k = 0; k < kNumStates; ++k) {
+      double s = 0.0;
+      for (int o = 0; o < 2; ++o) s += d.K(i, o) * d.Abar(o, 2 + k);
+      c->Bc(i, k) = -s;
+      c->Bc(i, kNumStates + k) = -d.K(i, 2 + k);
+    }
+  }
+  c->Cc.setIdentity(2, 2);
+}
+
+// Eqs. 57–60 as implemented (ars_lqr.cpp Configure/AugmentedState): velocity z̄ = [ũ, u̇],
+// outer z̄ = [h̃, ḣ, θ̇] (q̇_cmd is its last input row), inner z̄ = [q − q_cmd, ẇ, q̇].
+void SequentialController(std::span<const LoopDesign> d, ServoController* c) {
+  const LoopDesign& v = d[kLoopVelocity];
+  const LoopDesign& o = d[kLoopOuter];
+  const LoopDesign& in = d[kLoopInner];
+  constexpr int kX = 0, kXdot = kNumStates;
+  c->Ac.setZero(3, 3);
+  c->Bc.setZero(3, 2 * kNumStates);
+  // δė = −Ki0·(q − q_cmd) − Ki1·ẇ − Ki2·q̇
+  c->Ac(0, 2) = in.K(0, 0);
+  c->Bc(0, kX + kQ) = -in.K(0, 0);
+  c->Bc(0, kXdot + kW) = -in.K(0, 1);
+  c->Bc(0, kXdot + kQ) = -in.K(0, 2);
+  // δṫ = −Kv0·ũ − Kv1·u̇
+  c->Bc(1, kX + kU) = -v.K(0, 0);
+  c->Bc(1, kXdot + kU) = -v.K(0, 1);
+  // q̇_cmd = −Ko0·h̃ − Ko1·ḣ − Ko2·θ̇
+  const int q_row = o.n_in - 1;
+  c->Bc(2, kX + kH) = -o.K(q_row, 0);
+  c->Bc(2, kXdot + kH) = -o.K(q_row, 1);
+  c->Bc(2, kXdot + kTheta) = -o.K(q_row, 2);
+  c->Cc.setZero(2, 3);
+  c->Cc(0, 0) = 1.0;
+  c->Cc(1, 1) = 1.0;
+}
+
+// ẋ evaluated by the controller, A x + B δ_cmd: its ẋ columns move onto x and the δ states.
+void UseModelXdot(const StateMatrix& A, const InputMatrix& B, ServoController* c) {
+  const int nc = static_cast<int>(c->Ac.rows());
+  for (int i = 0; i < nc; ++i) {
+    for (int k = 0; k < kNumStates; ++k) {
+      const double g = c->Bc(i, kNumStates + k);
+      if (g == 0.0) continue;
+      for (int j = 0; j < kNumStates; ++j) c->Bc(i, j) += g * A(k, j);
+      for (int j = 0; j < kNumControls; ++j) c->Ac(i, j) += g * B(k, j);
+      c->Bc(i, kNumStates + k) = 0.0;
+    }
+  }
+}
+
+}  // namespace
+
+MarginStatus ArsLqrLoop(ServoStructure structure, std::span<const LoopDesign> designs,
+                        const StateMatrix& A, const InputMatrix& B, XdotSignal xdot,
+                        LoopTransfer* out) {
+  if (!A.allFinite() || !B.allFinite()) return MarginStatus::kBadInput;
+  ServoController c;
+  if (structure == ServoStructure::kFull) {
+    if (designs.size() != 1 || !DesignFits(designs[0], 2, kNumStates, 2, 2)) {
+      return MarginStatus::kBadInput;
+    }
+    FullController(designs[0], &c);
+  } else {
+    if (designs.size() != 3 || !DesignFits(designs[kLoopVelocity], 1, 1, 1, 1) ||
+        !DesignFits(designs[kLoopOuter], 1, 2, 1, 2) ||
+        !DesignFits(designs[kLoopInner], 1, 2, 1, 1)) {
+      return MarginStatus::kBadInput;
+    }
+    SequentialController(designs, &c);
+  }
+  if (xdot == XdotSignal::kModel) UseModelXdot(A, B, &c);
+  // The controller reads y = [x; ẋ] = [I; A]x + [0; B]u.
+  ControllerMatrix Cp(2 * kNumStates, kNumStates), Dp(2 * kNumStates, kNumControls);
+  Cp.topRows(kNumStates).setIdentity();
+  Cp.bottomRows(kNumStates) = A;
+  Dp.topRows(kNumStates).setZero();
+  Dp.bottomRows(kNumStates) = B;
+  c.Dc.setZero(2, 2 * kNumStates);
+  return ComposeLoop(A, B, Cp, Dp, c.Ac, c.Bc, c.Cc, c.Dc, out);
+}
+
+MarginAnalyzer::MarginAnalyzer(const MarginOptions& options) : options_(options) {
+  if (std::string problem = options.Validate(); !problem.empty()) {
+    throw std::invalid_argument("MarginAnalyzer: " + problem);
+  }
+}
+
+MarginStatus MarginAnalyzer::CheckInput(const LoopTransfer& loop) {
+  const auto n = loop.A.rows();
+  if (loop.A.cols() != n || loop.B.rows() != n || loop.B.cols() != 2 || loop.C.rows() != 2 ||
+      loop.C.cols() != n) {
+    result_.message = "loop: A must be N×N, B N×2, C 2×N";
+    return MarginStatus::kBadInput;
+  }
+  if (!(loop.A.allFinite() && loop.B.allFinite() && loop.C.allFinite() && loop.D.allFinite())) {
+    result_.message = "loop: a non-finite entry in A, B, C or D";
+    return MarginStatus::kBadInput;
+  }
+  if (std::abs((Eigen::Matrix2d::Identity() + loop.D).determinant()) <=
+      1e3 * kEps * (1.0 + MaxAbs(loop.D))) {
+    result_.message = "loop: I + D is singular (the closed loop is not well posed)";
+    return MarginStatus::kIllPosed;
+  }
+  return MarginStatus::kOk;
+}
+
+bool MarginAnalyzer::Eigenvalues(int n) {
+  schur_T_ = work_.topLeftCorner(n, n);
+  eig_.resize(n);
+  if (n == 0) return true;
+  if (!RealSchurInPlace(schur_T_, schur_Z_, false)) return false;
+  QuasiTriangularEigenvalues(schur_T_, eig_);
+  return true;
+}
+
+bool MarginAnalyzer::ClosedLoopSpectrum(const LoopTransfer& loop) {
+  // u = −(I + D)⁻¹ C x closes u = −L u: A_cl = A − B (I + D)⁻¹ C.
+  const int n = static_cast<int>(loop.A.rows());
+  const Eigen::Matrix2d inv = (Eigen::Matrix2d::Identity() + loop.D).inverse();
+  work_.resize(n, n);
+  work_.topLeftCorner(n, n) = loop.A;
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) {
+      double s = 0.0;
+      for (int a = 0; a < 2; ++a) {
+        for (int b = 0; b < 2; ++b) s += loop.B(i, a) * inv(a, b) * loop.C(b, j);
+      }
+      work_(i, j) -= s;
+    }
+  }
+  if (!Eigenvalues(n)) return false;
+  closed_eig_ = eig_;
+  double abscissa = -kInf;
+  for (int i = 0; i < n; ++i) abscissa = std::max(abscissa, eig_[i].real());
+  result_.closed_loop_abscissa = abscissa;
+  result_.closed_loop_stable = abscissa < 0.0;
+  return true;
+}
+
+void MarginAnalyzer::ToHessenberg(Hessenberg* sys) const {
+  // H = U'AU by Householder reflections P_k on rows/columns k+1…n−1; B̃ = U'B, C̃ = CU.
+  MarginMatrix& H = sys->H;
+  const int n = static_cast<int>(H.rows());
+  std::array<double, kMaxMarginOrder> v{};
+  for (int k = 0; k + 2 < n; ++k) {
+    const int len = n - k - 1;
+    for (int i = 0; i < len; ++i) v[i] = H(k + 1 + i, k);
+    const double tau = MakeHouseholder(v.data(), len);
+    if (tau == 0.0) continue;
+    const double beta = v[0];
+    v[0] = 1.0;
+    for (int j = k; j < n; ++j) {  // H ← P H
+      double s = 0.0;
+      for (int i = 0; i < len; ++i) s += v[i] * H(k + 1 + i, j);
+      for (int i = 0; i < len; ++i) H(k + 1 + i, j) -= tau * s * v[i];
+    }
+    for (int j = 0; j < sys->B.cols(); ++j) {  // B ← P B
+      double s = 0.0;
+      for (int i = 0; i < len; ++i) s += v[i] * sys->B(k + 1 + i, j);
+      for (int i = 0; i < len; ++i) sys->B(k + 1 + i, j) -= tau * s * v[i];
+    }
+    for (int i = 0; i < n; ++i) {  // H ← H P
+      double s = 0.0;
+      for (int j = 0; j < len; ++j) s += H(i, k + 1 + j) * v[j];
+      for (int j = 0; j < len; ++j) H(i, k + 1 + j) -= tau * s * v[j];
+    }
+    for (int i = 0; i < sys->C.rows(); ++i) {  // C ← C P
+      double s = 0.0;
+      for (int j = 0; j < len; ++j) s += sys->C(i, k + 1 + j) * v[j];
+      for (int j = 0; j < len; ++j) sys->C(i, k + 1 + j) -= tau * s * v[j];
+    }
+    H(k + 1, k) = beta;
+    for (int i = 1; i < len; ++i) H(k + 1 + i, k) = 0.0;
+  }
+}
+
+namespace {
+// |z|₁ = |Re z| + |Im z|: the pivoting and singularity tests need a norm, not the modulus
+// (std::abs calls hypot).
+double Abs1(std::complex<double> z) { return std::abs(z.real()) + std::abs(z.imag()); }
+// 1/z without the scaling and NaN recovery of the library's complex division: z is a pivot
+// checked to be far from zero and overflow.
+std::complex<double> Reciprocal(std::complex<double> z) {
+  const double n = z.real() * z.real() + z.imag() * z.imag();
+  return {z.real() / n, -z.imag() / n};
+}
+}  // namespace
+
+bool MarginAnalyzer::FactorShifted(const MarginMatrix& H, double w) {
+  // (jωI − H) = P·L·U with adjacent-row partial pivoting: H is upper Hessenberg, so one
+  // multiplier per column. U's diagonal is kept as reciprocals.
+  const int n = static_cast<int>(H.rows());
+  lu_n_ = n;
+  lu_.resize(n, n);
+  double scale = std::abs(w);
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < n; ++i) {
+      lu_(i, j) = Complex(-H(i, j), i == j ? w : 0.0);
+      scale = std::max(scale, std::abs(H(i, j)));
+    }
+  }
+  const double tiny = 4.0 * n * kEps * std::max(scale, 1e-300);
+  for (int k = 0; k + 1 < n; ++k) {
+    lu_swapped_[k] = Abs1(lu_(k + 1, k)) > Abs1(lu_(k, k));
+    if (lu_swapped_[k]) {
+      for (int j = k; j < n; ++j) std::swap(lu_(k, j), lu_(k + 1, j));
+    }
+    if (Abs1(lu_(k, k)) <= tiny) return false;
+    lu_(k, k) = Reciprocal(lu_(k, k));
+    const Complex m = lu_(k + 1, k) * lu_(k, k);
+    lu_multiplier_[k] = m;
+    for (int j = k + 1; j < n; ++j) lu_(k + 1, j) -= m * lu_(k, j);
+    lu_(k + 1, k) = 0.0;
+  }
+  if (n == 0) return true;
+  if (Abs1(lu_(n - 1, n - 1)) <= tiny) return false;
+  lu_(n - 1, n - 1) = Reciprocal(lu_(n - 1, n - 1));
+  return true;
+}
+
+void MarginAnalyzer::SolveShifted(int column) {
+  const int n = lu_n_;
+  for (int k = 0; k + 1 < n; ++k) {
+    if (lu_swapped_[k]) std::swap(rhs_(k, column), rhs_(k + 1, column));
+    rhs_(k + 1, column) -= lu_multiplier_[k] * rhs_(k, column);
+  }
+  for (int k = n - 1; k >= 0; --k) {
+    Complex s = rhs_(k, column);
+    for (int j = k + 1; j < n; ++j) s -= lu_(k, j) * rhs_(j, column);
+    rhs_(k, column) = s * lu_(k, k);  // the stored reciprocal
+  }
+}
+
+bool MarginAnalyzer::EvaluateSiso(const Hessenberg& sys, double w, Response* r) {
+  // L(jω) = c̃ x + d with x = (jωI − H)⁻¹ b̃; dL/dω = −j·c̃ (jωI − H)⁻¹ x.
+  const int n = static_cast<int>(sys.H.rows());
+  r->value = sys.D(0, 0);
+  r->d_dw = 0.0;
+  if (n == 0) return true;
+  if (!FactorShifted(sys.H, w)) return false;
+  rhs_.resize(n, 2);
+  for (int i = 0; i < n; ++i) rhs_(i, 0) = sys.B(i, 0);
+  SolveShifted(0);
+  rhs_.col(1) = rhs_.col(0);
+  SolveShifted(1);
+  Complex l = 0.0, dl = 0.0;
+  for (int i = 0; i < n; ++i) {
+    l += sys.C(0, i) * rhs_(i, 0);
+    dl += sys.C(0, i) * rhs_(i, 1);
+  }
+  r->value += l;
+  r->d_dw = Complex(0.0, -1.0) * dl;
+  return std::isfinite(std::abs(r->value)) && std::isfinite(std::abs(r->d_dw));
+}
+
+MarginAnalyzer::DiskValues MarginAnalyzer::DiskValuesOf(const Eigen::Matrix2cd& S) {
+  // M = S − I/2; μ(M) and the channels' |M_ii| = |1/(1 + L_i) − ½|.
+  Eigen::Matrix2cd M = S;
+  M(0, 0) -= 0.5;
+  M(1, 1) -= 0.5;
+  return {Mu2x2(M), std::sqrt(std::norm(M(0, 0))), std::sqrt(std::norm(M(1, 1)))};
+}
+
+bool MarginAnalyzer::EvaluateDisk(double w, DiskValues* v) {
+  // S(jω) from the closed-loop realization (sensitivity_), whose poles are off the axis: no
+  // cancellation near the open loop's poles, as (I + L)⁻¹ would have.
+  const int n = static_cast<int>(sensitivity_.H.rows());
+  Eigen::Matrix2cd S = sensitivity_.D.cast<Complex>();
+  if (n > 0) {
+    if (!FactorShifted(sensitivity_.H, w)) return false;
+    rhs_.resize(n, 2);
+    rhs_ = sensitivity_.B.cast<Complex>();
+    SolveShifted(0);
+    SolveShifted(1);
+    for (int i = 0; i < 2; ++i) {
+      for (int j = 0; j < 2; ++j) {
+        Complex s = 0.0;
+        for (int k = 0; k < n; ++k) s += sensitivity_.C(i, k) * rhs_(k, j);
+        S(i, j) += s;
+      }
+    }
+  }
+  *v = DiskValuesOf(S);
+  return std::isfinite((*v)[0]);
+}
+
+void MarginAnalyzer::SensitivityRealization(const LoopTransfer& loop) {
+  // u = r − (Cx + Du) ⇒ u = (I + D)⁻¹(r − Cx): S = (A − B(I + D)⁻¹C, B(I + D)⁻¹,
+  // −(I + D)⁻¹C, (I + D)⁻¹), in Hessenberg coordinates.
+  const int n = static_cast<int>(loop.A.rows());
+  const Eigen::Matrix2d inv = (Eigen::Matrix2d::Identity() + loop.D).inverse();
+  Hessenberg& s = sensitivity_;
+  s.H = loop.A;
+  s.B.resize(n, 2);
+  s.C.resize(2, n);
+  for (int i = 0; i < n; ++i) {
+    for (int a = 0; a < 2; ++a) {
+      s.B(i, a) = loop.B(i, 0) * inv(0, a) + loop.B(i, 1) * inv(1, a);
+      s.C(a, i) = -(inv(a, 0) * loop.C(0, i) + inv(a, 1) * loop.C(1, i));
+    }
+  }
+  // A − B(I + D)⁻¹C = A + B_S·C with B_S = B(I + D)⁻¹ and C = loop.C.
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) s.H(i, j) -= s.B(i, 0) * loop.C(0, j) + s.B(i, 1) * loop.C(1, j);
+  }
+  s.D = inv;
+  ToHessenberg(&s);
+}
+
+MarginStatus MarginAnalyzer::ChannelLoop(const LoopTransfer& loop, int i, Hessenberg* out) const {
+  // Channel i broken, channel j closed (u_j = −y_j):
+  //   u_j = −g(C_j x + D_ji u_i), g = 1/(1 + D_jj).
+  const int j = 1 - i;
+  const double djj = 1.0 + loop.D(j, j);
+  if (std::abs(djj) <= 1e3 * kEps * (1.0 + std::abs(loop.D(j, j)))) return MarginStatus::kIllPosed;
+  const double g = 1.0 / djj;
+  const int n = static_cast<int>(loop.A.rows());
+  out->H = loop.A;
+  out->B.resize(n, 1);
+  out->C.resize(1, n);
+  for (int r = 0; r < n; ++r) {
+    for (int c = 0; c < n; ++c) out->H(r, c) -= g * loop.B(r, j) * loop.C(j, c);
+    out->B(r, 0) = loop.B(r, i) - g * loop.B(r, j) * loop.D(j, i);
+    out->C(0, r) = loop.C(i, r) - g * loop.D(i, j) * loop.C(j, r);
+  }
+  out->D.setZero();
+  out->D(0, 0) = loop.D(i, i) - g * loop.D(i, j) * loop.D(j, i);
+  ToHessenberg(out);
+  return MarginStatus::kOk;
+}
+
+bool MarginAnalyzer::RefineCrossing(const Hessenberg& siso, bool phase, double* w) {
+  // Newton's method on ln|L(jω)| (gain crossover) or on the distance of arg L(jω) to the
+  // nearest multiple of π (phase crossover); d/dω ln L = L'/L.
+  const double w0 = *w;
+  double x = w0;
+  Response r;
+  for (int it = 0; it < options_.max_newton_steps; ++it) {
+    if (!EvaluateSiso(siso, x, &r) || r.value == 0.0) return false;
+    const Complex q = r.d_dw / r.value;
+    const double res = phase ? std::remainder(std::arg(r.value), kPi) : std::log(std::abs(r.value));
+    if (std::abs(res) <= options_.crossing_tolerance) {
+      *w = x;
+      return std::abs(x - w0) <= 0.1 * w0;
+    }
+    const double slope = phase ? q.imag() : q.real();
+    if (!(std::abs(slope) > 0.0)) return false;
+    double step = -res / slope;
+    step = std::clamp(step, -0.5 * x, 0.5 * x);  // stay within [x/2, 3x/2]
+    x += step;
+    if (!(x > 0.0)) return false;
+  }
+  return false;
+}
+
+namespace {
+// Inserts w into the sorted set crossings[0..n) unless a crossing within 1e-9 relative is
+// already there. Returns the new count.
+int InsertCrossing(std::array<double, kMaxSchurOrder>& crossings, int n, double w) {
+  for (int i = 0; i < n; ++i) {
+    if (std::abs(crossings[i] - w) <= 1e-9 * w) return n;
+  }
+  if (n == static_cast<int>(crossings.size())) return n;
+  crossings[n] = w;
+  return n + 1;
+}
+}  // namespace
+
+bool MarginAnalyzer::GainCrossovers(const Hessenberg& siso, ChannelMargins* m) {
+  // |L(jω)| = 1 ⇔ jω is a zero of 1 − L(−s)L(s), i.e. an eigenvalue of
+  //   Z = [[H + g·d·bc, −g·bc], [g·bc, −H − g·d·bc]],  g = 1/(1 − d²)  (2N×2N).
+  const int n = static_cast<int>(siso.H.rows());
+  const double d = siso.D(0, 0);
+  m->pm_deg = kInf;
+  m->wc = kNaN;
+  m->delay_margin_s = kInf;
+  m->n_gain_crossovers = 0;
+  if (n == 0) return true;  // a pure gain: |L| constant, no crossover frequency
+  if (std::abs(1.0 - d * d) <= 1e3 * kEps) {
+    result_.message = "a channel loop has |L(∞)| = 1: its gain crossover test is singular";
+    return false;
+  }
+  const double g = 1.0 / (1.0 - d * d);
+  work_.resize(2 * n, 2 * n);
+  for (int r = 0; r < n; ++r) {
+    for (int c = 0; c < n; ++c) {
+      const double bc = siso.B(r, 0) * siso.C(0, c);
+      work_(r, c) = siso.H(r, c) + g * d * bc;
+      work_(r, n + c) = -g * bc;
+      work_(n + r, c) = g * bc;
+      work_(n + r, n + c) = -siso.H(r, c) - g * d * bc;
+    }
+  }
+  if (!Eigenvalues(2 * n)) return false;
+  AxisCrossings(siso, false, 2 * n);
+  m->n_gain_crossovers = n_crossings_;
+  Response r;
+  for (int k = 0; k < n_crossings_; ++k) {
+    const double w = crossings_[k];
+    if (!EvaluateSiso(siso, w, &r)) continue;
+    const double pm = std::atan2(-r.value.imag(), -r.value.real());  // arg(−L) ∈ (−π, π]
+    const double pm_deg = pm * 180.0 / kPi;
+    if (std::abs(pm_deg) < std::abs(m->pm_deg)) {
+      m->pm_deg = pm_deg;
+      m->wc = w;
+    }
+    m->delay_margin_s = std::min(m->delay_margin_s, (pm >= 0.0 ? pm : pm + 2.0 * kPi) / w);
+  }
+  return true;
+}
+
+void MarginAnalyzer::ConsiderGain(double k, double w, ChannelMargins* m) const {
+  // A gain k > 0 at which 1 + k·L(jω) = 0: the margins are the nearest below and above 1.
+  if (!(k > 0.0)) return;
+  if (k < 1.0) {
+    if (Db(k) > m->gm_low_db) {
+      m->gm_low_db = Db(k);
+      m->w_gm_low = w;
+    }
+  } else if (Db(k) < m->gm_high_db) {
+    m->gm_high_db = Db(k);
+    m->w_gm_high = w;
+  }
+}
+
+int MarginAnalyzer::PhaseTestRelativeDegree(const Hessenberg& siso, double* markov) {
+  // Relative degree ρ of L(s) − L(−s) (realization in PhaseCrossovers): its Markov parameters
+  // are 2·cHᵏb for even k and 0 for odd k. Leaves t_k = cHᵏ in the rows of basis_ for
+  // k < ρ and t_ρ in markov_row_. Returns −1 when every Markov parameter vanishes.
+  const int n = static_cast<int>(siso.H.rows());
+  double nb = 0.0;
+  for (int i = 0; i < n; ++i) nb += siso.B(i, 0) * siso.B(i, 0);
+  nb = std::sqrt(nb);
+  markov_row_ = siso.C.row(0).head(n);
+  basis_.resize(2 * n + 1, n);
+  for (int k = 0; k <= 2 * n; ++k) {
+    basis_.row(k) = markov_row_.head(n);
+    double mk = 0.0;
+    for (int i = 0; i < n; ++i) mk += markov_row_[i] * siso.B(i, 0);
+    const bool nonzero = std::abs(mk) > options_.markov_tolerance * markov_row_.head(n).norm() * nb;
+    next_row_.setZero();
+    for (int j = 0; j < n; ++j) {
+      for (int i = 0; i < n; ++i) next_row_[j] += markov_row_[i] * siso.H(i, j);
+    }
+    markov_row_ = next_row_;  // t_{k+1}
+    if (k % 2 == 0 && nonzero) {
+      *markov = 2.0 * mk;
+      return k + 1;
+    }
+  }
+  return -1;
+}
+
+void MarginAnalyzer::ZeroDynamicsBasis(int n, int rho) {
+  // Q (schur_Z_, 2N×2N) orthogonal with its last 2N − ρ columns spanning
+  // ker W, W (ρ×2N) of rows [t_k, (−1)ᵏ t_k] = c_H A_H^k: Householder QR of W'.
+  const int N = 2 * n;
+  SchurMatrix& wt = work_;
+  wt.resize(N, rho);
+  for (int k = 0; k < rho; ++k) {
+    for (int i = 0; i < n; ++i) {
+      wt(i, k) = basis_(k, i);
+      wt(n + i, k) = (k % 2 == 0 ? 1.0 : -1.0) * basis_(k, i);
+    }
+  }
+  SchurMatrix& q = schur_Z_;
+  q.setIdentity(N, N);
+  std::array<double, kMaxSchurOrder> v{};
+  for (int k = 0; k < rho; ++k) {
+    const int len = N - k;
+    for (int i = 0; i < len; ++i) v[i] = wt(k + i, k);
+    const double tau = MakeHouseholder(v.data(), len);
+    v[0] = 1.0;
+    if (tau == 0.0) continue;
+    for (int j = k + 1; j < rho; ++j) {  // the remaining columns of W'
+      double s = 0.0;
+      for (int i = 0; i < len; ++i) s += v[i] * wt(k + i, j);
+      for (int i = 0; i < len; ++i) wt(k + i, j) -= tau * s * v[i];
+    }
+    for (int r = 0; r < N; ++r) {  // Q ← Q P_k
+      double s = 0.0;
+      for (int i = 0; i < len; ++i) s += q(r, k + i) * v[i];
+      for (int i = 0; i < len; ++i) q(r, k + i) -= tau * s * v[i];
+    }
+  }
+}
+
+int MarginAnalyzer::ZeroDynamicsMatrix(const Hessenberg& siso, int rho, double markov) {
+  // work_ ← V'FV, V = Q(:, ρ:2N), F = A_H − b_H·(1/markov)·[t_ρ, (−1)^ρ t_ρ].
+  const int n = static_cast<int>(siso.H.rows());
+  const int N = 2 * n, nz = N - rho;
+  ZeroDynamicsBasis(n, rho);
+  const SchurMatrix& q = schur_Z_;
+  const double sign_rho = rho % 2 == 0 ? 1.0 : -1.0;
+  SchurMatrix& f = schur_T_;
+  f.setZero(N, N);
+  for (int r = 0; r < n; ++r) {
+    for (int c = 0; c < n; ++c) {
+      f(r, c) = siso.H(r, c);
+      f(n + r, n + c) = -siso.H(r, c);
+    }
+  }
+  for (int r = 0; r < N; ++r) {
+    const double b = siso.B(r % n, 0) / markov;
+    for (int c = 0; c < n; ++c) {
+      f(r, c) -= b * markov_row_[c];
+      f(r, n + c) -= b * sign_rho * markov_row_[c];
+    }
+  }
+  SchurMatrix& fv = basis_;  // F·V (2N×nz); the t_k rows are no longer needed
+  fv.resize(N, nz);
+  for (int r = 0; r < N; ++r) {
+    for (int c = 0; c < nz; ++c) {
+      double s = 0.0;
+      for (int k = 0; k < N; ++k) s += f(r, k) * q(k, rho + c);
+      fv(r, c) = s;
+    }
+  }
+  work_.resize(nz, nz);
+  for (int r = 0; r < nz; ++r) {
+    for (int c = 0; c < nz; ++c) {
+      double s = 0.0;
+      for (int k = 0; k < N; ++k) s += q(k, rho + r) * fv(k, c);
+      work_(r, c) = s;
+    }
+  }
+  return nz;
+}
+
+void MarginAnalyzer::AxisCrossings(const Hessenberg& siso, bool phase, int n) {
+  // The eigenvalues eig_[0..n) of a crossing test (in work_) near the positive imaginary
+  // axis, each refined; the converged ones, deduplicated, in crossings_[0..n_crossings_).
+  const double norm = MaxAbs(work_.topLeftCorner(n, n));
+  n_crossings_ = 0;
+  for (int k = 0; k < n; ++k) {
+    const Complex lambda = eig_[k];
+    if (!(lambda.imag() > 0.0)) continue;
+    if (std::abs(lambda.real()) > options_.axis_tolerance * (std::abs(lambda) + 1e-10 * norm)) {
+      continue;
+    }
+    double w = lambda.imag();
+    if (RefineCrossing(siso, phase, &w)) {
+      n_crossings_ = InsertCrossing(crossings_, n_crossings_, w);
+    }
+  }
+}
+
+bool MarginAnalyzer::PhaseCrossovers(const Hessenberg& siso, ChannelMargins* m) {
+  m->gm_low_db = -kInf;
+  m->gm_high_db = kInf;
+  m->w_gm_low = kNaN;
+  m->w_gm_high = kNaN;
+  m->n_phase_crossovers = 0;
+  const int n = static_cast<int>(siso.H.rows());
+  const double d = siso.D(0, 0);
+  if (d < 0.0) ConsiderGain(-1.0 / d, kInf, m);  // ω = ∞: L(∞) = d
+  if (n == 0) return true;
+  Response r;
+  if (EvaluateSiso(siso, 0.0, &r) && r.value.real() < 0.0) {  // ω = 0 (no pole at s = 0)
+    ConsiderGain(-1.0 / r.value.real(), 0.0, m);
+    ++m->n_phase_crossovers;
+  }
+  // L(jω) real ⇔ jω is a zero of L(s) − L(−s) = c(sI − H)⁻¹b + c(sI + H)⁻¹b: the system
+  // (A_H, b_H, c_H) = (diag(H, −H), [b; b], [c, c]) of order 2N. With relative degree ρ its
+  // zeros are the eigenvalues of F = A_H − b_H (c_H A_H^{ρ−1} b_H)⁻¹ c_H A_H^ρ on
+  // ker [c_H; …; c_H A_H^{ρ−1}], which F leaves invariant (the zero dynamics): no spurious
+  // zeros at the origin.
+  double markov = 0.0;
+  const int rho = PhaseTestRelativeDegree(siso, &markov);
+  if (rho < 0) return true;  // L(s) − L(−s) ≡ 0: L is constant
+  const int nz = ZeroDynamicsMatrix(siso, rho, markov);
+  if (!Eigenvalues(nz)) return false;  // of work_; schur_T_ and schur_Z_ are free again
+  AxisCrossings(siso, true, nz);
+  for (int k = 0; k < n_crossings_; ++k) {
+    if (!EvaluateSiso(siso, crossings_[k], &r) || !(r.value.real() < 0.0)) continue;
+    ++m->n_phase_crossovers;
+    ConsiderGain(1.0 / std::abs(r.value), crossings_[k], m);
+  }
+  return true;
+}
+
+int MarginAnalyzer::BuildDiskGrid() {
+  // Log-spaced over two decades beyond the closed-loop poles' frequencies on either side,
+  // plus each pole's |λ| and Im λ: S(jω) peaks near Im λ of a lightly damped pair.
+  const int n = static_cast<int>(closed_eig_.size());
+  double lo = kInf, hi = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const double r = std::abs(closed_eig_[i]);
+    if (r > 0.0) lo = std::min(lo, r), hi = std::max(hi, r);
+  }
+  if (!(hi > 0.0)) return 0;
+  lo *= 0.01;
+  hi *= 100.0;
+  const int extras = 2 * n;
+  const double decades = std::log10(hi / lo);
+  const int budget = kMaxMarginGrid - extras;
+  const int points = std::clamp(
+      static_cast<int>(std::ceil(decades * options_.grid_points_per_decade)) + 1, 2, budget);
+  int count = 0;
+  for (int i = 0; i < points; ++i) {
+    grid_[count++] = lo * std::pow(hi / lo, static_cast<double>(i) / (points - 1));
+  }
+  for (int i = 0; i < n; ++i) {
+    const double r = std::abs(closed_eig_[i]);
+    if (r > 0.0) grid_[count++] = r;
+    if (closed_eig_[i].imag() > 0.0) grid_[count++] = closed_eig_[i].imag();
+  }
+  std::sort(grid_.begin(), grid_.begin() + count);
+  return count;
+}
+
+double MarginAnalyzer::RefinePeak(int quantity, double w_lo, double w_mid, double w_hi,
+                                  double f_mid, double* w_peak) {
+  // Brent's method on −f(e^x), x = ln ω: the tolerance is relative in ω.
+  auto negative = [&](double x) {
+    DiskValues v{};
+    return EvaluateDisk(std::exp(x), &v) ? -v[quantity] : 0.0;
+  };
+  double f_min = 0.0;
+  const double x = BrentMinimize(negative, std::log(w_lo), std::log(w_hi), std::log(w_mid), -f_mid,
+                                 options_.peak_tolerance, &f_min);
+  *w_peak = std::exp(x);
+  return -f_min;
+}
+
+void MarginAnalyzer::SetDiskMargins(double alpha) {
+  // α = 0 (an unstable closed loop) or NaN (not computed) for every disk margin.
+  for (ChannelMargins* c : {&result_.e, &result_.t}) {
+    c->disk_alpha = alpha;
+    c->disk_w = kNaN;
+  }
+  result_.disk_alpha = alpha;
+  result_.disk_gm_db = alpha;
+  result_.disk_pm_deg = alpha;
+  result_.disk_w = kNaN;
+}
+
+bool MarginAnalyzer::DiskMargins() {
+  // α = 1 / sup_ω f(ω) for f = μ(S − I/2) (simultaneous) and |S_ii − ½| (per channel): the
+  // candidates are ω = ∞ (S = (I + D)⁻¹), ω = 0 when L has no pole there, and every local
+  // maximum of the grid within kRefineFraction of the grid's largest value, refined. The grid
+  // holds each closed-loop pole's Im λ, where a resonant peak is sampled at its summit.
+  constexpr double kRefineFraction = 0.8;
+  if (!result_.closed_loop_stable) {
+    SetDiskMargins(0.0);
+    return true;
+  }
+  std::array<double, 3> peak{}, peak_w{};
+  const DiskValues at_inf = DiskValuesOf(sensitivity_.D.cast<Complex>());
+  for (int q = 0; q < 3; ++q) peak[q] = at_inf[q], peak_w[q] = kInf;
+  DiskValues v{};
+  if (EvaluateDisk(0.0, &v)) {
+    for (int q = 0; q < 3; ++q) {
+      if (v[q] > peak[q]) peak[q] = v[q], peak_w[q] = 0.0;
+    }
+  }
+  const int count = BuildDiskGrid();
+  std::array<double, 3> grid_max{};
+  for (int i = 0; i < count; ++i) {
+    if (!EvaluateDisk(grid_[i], &grid_values_[i])) return false;
+    for (int q = 0; q < 3; ++q) grid_max[q] = std::max(grid_max[q], grid_values_[i][q]);
+  }
+  for (int q = 0; q < 3; ++q) {
+    for (int i = 0; i < count; ++i) {
+      const double f = grid_values_[i][q];
+      if (f < kRefineFraction * grid_max[q]) continue;
+      const double left = i > 0 ? grid_values_[i - 1][q] : -kInf;
+      const double right = i + 1 < count ? grid_values_[i + 1][q] : -kInf;
+      if (!(f >= left && f >= right)) continue;
+      // A maximum at an end of the grid is refined over three more decades beyond it.
+      const double w_lo = i > 0 ? grid_[i - 1] : 1e-3 * grid_[0];
+      const double w_hi = i + 1 < count ? grid_[i + 1] : 1e3 * grid_[count - 1];
+      double w = grid_[i];
+      const double value = RefinePeak(q, w_lo, grid_[i], w_hi, f, &w);
+      if (value > peak[q]) peak[q] = value, peak_w[q] = w;
+    }
+  }
+  result_.disk_alpha = 1.0 / peak[0];
+  result_.disk_w = peak_w[0];
+  result_.disk_gm_db = DiskGainDb(result_.disk_alpha);
+  result_.disk_pm_deg = DiskPhaseDeg(result_.disk_alpha);
+  result_.e.disk_alpha = 1.0 / peak[1];
+  result_.e.disk_w = peak_w[1];
+  result_.t.disk_alpha = 1.0 / peak[2];
+  result_.t.disk_w = peak_w[2];
+  return true;
+}
+
+const LoopMargins& MarginAnalyzer::Compute(const LoopTransfer& loop) {
+  result_ = LoopMargins{};
+  auto fail = [&](MarginStatus s, std::string_view message) -> const LoopMargins& {
+    result_.status = s;
+    if (!message.empty()) result_.message = message;
+    return result_;
+  };
+  if (const MarginStatus s = CheckInput(loop); s != MarginStatus::kOk) return fail(s, {});
+  if (!ClosedLoopSpectrum(loop)) {
+    return fail(MarginStatus::kEigenFailed, "closed-loop eigenvalues: QR iteration failed");
+  }
+  SensitivityRealization(loop);
+  for (int i = 0; i < 2; ++i) {
+    ChannelMargins* m = i == 0 ? &result_.e : &result_.t;
+    if (ChannelLoop(loop, i, &siso_) != MarginStatus::kOk) {
+      return fail(MarginStatus::kIllPosed,
+                  "loop: 1 + D_jj = 0 for the channel closed beside another");
+    }
+    if (!GainCrossovers(siso_, m)) {
+      return fail(result_.message.empty() ? MarginStatus::kEigenFailed : MarginStatus::kIllPosed,
+                  result_.message.empty() ? "gain crossover test: QR iteration failed" : "");
+    }
+    if (!PhaseCrossovers(siso_, m)) {
+      return fail(MarginStatus::kEigenFailed, "phase crossover test: QR iteration failed");
+    }
+  }
+  if (!options_.disk_margins) {
+    SetDiskMargins(kNaN);
+  } else if (!DiskMargins()) {
+    return fail(MarginStatus::kEigenFailed, "disk margins: a frequency response is singular");
+  }
+  result_.status = MarginStatus::kOk;
+  return result_;
+}
+
+}  // namespace icestab
