@@ -4,7 +4,7 @@
 # defines imported targets:
 #
 #   SuiteSparse::Config  SuiteSparse::AMD  SuiteSparse::COLAMD  SuiteSparse::BTF
-#   SuiteSparse::KLU     SuiteSparse::UMFPACK  SuiteSparse::CHOLMOD
+#   SuiteSparse::KLU     SuiteSparse::UMFPACK  SuiteSparse::CHOLMOD  SuiteSparse::LDL
 #
 # Components may be requested: find_package(SuiteSparse REQUIRED COMPONENTS KLU UMFPACK).
 # Without components, KLU and UMFPACK are required.
@@ -32,6 +32,9 @@ set(_ss_KLU_deps AMD COLAMD BTF Config)
 set(_ss_CHOLMOD_header cholmod.h)
 set(_ss_CHOLMOD_lib cholmod)
 set(_ss_CHOLMOD_deps AMD COLAMD Config)
+set(_ss_LDL_header ldl.h)
+set(_ss_LDL_lib ldl)
+set(_ss_LDL_deps Config)
 set(_ss_UMFPACK_header umfpack.h)
 set(_ss_UMFPACK_lib umfpack)
 set(_ss_UMFPACK_deps AMD CHOLMOD Config)

@@ -25,6 +25,15 @@ icestab_add_test(NAME an_ndi_test
   SOURCES an_ndi_test.cpp
   LIBS icestab_control icestab_test_support)
 
+# Sparse QP core and the linear-MPC QP builder against cvxopt (tests/reference/qp_cvxopt.txt,
+# tools/make_qp_reference.py). Linked with --wrap around the SuiteSparse calls so that the test
+# counts the factorizations itself.
+icestab_add_test(NAME qp_test
+  SOURCES qp_test.cpp
+  LIBS icestab_control icestab_alloc_counter)
+target_link_options(qp_test PRIVATE
+  "LINKER:--wrap=ldl_numeric,--wrap=ldl_symbolic,--wrap=amd_order")
+
 # Robustness margins: analytic loops, the LQR guarantee, the loop assembly, and the scipy
 # reference (tests/reference/margins_scipy.txt, tools/make_margins_reference.py).
 icestab_add_test(NAME margins_test

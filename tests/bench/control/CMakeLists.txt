@@ -7,6 +7,9 @@ icestab_add_benchmark(NAME riccati_bench
 # The servo-augmented test system and the sb02md declaration are shared with the tests.
 target_include_directories(riccati_bench PRIVATE "${PROJECT_SOURCE_DIR}/tests/control")
 
+# Sparse QP core on aircraft-sized MPC QPs (docs/performance.md, "Sparse QP core").
+icestab_add_benchmark(NAME qp_bench SOURCES qp_bench.cpp LIBS icestab_control)
+
 # Robustness margins of one frozen-time design (docs/performance.md records the figures).
 icestab_add_benchmark(NAME margins_bench
   SOURCES margins_bench.cpp

@@ -1,0 +1,174 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#pragma once
+/// @file Sparse convex quadratic programming for optimal control over a horizon:
+///
+///     min ½ z'Hz + g'z    subject to    A z = b,    l ≤ C z ≤ u,
+///
+/// H n×n symmetric ⪰ 0, A p×n (the discretized dynamics), C m×n (bounds on inputs, input rates,
+/// states), l and u with entries −∞/+∞ for absent sides. A primal-dual interior-point method
+/// (Mehrotra predictor–corrector) whose KKT system (augmented form, quasi-definite after a
+/// small regularization) is ordered by SuiteSparse AMD and factored by SuiteSparse LDL: the
+/// symbolic analysis once per sparsity pattern, one numeric factorization per iteration,
+/// iterative refinement against the unregularized matrix. Method, statuses, accuracy:
+/// docs/qp.md.
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <memory>
+#include <string>
+#include <string_view>
+
+namespace icestab {
+
+/// Compressed column storage (Eigen's default, int indices) for H, A and C.
+using QpSparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
+
+/// The problem data. All matrices compressed (makeCompressed(); setFromTriplets() gives it).
+struct QpProblem {
+  QpSparseMatrix H;   ///< n×n, the upper triangle only (diagonal included), ⪰ 0
+  Eigen::VectorXd g;  ///< n
+  QpSparseMatrix A;   ///< p×n, p ≥ 0; full row rank (rank-deficient rows cost accuracy)
+  Eigen::VectorXd b;  ///< p
+  QpSparseMatrix C;   ///< m×n, m ≥ 0
+  Eigen::VectorXd l;  ///< m, lower bounds, −∞ where absent
+  Eigen::VectorXd u;  ///< m, upper bounds, +∞ where absent; l ≤ u
+};
+
+/// How a solve ended. Anything but kSolved leaves the last iterate in the result.
+enum class QpStatus {
+  kNotRun,            ///< no solve yet
+  kSolved,            ///< residuals and complementarity within QpOptions::tolerance
+  kMaxIterations,     ///< QpOptions::max_iterations reached first
+  kPrimalInfeasible,  ///< a Farkas certificate: no z satisfies the constraints (docs/qp.md)
+  kDualInfeasible,    ///< a recession direction: the objective is unbounded below
+  kNumericalError,    ///< a zero pivot, non-finite iterates or no progress of the step
+  kBadInput,          ///< sizes, l > u, non-finite data, lower-triangle H entries, options
+};
+std::string_view ToString(QpStatus s);
+
+struct QpOptions {
+  /// Iteration limit (each iteration: one numeric factorization, two solves).
+  int max_iterations = 60;
+  /// Converged when, relative to the data's scale, the equality and bound residuals, the dual
+  /// residual and the complementarity s'λ are all ≤ this (docs/qp.md gives the scales).
+  double tolerance = 1e-10;
+  /// Certificates of infeasibility are accepted when they prove that every feasible point
+  /// (primal infeasible) or every dual-feasible point (dual infeasible) has 1-norm ≥ 1/this.
+  double infeasibility_tolerance = 1e-6;
+  /// Static regularization δ of the KKT matrix (+δ on the z block, −δ on the others): makes
+  /// it quasi-definite, so an LDL' factorization exists in any (AMD) order. Removed again by
+  /// iterative refinement. Larger values failed on aircraft-sized MPC QPs (docs/qp.md).
+  double regularization = 1e-12;
+  /// A factorization that meets a zero pivot or a pivot of the wrong sign is retried with δ
+  /// multiplied by regularization_growth, at most max_regularization_retries times.
+  int max_regularization_retries = 4;
+  double regularization_growth = 100.0;
+  /// At most this many refinement steps per KKT solve; they stop early when the residual
+  /// of the unregularized system stops falling or is at rounding level.
+  int max_refinement_steps = 10;
+  /// Fraction of the distance to the boundary of s ≥ 0, λ ≥ 0 that a step may go (0 < · < 1).
+  double step_fraction = 0.99;
+  /// Warm start (SolveWarm): slacks and bound multipliers of the previous solution are raised
+  /// to at least this before the first iteration, so the start is interior (> 0).
+  double warm_start_floor = 0.1;
+
+  /// "" when valid, else what is wrong (the solver's constructor throws with it).
+  std::string Validate() const;
+};
+
+/// SuiteSparse calls made by a solve (the count test links a wrapper that counts them too).
+struct QpFactorizations {
+  int symbolic = 0;  ///< AMD ordering + ldl_symbolic: 1 when the pattern is new, else 0
+  int numeric = 0;   ///< ldl_numeric: cold start point, one per iteration, and any retries
+};
+
+/// The outcome of a solve, owned by the solver (sized once per pattern).
+struct QpResult {
+  QpStatus status = QpStatus::kNotRun;
+  std::string message;           ///< empty when solved, else what happened
+  Eigen::VectorXd z;             ///< n, the last iterate (the solution when solved)
+  Eigen::VectorXd y;             ///< p, multipliers of Az = b
+  Eigen::VectorXd lambda;        ///< m, multipliers of the bounds: > 0 at u, < 0 at l
+  double objective = 0.0;        ///< ½ z'Hz + g'z at z
+  int iterations = 0;            ///< interior-point iterations
+  double primal_residual = 0.0;  ///< max(‖Az − b‖∞, bound violation of Cz)
+  double dual_residual = 0.0;    ///< ‖Hz + g + A'y + C'λ‖∞
+  double complementarity = 0.0;  ///< s'λ summed over the bound sides
+  bool warm_started = false;     ///< the solve started from the previous solution
+  QpFactorizations factorizations;
+};
+
+/// Solves QPs of one sparsity pattern after another. Not thread-safe; one solver per thread.
+/// Allocation: the first solve of a pattern (and any solve of a new pattern) allocates the
+/// workspace, the AMD ordering and the factor; later solves of the same pattern allocate
+/// nothing (tests/control/qp_test.cpp), except the message of a failed solve.
+class QpSolver {
+ public:
+  /// @throws std::invalid_argument if options.Validate() is not empty.
+  explicit QpSolver(QpOptions options = {});
+  ~QpSolver();
+  QpSolver(QpSolver&&) noexcept;
+  QpSolver& operator=(QpSolver&&) noexcept;
+
+  /// Solves from the default (cold) start point. Never throws: bad data ends kBadInput with
+  /// the problem named in the message.
+  const QpResult& Solve(const QpProblem& problem);
+  /// Solves starting from the previous solve's iterate (z, y, bound multipliers, slacks) when
+  /// the previous solve had the same pattern and ended kSolved; else as Solve().
+  const QpResult& SolveWarm(const QpProblem& problem);
+
+  const QpResult& result() const { return result_; }
+  const QpOptions& options() const { return options_; }
+
+ private:
+  struct Workspace;
+  const QpResult& Run(const QpProblem& problem, bool warm);
+  QpStatus Iterate(Workspace* ws, QpResult* r) const;
+  bool FactorWithRetries(Workspace* ws) const;
+
+  QpOptions options_;
+  QpResult result_;
+  std::unique_ptr<Workspace> work_;  // pattern, KKT matrix, factor, iterates
+};
+
+/// Data of a linear MPC problem over Np steps (docs/qp.md, "MPC QP"):
+///
+///     min Σ_{k<Np} (x_k'Q x_k + u_k'R u_k) + x_Np'P x_Np
+///     s.t. x_{k+1} = A x_k + B u_k,  u_min ≤ u_k ≤ u_max,  du_min ≤ u_k − u_{k−1} ≤ du_max,
+///
+/// with x_0 the measured state and u_{−1} the input applied last (the rate bound of the first
+/// move is relative to it). Entries of the bounds may be ±∞.
+struct LinearMpcData {
+  Eigen::MatrixXd A;       ///< nx×nx
+  Eigen::MatrixXd B;       ///< nx×nu
+  Eigen::MatrixXd Q;       ///< nx×nx symmetric ⪰ 0 (stage weight)
+  Eigen::MatrixXd R;       ///< nu×nu symmetric ≻ 0
+  Eigen::MatrixXd P;       ///< nx×nx symmetric ⪰ 0 (terminal weight)
+  int horizon = 0;         ///< Np ≥ 1
+  Eigen::VectorXd u_min;   ///< nu
+  Eigen::VectorXd u_max;   ///< nu
+  Eigen::VectorXd du_min;  ///< nu, per step
+  Eigen::VectorXd du_max;  ///< nu, per step
+
+  /// "" when the sizes and values are consistent, else what is wrong.
+  std::string Validate() const;
+};
+
+/// The MPC problem as a QpProblem in z = [u_0, x_1, u_1, x_2, …, u_{Np−1}, x_Np]
+/// (n = Np·(nu + nx)); A z = b are the Np·nx dynamics rows; C holds the Np·nu input rows
+/// followed by the Np·nu rate rows. The objective omits the constant x_0'Q x_0.
+/// @param x0 nx, u_prev nu. Allocates (builds the matrices).
+/// @throws std::invalid_argument if data.Validate() is not empty or x0, u_prev mis-sized.
+QpProblem BuildLinearMpcQp(const LinearMpcData& data, const Eigen::VectorXd& x0,
+                           const Eigen::VectorXd& u_prev);
+
+/// Rewrites, in a problem built by BuildLinearMpcQp from the same data, the parts that depend
+/// on x0 and u_prev (b's first nx rows, the first rate rows of l and u). Allocates nothing.
+void SetLinearMpcInitialState(const LinearMpcData& data, const Eigen::VectorXd& x0,
+                              const Eigen::VectorXd& u_prev, QpProblem* problem);
+
+/// Index of u_k (k < Np) and of x_k (1 ≤ k ≤ Np) in z, for nu inputs and nx states.
+inline int MpcInputIndex(int k, int nx, int nu) { return k * (nu + nx); }
+inline int MpcStateIndex(int k, int nx, int nu) { return (k - 1) * (nu + nx) + nu; }
+
+}  // namespace icestab

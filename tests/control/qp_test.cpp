@@ -1,0 +1,573 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#include "icestab/control/qp.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <Eigen/Cholesky>
+#include <Eigen/SparseCore>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "support/alloc_counter.hpp"
+
+// The test binary is linked with --wrap for these SuiteSparse entry points
+// (tests/control/CMakeLists.txt): every call the library makes lands here first and is counted,
+// independently of the solver's own bookkeeping.
+extern "C" {
+int __real_ldl_numeric(int, int*, int*, double*, int*, int*, int*, int*, double*, double*, double*,
+                       int*, int*, int*, int*);
+void __real_ldl_symbolic(int, int*, int*, int*, int*, int*, int*, int*, int*);
+int __real_amd_order(int, const int*, const int*, int*, double*, double*);
+}
+namespace {
+int g_ldl_numeric_calls = 0;
+int g_ldl_symbolic_calls = 0;
+int g_amd_order_calls = 0;
+}  // namespace
+extern "C" {
+int __wrap_ldl_numeric(int n, int* ap, int* ai, double* ax, int* lp, int* parent, int* lnz, int* li,
+                       double* lx, double* d, double* y, int* pattern, int* flag, int* p,
+                       int* pinv) {
+  ++g_ldl_numeric_calls;
+  return __real_ldl_numeric(n, ap, ai, ax, lp, parent, lnz, li, lx, d, y, pattern, flag, p, pinv);
+}
+void __wrap_ldl_symbolic(int n, int* ap, int* ai, int* lp, int* parent, int* lnz, int* flag, int* p,
+                         int* pinv) {
+  ++g_ldl_symbolic_calls;
+  __real_ldl_symbolic(n, ap, ai, lp, parent, lnz, flag, p, pinv);
+}
+int __wrap_amd_order(int n, const int* ap, const int* ai, int* p, double* control, double* info) {
+  ++g_amd_order_calls;
+  return __real_amd_order(n, ap, ai, p, control, info);
+}
+}
+
+namespace icestab {
+namespace {
+
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+using ::testing::HasSubstr;
+using Triplet = Eigen::Triplet<double, int>;
+
+// The brief's acceptance bound: agreement with cvxopt to 1e-6 relative in the optimum and the
+// solution. Both solvers reach KKT residuals ≤ 1e-9 (the reference script rejects worse), so
+// their solutions of strictly convex problems agree far better than this.
+constexpr double kReferenceTolerance = 1e-6;
+// Residuals recomputed here for a solved problem, relative to the data's scale: the solver's
+// tolerance (1e-10) plus room for the difference between its slacks and the bounds.
+constexpr double kKktTolerance = 1e-8;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+QpSparseMatrix Sparse(const MatrixXd& dense) {
+  QpSparseMatrix m = dense.sparseView();
+  m.makeCompressed();
+  return m;
+}
+
+QpSparseMatrix UpperSparse(const MatrixXd& dense) {
+  return Sparse(dense.triangularView<Eigen::Upper>().toDenseMatrix());
+}
+
+// ---- the reference file (tools/make_qp_reference.py) ----------------------------------------
+
+struct ReferenceCase {
+  std::string name, kind;
+  bool compare_solution = true;
+  int active_bounds = 0;
+  QpProblem problem;
+  VectorXd z;
+  double objective = 0.0;
+  bool has_mpc = false;
+  LinearMpcData mpc;
+  VectorXd x0, u_prev;
+};
+
+QpSparseMatrix ReadSparse(std::istream& in, const std::string& expected) {
+  std::string name;
+  int rows = 0, cols = 0, nnz = 0;
+  in >> name >> rows >> cols >> nnz;
+  if (name != expected) throw std::runtime_error("expected block " + expected + ", got " + name);
+  std::vector<Triplet> t;
+  for (int e = 0; e < nnz; ++e) {
+    int i = 0, j = 0;
+    double v = 0.0;
+    in >> i >> j >> v;
+    t.emplace_back(i, j, v);
+  }
+  QpSparseMatrix m(rows, cols);
+  m.setFromTriplets(t.begin(), t.end());
+  m.makeCompressed();
+  return m;
+}
+
+double ParseDouble(const std::string& token) {
+  if (token == "inf") return kInf;
+  if (token == "-inf") return -kInf;
+  return std::stod(token);
+}
+
+VectorXd ReadVector(std::istream& in, const std::string& expected) {
+  std::string name;
+  int size = 0;
+  in >> name >> size;
+  if (name != expected) throw std::runtime_error("expected vector " + expected + ", got " + name);
+  VectorXd v(size);
+  for (int i = 0; i < size; ++i) {
+    std::string token;
+    in >> token;
+    v[i] = ParseDouble(token);
+  }
+  return v;
+}
+
+MatrixXd ReadDense(std::istream& in, const std::string& expected, int rows, int cols) {
+  std::string name;
+  in >> name;
+  if (name != expected) throw std::runtime_error("expected matrix " + expected + ", got " + name);
+  MatrixXd m(rows, cols);
+  for (int i = 0; i < rows; ++i) {
+    for (int j = 0; j < cols; ++j) in >> m(i, j);
+  }
+  return m;
+}
+
+void ReadMpcData(std::istream& in, ReferenceCase* c) {
+  std::string name;
+  int nx = 0, nu = 0;
+  in >> name >> nx >> nu >> c->mpc.horizon;
+  c->has_mpc = true;
+  c->mpc.A = ReadDense(in, "A", nx, nx);
+  c->mpc.B = ReadDense(in, "B", nx, nu);
+  c->mpc.Q = ReadDense(in, "Q", nx, nx);
+  c->mpc.R = ReadDense(in, "R", nu, nu);
+  c->mpc.P = ReadDense(in, "P", nx, nx);
+  c->x0 = ReadVector(in, "x0");
+  c->u_prev = ReadVector(in, "u_prev");
+  c->mpc.u_min = ReadVector(in, "u_min");
+  c->mpc.u_max = ReadVector(in, "u_max");
+  c->mpc.du_min = ReadVector(in, "du_min");
+  c->mpc.du_max = ReadVector(in, "du_max");
+}
+
+void ReadCaseBody(std::istream& in, ReferenceCase* c) {
+  int compare = 0;
+  std::string residual;
+  in >> c->name >> c->kind >> compare >> c->active_bounds >> residual;
+  c->compare_solution = compare != 0;
+  QpProblem& p = c->problem;
+  p.H = ReadSparse(in, "H");
+  p.g = ReadVector(in, "g");
+  p.A = ReadSparse(in, "A");
+  p.b = ReadVector(in, "b");
+  p.C = ReadSparse(in, "C");
+  p.l = ReadVector(in, "l");
+  p.u = ReadVector(in, "u");
+  c->z = ReadVector(in, "z");
+  std::string word;
+  in >> word >> c->objective;
+  if (word != "objective") throw std::runtime_error("expected objective in " + c->name);
+  in >> word;
+  if (word != "end") throw std::runtime_error("expected end of " + c->name);
+}
+
+std::vector<ReferenceCase> LoadReference() {
+  std::ifstream in(std::string(ICESTAB_SOURCE_DIR) + "/tests/reference/qp_cvxopt.txt");
+  if (!in) throw std::runtime_error("cannot open tests/reference/qp_cvxopt.txt");
+  std::vector<ReferenceCase> cases;
+  ReferenceCase pending;
+  std::string word;
+  while (in >> word) {
+    if (word[0] == '#') {
+      std::getline(in, word);
+    } else if (word == "mpc") {
+      ReadMpcData(in, &pending);
+    } else if (word == "case") {
+      ReadCaseBody(in, &pending);
+      cases.push_back(pending);
+      pending = ReferenceCase{};
+    } else {
+      throw std::runtime_error("unexpected token " + word);
+    }
+  }
+  return cases;
+}
+
+const std::vector<ReferenceCase>& Reference() {
+  static const std::vector<ReferenceCase> cases = LoadReference();
+  return cases;
+}
+
+double RelativeDifference(const VectorXd& x, const VectorXd& ref) {
+  return (x - ref).lpNorm<Eigen::Infinity>() / std::max(1.0, ref.lpNorm<Eigen::Infinity>());
+}
+
+double RelativeDifference(double x, double ref) {
+  return std::abs(x - ref) / std::max(1.0, std::abs(ref));
+}
+
+// The KKT conditions of a result, recomputed densely here from the problem data:
+// stationarity, feasibility and complementarity, each relative to the data's scale.
+double KktError(const QpProblem& p, const QpResult& r) {
+  const MatrixXd hu = MatrixXd(p.H);
+  const MatrixXd h = hu + hu.transpose() - MatrixXd(hu.diagonal().asDiagonal());
+  const MatrixXd a = MatrixXd(p.A), c = MatrixXd(p.C);
+  const VectorXd hz = h * r.z;
+  const VectorXd cz = c * r.z;
+  const double dual_scale =
+      1.0 + std::max(p.g.lpNorm<Eigen::Infinity>(), hz.lpNorm<Eigen::Infinity>());
+  double error =
+      (hz + p.g + a.transpose() * r.y + c.transpose() * r.lambda).lpNorm<Eigen::Infinity>() /
+      dual_scale;
+  error = std::max(
+      error, (a * r.z - p.b).lpNorm<Eigen::Infinity>() / (1.0 + p.b.lpNorm<Eigen::Infinity>()));
+  for (int i = 0; i < cz.size(); ++i) {
+    error = std::max({error, cz[i] - p.u[i], p.l[i] - cz[i]});
+    // λ_i > 0 only at the upper bound, < 0 only at the lower
+    const double gap =
+        r.lambda[i] > 0 ? (p.u[i] - cz[i]) * r.lambda[i] : (cz[i] - p.l[i]) * -r.lambda[i];
+    if (r.lambda[i] != 0.0) error = std::max(error, gap / dual_scale);
+  }
+  return error;
+}
+
+// ---- agreement with cvxopt -------------------------------------------------------------
+
+TEST(Qp, RandomQpsMatchCvxopt) {
+  int cases = 0;
+  for (const ReferenceCase& c : Reference()) {
+    if (c.kind != "random") continue;
+    ++cases;
+    SCOPED_TRACE(c.name);
+    EXPECT_GT(c.active_bounds, 0);  // the cases exercise the bounds
+    QpSolver solver;
+    const QpResult& r = solver.Solve(c.problem);
+    ASSERT_EQ(r.status, QpStatus::kSolved) << r.message;
+    EXPECT_LE(RelativeDifference(r.objective, c.objective), kReferenceTolerance);
+    EXPECT_LE(RelativeDifference(r.z, c.z), kReferenceTolerance);
+    EXPECT_LE(KktError(c.problem, r), kKktTolerance);
+    std::printf("[ measured ] %s: %d iterations, objective %.1e, z %.1e relative to cvxopt\n",
+                c.name.c_str(), r.iterations, RelativeDifference(r.objective, c.objective),
+                RelativeDifference(r.z, c.z));
+  }
+  EXPECT_EQ(cases, 5);
+}
+
+TEST(Qp, MpcQpsBuiltHereMatchCvxoptOnIndependentlyBuiltQps) {
+  int cases = 0;
+  for (const ReferenceCase& c : Reference()) {
+    if (c.kind != "mpc") continue;
+    ++cases;
+    SCOPED_TRACE(c.name);
+    ASSERT_TRUE(c.has_mpc);
+    const QpProblem built = BuildLinearMpcQp(c.mpc, c.x0, c.u_prev);
+    QpSolver solver;
+    const QpResult& r = solver.Solve(built);
+    ASSERT_EQ(r.status, QpStatus::kSolved) << r.message;
+    EXPECT_LE(RelativeDifference(r.objective, c.objective), kReferenceTolerance);
+    EXPECT_LE(RelativeDifference(r.z, c.z), kReferenceTolerance);
+    EXPECT_GT(c.active_bounds, 0);
+    std::printf("[ measured ] %s: %d iterations, objective %.1e, z %.1e relative to cvxopt\n",
+                c.name.c_str(), r.iterations, RelativeDifference(r.objective, c.objective),
+                RelativeDifference(r.z, c.z));
+  }
+  EXPECT_EQ(cases, 4);
+}
+
+TEST(Qp, IllConditionedHessianReachesTheOptimum) {
+  // H = V·diag(1 … 1e-10)·V' (condition 1e10), box bounds. The optimum is determined to
+  // 1e-6; the solution is not along H's weak directions (the reference compares the optimum),
+  // so the check on z is the KKT conditions recomputed here.
+  const auto it = std::find_if(Reference().begin(), Reference().end(),
+                               [](const ReferenceCase& c) { return c.kind == "ill"; });
+  ASSERT_NE(it, Reference().end());
+  QpSolver solver;
+  const QpResult& r = solver.Solve(it->problem);
+  ASSERT_EQ(r.status, QpStatus::kSolved) << r.message;
+  EXPECT_LE(RelativeDifference(r.objective, it->objective), kReferenceTolerance);
+  EXPECT_LE(KktError(it->problem, r), kKktTolerance);
+  std::printf(
+      "[ measured ] %s: %d iterations, objective %.1e, z %.1e relative to cvxopt, "
+      "KKT error %.1e\n",
+      it->name.c_str(), r.iterations, RelativeDifference(r.objective, it->objective),
+      RelativeDifference(r.z, it->z), KktError(it->problem, r));
+}
+
+// ---- analytic cases --------------------------------------------------------------------
+
+TEST(Qp, EqualityConstrainedLeastNormIsTheMean) {
+  // min ½‖z‖² s.t. Σz = 1: z = 1/n, y = −1/n.
+  const int n = 8;
+  QpProblem p;
+  p.H = UpperSparse(MatrixXd::Identity(n, n));
+  p.g = VectorXd::Zero(n);
+  p.A = Sparse(MatrixXd::Ones(1, n));
+  p.b = VectorXd::Ones(1);
+  p.C = QpSparseMatrix(0, n);
+  p.l.resize(0);
+  p.u.resize(0);
+  QpSolver solver;
+  const QpResult& r = solver.Solve(p);
+  ASSERT_EQ(r.status, QpStatus::kSolved);
+  EXPECT_NEAR((r.z.array() - 1.0 / n).abs().maxCoeff(), 0.0, 1e-12);
+  EXPECT_NEAR(r.y[0], -1.0 / n, 1e-12);
+}
+
+TEST(Qp, BoxClipsTheUnconstrainedMinimizer) {
+  // min ½‖z − c‖² over −1 ≤ z ≤ 1 (H = I, g = −c): z = clip(c), λ = c − clip(c).
+  VectorXd target(4);
+  target << 3.0, -0.25, -2.0, 0.5;
+  QpProblem p;
+  p.H = UpperSparse(MatrixXd::Identity(4, 4));
+  p.g = -target;
+  p.A = QpSparseMatrix(0, 4);
+  p.b.resize(0);
+  p.C = Sparse(MatrixXd::Identity(4, 4));
+  p.l = -VectorXd::Ones(4);
+  p.u = VectorXd::Ones(4);
+  QpSolver solver;
+  const QpResult& r = solver.Solve(p);
+  ASSERT_EQ(r.status, QpStatus::kSolved);
+  const VectorXd clipped = target.cwiseMax(-1.0).cwiseMin(1.0);
+  EXPECT_LE((r.z - clipped).lpNorm<Eigen::Infinity>(), 1e-9);
+  EXPECT_LE((r.lambda - (target - clipped)).lpNorm<Eigen::Infinity>(), 1e-9);
+}
+
+// ---- failure statuses ------------------------------------------------------------------
+
+QpProblem TwoVariableProblem() {
+  QpProblem p;
+  p.H = UpperSparse(MatrixXd::Identity(2, 2));
+  p.g = VectorXd::Zero(2);
+  p.A = QpSparseMatrix(0, 2);
+  p.b.resize(0);
+  p.C = Sparse(MatrixXd::Identity(2, 2));
+  p.l = VectorXd::Constant(2, -kInf);
+  p.u = VectorXd::Constant(2, kInf);
+  return p;
+}
+
+TEST(Qp, ContradictoryEqualitiesArePrimalInfeasible) {
+  QpProblem p = TwoVariableProblem();
+  p.A = Sparse(MatrixXd::Ones(2, 2));  // z1 + z2 = 1 and z1 + z2 = 2
+  p.b = VectorXd(2);
+  p.b << 1.0, 2.0;
+  QpSolver solver;
+  const QpResult& r = solver.Solve(p);
+  EXPECT_EQ(r.status, QpStatus::kPrimalInfeasible) << r.message;
+  EXPECT_THAT(r.message, HasSubstr("no point"));
+}
+
+TEST(Qp, BoundsBeyondTheEqualitiesArePrimalInfeasible) {
+  QpProblem p = TwoVariableProblem();
+  p.A = Sparse(MatrixXd::Ones(1, 2));  // z1 + z2 = 1 with z1 ≥ 2, z2 ≥ 0
+  p.b = VectorXd::Ones(1);
+  p.l << 2.0, 0.0;
+  QpSolver solver;
+  const QpResult& r = solver.Solve(p);
+  EXPECT_EQ(r.status, QpStatus::kPrimalInfeasible) << r.message;
+}
+
+TEST(Qp, ContradictoryBoundRowsArePrimalInfeasible) {
+  QpProblem p = TwoVariableProblem();
+  MatrixXd c(2, 2);
+  c << 1.0, 1.0, 1.0, 1.0;  // z1 + z2 ≤ 0 and z1 + z2 ≥ 1
+  p.C = Sparse(c);
+  p.l << -kInf, 1.0;
+  p.u << 0.0, kInf;
+  QpSolver solver;
+  const QpResult& r = solver.Solve(p);
+  EXPECT_EQ(r.status, QpStatus::kPrimalInfeasible) << r.message;
+}
+
+TEST(Qp, UnboundedObjectiveIsDualInfeasible) {
+  // min −z1 + ½z2² over z1 ≥ 0: unbounded along z1.
+  QpProblem p = TwoVariableProblem();
+  MatrixXd h = MatrixXd::Zero(2, 2);
+  h(1, 1) = 1.0;
+  p.H = UpperSparse(h);
+  p.g << -1.0, 0.0;
+  p.l << 0.0, -kInf;
+  QpSolver solver;
+  const QpResult& r = solver.Solve(p);
+  EXPECT_EQ(r.status, QpStatus::kDualInfeasible) << r.message;
+  EXPECT_THAT(r.message, HasSubstr("unbounded"));
+}
+
+TEST(Qp, IterationLimitReported) {
+  QpOptions options;
+  options.max_iterations = 1;
+  QpSolver solver(options);
+  const ReferenceCase& c = Reference().front();
+  const QpResult& r = solver.Solve(c.problem);
+  EXPECT_EQ(r.status, QpStatus::kMaxIterations);
+  EXPECT_THAT(r.message, HasSubstr("1 iterations"));
+}
+
+TEST(Qp, BadInputIsReportedNotAsserted) {
+  QpSolver solver;
+  QpProblem p = TwoVariableProblem();
+  p.g = VectorXd::Zero(3);
+  EXPECT_EQ(solver.Solve(p).status, QpStatus::kBadInput);
+  EXPECT_THAT(solver.result().message, HasSubstr("g must have H's size"));
+
+  p = TwoVariableProblem();
+  p.l << 1.0, 0.0;
+  p.u << 0.0, 1.0;
+  EXPECT_EQ(solver.Solve(p).status, QpStatus::kBadInput);
+  EXPECT_THAT(solver.result().message, HasSubstr("l[0] = 1.000000 > u[0] = 0.000000"));
+
+  p = TwoVariableProblem();
+  p.g[1] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(solver.Solve(p).status, QpStatus::kBadInput);
+  EXPECT_THAT(solver.result().message, HasSubstr("g has a non-finite entry"));
+
+  p = TwoVariableProblem();
+  p.H = Sparse(MatrixXd::Ones(2, 2));
+  EXPECT_EQ(solver.Solve(p).status, QpStatus::kBadInput);
+  EXPECT_THAT(solver.result().message, HasSubstr("upper triangle"));
+
+  p = TwoVariableProblem();
+  p.A = Sparse(MatrixXd::Ones(1, 3));
+  p.b = VectorXd::Ones(1);
+  EXPECT_EQ(solver.Solve(p).status, QpStatus::kBadInput);
+  EXPECT_THAT(solver.result().message, HasSubstr("A must be p x n"));
+}
+
+TEST(Qp, InvalidOptionsThrow) {
+  QpOptions options;
+  options.step_fraction = 1.0;
+  EXPECT_THROW(QpSolver{options}, std::invalid_argument);
+}
+
+// ---- SuiteSparse use, allocation, warm start ---------------------------------------------
+
+const ReferenceCase& MpcCase(const std::string& name) {
+  for (const ReferenceCase& c : Reference()) {
+    if (c.name == name) return c;
+  }
+  throw std::runtime_error("no reference case " + name);
+}
+
+TEST(Qp, FactorizationsAreSuiteSparseCallsSymbolicOncePerPattern) {
+  const ReferenceCase& c = MpcCase("mpc_unstable_100");
+  QpSolver solver;
+  g_ldl_numeric_calls = g_ldl_symbolic_calls = g_amd_order_calls = 0;
+  const QpResult& first = solver.Solve(BuildLinearMpcQp(c.mpc, c.x0, c.u_prev));
+  ASSERT_EQ(first.status, QpStatus::kSolved);
+  EXPECT_EQ(g_amd_order_calls, 1);
+  EXPECT_EQ(g_ldl_symbolic_calls, 1);
+  EXPECT_EQ(first.factorizations.symbolic, 1);
+  // one for the start point, one per iteration: every KKT factorization is ldl_numeric's
+  EXPECT_EQ(g_ldl_numeric_calls, first.iterations + 1);
+  EXPECT_EQ(first.factorizations.numeric, g_ldl_numeric_calls);
+
+  g_ldl_numeric_calls = g_ldl_symbolic_calls = g_amd_order_calls = 0;
+  const QpResult& second = solver.Solve(BuildLinearMpcQp(c.mpc, 0.5 * c.x0, c.u_prev));
+  ASSERT_EQ(second.status, QpStatus::kSolved);
+  EXPECT_EQ(g_amd_order_calls, 0);  // same pattern: no new analysis
+  EXPECT_EQ(g_ldl_symbolic_calls, 0);
+  EXPECT_EQ(second.factorizations.symbolic, 0);
+  EXPECT_EQ(g_ldl_numeric_calls, second.iterations + 1);
+}
+
+TEST(Qp, SecondSolveOfAPatternAllocatesNothing) {
+  const ReferenceCase& c = MpcCase("mpc_stable_100");
+  QpProblem problem = BuildLinearMpcQp(c.mpc, c.x0, c.u_prev);
+  QpSolver solver;
+  ASSERT_EQ(solver.Solve(problem).status, QpStatus::kSolved);
+  const VectorXd x0 = 0.9 * c.x0;
+  std::size_t allocations = 0;
+  {
+    const testing::AllocationScope scope;
+    SetLinearMpcInitialState(c.mpc, x0, c.u_prev, &problem);
+    solver.Solve(problem);
+    solver.SolveWarm(problem);
+    allocations = scope.count();
+  }
+  EXPECT_EQ(solver.result().status, QpStatus::kSolved);
+  EXPECT_EQ(allocations, 0u);
+}
+
+TEST(Qp, WarmStartOfAPerturbedProblemTakesFewerIterations) {
+  // Consecutive MPC steps: the second problem's state moved by 2 %.
+  for (const char* name : {"mpc_stable_100", "mpc_unstable_100"}) {
+    SCOPED_TRACE(name);
+    const ReferenceCase& c = MpcCase(name);
+    QpProblem problem = BuildLinearMpcQp(c.mpc, c.x0, c.u_prev);
+    QpSolver solver;
+    ASSERT_EQ(solver.Solve(problem).status, QpStatus::kSolved);
+    SetLinearMpcInitialState(c.mpc, 1.02 * c.x0, c.u_prev, &problem);
+    const QpResult warm = solver.SolveWarm(problem);
+    ASSERT_EQ(warm.status, QpStatus::kSolved);
+    ASSERT_TRUE(warm.warm_started);
+    QpSolver fresh;
+    const QpResult cold = fresh.Solve(problem);
+    ASSERT_EQ(cold.status, QpStatus::kSolved);
+    EXPECT_LE(RelativeDifference(warm.z, cold.z), kReferenceTolerance);
+    std::printf("[ measured ] %s: cold %d iterations, warm %d\n", name, cold.iterations,
+                warm.iterations);
+    EXPECT_LT(warm.iterations, cold.iterations);
+  }
+}
+
+// ---- the MPC builder ---------------------------------------------------------------------
+
+TEST(LinearMpcQp, UnconstrainedFirstMoveIsTheFiniteHorizonLqrGain) {
+  // With bounds far away the QP is the finite-horizon LQR problem: u_0 = −K_0·x_0 with K_0
+  // from the backward Riccati recursion P_N = P, K_k = (R + B'P_{k+1}B)⁻¹B'P_{k+1}A.
+  LinearMpcData d;
+  d.A.resize(3, 3);
+  d.A << 1.0, 0.1, 0.0, 0.0, 1.0, 0.1, 0.0, 0.0, 1.05;
+  d.B.resize(3, 1);
+  d.B << 0.0, 0.005, 0.1;
+  d.Q = MatrixXd::Identity(3, 3);
+  d.R = 0.1 * MatrixXd::Identity(1, 1);
+  d.P = 10.0 * MatrixXd::Identity(3, 3);
+  d.horizon = 20;
+  d.u_min = VectorXd::Constant(1, -1e3);
+  d.u_max = VectorXd::Constant(1, 1e3);
+  d.du_min = VectorXd::Constant(1, -1e3);
+  d.du_max = VectorXd::Constant(1, 1e3);
+  MatrixXd p = d.P, k;
+  for (int step = 0; step < d.horizon; ++step) {
+    k = (d.R + d.B.transpose() * p * d.B).ldlt().solve(d.B.transpose() * p * d.A);
+    p = d.Q + d.A.transpose() * p * (d.A - d.B * k);
+  }
+  VectorXd x0(3);
+  x0 << 0.3, -0.2, 0.1;
+  QpSolver solver;
+  const QpResult& r = solver.Solve(BuildLinearMpcQp(d, x0, VectorXd::Zero(1)));
+  ASSERT_EQ(r.status, QpStatus::kSolved);
+  const double u0 = r.z[MpcInputIndex(0, 3, 1)];
+  EXPECT_NEAR(u0, (-k * x0)[0], 1e-8 * (1.0 + std::abs(u0)));
+}
+
+TEST(LinearMpcQp, InitialStateUpdateEqualsARebuild) {
+  const ReferenceCase& c = MpcCase("mpc_stable_10");
+  QpProblem updated = BuildLinearMpcQp(c.mpc, c.x0, c.u_prev);
+  const VectorXd x0 = -0.5 * c.x0, u_prev = c.u_prev.array() + 0.05;
+  SetLinearMpcInitialState(c.mpc, x0, u_prev, &updated);
+  const QpProblem rebuilt = BuildLinearMpcQp(c.mpc, x0, u_prev);
+  EXPECT_EQ(updated.b, rebuilt.b);
+  EXPECT_EQ(updated.l, rebuilt.l);
+  EXPECT_EQ(updated.u, rebuilt.u);
+}
+
+TEST(LinearMpcQp, InconsistentDataThrows) {
+  LinearMpcData d = MpcCase("mpc_stable_10").mpc;
+  d.R = MatrixXd::Identity(3, 3);
+  EXPECT_THROW(BuildLinearMpcQp(d, VectorXd::Zero(4), VectorXd::Zero(2)), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace icestab
