@@ -158,7 +158,7 @@ MarginStatus ArsLqrLoop(ServoStructure structure, std::span<const LoopDesign> de
                         LoopTransfer* out);
 
 /// Workspace computing the margins of loops (one per thread; not thread-safe itself).
-/// Construction allocates; Compute allocates nothing.
+/// Compute allocates nothing (its workspace is bounded and made with the analyzer).
 class MarginAnalyzer {
  public:
   /// Throws std::invalid_argument when options.Validate() is not empty.
