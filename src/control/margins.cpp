@@ -160,14 +160,8 @@ std::string MarginOptions::Validate() const {
   return {};
 }
 
-MarginStatus ComposeLoop(const Eigen::Ref<const Eigen::MatrixXd>& A,
-                         const Eigen::Ref<const Eigen::MatrixXd>& B,
-                         const Eigen::Ref<const Eigen::MatrixXd>& Cp,
-                         const Eigen::Ref<const Eigen::MatrixXd>& Dp,
-                         const Eigen::Ref<const Eigen::MatrixXd>& Ac,
-                         const Eigen::Ref<const Eigen::MatrixXd>& Bc,
-                         const Eigen::Ref<const Eigen::MatrixXd>& Cc,
-                         const Eigen::Ref<const Eigen::MatrixXd>& Dc, LoopTransfer* out) {
+MarginStatus ComposeLoop(MatrixArg A, MatrixArg B, MatrixArg Cp, MatrixArg Dp, MatrixArg Ac,
+                         MatrixArg Bc, MatrixArg Cc, MatrixArg Dc, LoopTransfer* out) {
   const int n = static_cast<int>(A.rows()), nc = static_cast<int>(Ac.rows());
   const int p = static_cast<int>(Cp.rows());
   const bool sizes = A.cols() == n && B.rows() == n && B.cols() == 2 && Cp.cols() == n &&

@@ -297,6 +297,18 @@ TEST(DrydenTurbulence, AtRestStartBeginsWithZeroGust) {
   EXPECT_NE(g1.w_mps, 0.0);
 }
 
+// Both gust components of a long realization (`segments` segments' worth of samples) against
+// the analytic Dryden spectra, octave band by octave band.
+void ExpectSpectraMatch(const DrydenOptions& o, int segment, int segments) {
+  const Realization r = Generate(o, segments * segment);
+  const DrydenScales s = DrydenTurbulence(o).scales();
+  const double v = o.airspeed_mps;
+  ExpectBandsMatch(
+      r.u, o.dt_s, segment, [&](double om) { return PhiU(s, v, om); }, "u_g");
+  ExpectBandsMatch(
+      r.w, o.dt_s, segment, [&](double om) { return PhiW(s, v, om); }, "w_g");
+}
+
 TEST(DrydenTurbulence, CruiseSpectraMatchDrydenPerOctaveBand) {
   // dt = 0.1 s: ω_N = 31.4 rad/s; segments of 4096 samples (409.6 s, Δω = 0.0153 rad/s, the
   // corner V/L = 0.107 rad/s at bin 7); bands from 0.061 to 7.85 rad/s. 400 segments'
@@ -305,13 +317,7 @@ TEST(DrydenTurbulence, CruiseSpectraMatchDrydenPerOctaveBand) {
   constexpr double kDt = 0.1;
   constexpr int kSegment = 4096;
   const DrydenOptions o = Options(TurbulenceIntensity::kModerate, kCruiseAltitudeM, kDt, 21);
-  const Realization r = Generate(o, 400 * kSegment);
-  const DrydenScales s = DrydenTurbulence(o).scales();
-  const double v = o.airspeed_mps;
-  ExpectBandsMatch(
-      r.u, kDt, kSegment, [&](double om) { return PhiU(s, v, om); }, "u_g");
-  ExpectBandsMatch(
-      r.w, kDt, kSegment, [&](double om) { return PhiW(s, v, om); }, "w_g");
+  ExpectSpectraMatch(o, kSegment, 400);
 }
 
 TEST(DrydenTurbulence, LowAltitudeSpectraMatchDrydenAtASmallStep) {
@@ -321,13 +327,7 @@ TEST(DrydenTurbulence, LowAltitudeSpectraMatchDrydenAtASmallStep) {
   constexpr double kDt = 0.01;
   constexpr int kSegment = 16384;
   const DrydenOptions o = Options(TurbulenceIntensity::kSevere, kLowAltitudeM, kDt, 22);
-  const Realization r = Generate(o, 400 * kSegment);
-  const DrydenScales s = DrydenTurbulence(o).scales();
-  const double v = o.airspeed_mps;
-  ExpectBandsMatch(
-      r.u, kDt, kSegment, [&](double om) { return PhiU(s, v, om); }, "u_g");
-  ExpectBandsMatch(
-      r.w, kDt, kSegment, [&](double om) { return PhiW(s, v, om); }, "w_g");
+  ExpectSpectraMatch(o, kSegment, 400);
 }
 
 TEST(DrydenTurbulence, SameSeedSameGusts) {

@@ -118,20 +118,17 @@ struct MarginOptions {
   std::string Validate() const;
 };
 
+/// A read-only matrix argument of any storage (no copy).
+using MatrixArg = const Eigen::Ref<const Eigen::MatrixXd>&;
+
 /// Plant ẋ = A x + B u, y = Cp x + Dp u and controller ẋc = Ac xc + Bc y, u_c = Cc xc + Dc y,
 /// joined at the plant inputs: L maps u to −u_c,
 ///   A_L = [[A, 0], [Bc Cp, Ac]], B_L = [B; Bc Dp], C_L = −[Dc Cp, Cc], D_L = −Dc Dp.
 /// @param A n×n, B n×2, Cp p×n, Dp p×2, Ac nc×nc, Bc nc×p, Cc 2×nc, Dc 2×p with
 ///   n + nc ≤ kMaxMarginOrder, p ≤ kMaxMarginOutputs (nc = 0 allowed: a static controller).
 /// @returns kOk, or kBadInput (sizes, non-finite entries) with `out` untouched. No allocation.
-MarginStatus ComposeLoop(const Eigen::Ref<const Eigen::MatrixXd>& A,
-                         const Eigen::Ref<const Eigen::MatrixXd>& B,
-                         const Eigen::Ref<const Eigen::MatrixXd>& Cp,
-                         const Eigen::Ref<const Eigen::MatrixXd>& Dp,
-                         const Eigen::Ref<const Eigen::MatrixXd>& Ac,
-                         const Eigen::Ref<const Eigen::MatrixXd>& Bc,
-                         const Eigen::Ref<const Eigen::MatrixXd>& Cc,
-                         const Eigen::Ref<const Eigen::MatrixXd>& Dc, LoopTransfer* out);
+MarginStatus ComposeLoop(MatrixArg A, MatrixArg B, MatrixArg Cp, MatrixArg Dp, MatrixArg Ac,
+                         MatrixArg Bc, MatrixArg Cc, MatrixArg Dc, LoopTransfer* out);
 
 /// Where the ARS-LQR servo's ẋ comes from when the loop is broken at the plant inputs.
 enum class XdotSignal {
