@@ -223,32 +223,30 @@ TEST(DrydenScales, IntensityNamesRoundTrip) {
   EXPECT_FALSE(ParseTurbulenceIntensity("Moderate").has_value());
 }
 
+// Mean squares of n steps over σ², each within the tolerance its correlation time allows.
+void ExpectVariancesMatch(const DrydenOptions& o, std::size_t n, const char* label) {
+  const Gust ms = MeanSquares(o, n);
+  const DrydenScales s = DrydenTurbulence(o).scales();
+  const double total = static_cast<double>(n) * o.dt_s;
+  const double ratio_u = ms.u_mps / (s.sigma_u_mps * s.sigma_u_mps);
+  const double ratio_w = ms.w_mps / (s.sigma_w_mps * s.sigma_w_mps);
+  std::printf("  %s: var(u)/σ_u² = %.4f, var(w)/σ_w² = %.4f\n", label, ratio_u, ratio_w);
+  EXPECT_NEAR(ratio_u, 1.0, VarianceTolU(s.length_u_m / o.airspeed_mps, total));
+  EXPECT_NEAR(ratio_w, 1.0, VarianceTolW(s.length_w_m / o.airspeed_mps, total));
+}
+
 TEST(DrydenTurbulence, CruiseVariancesAtTheSimulationStep) {
   constexpr double kDt = 0.1;
   constexpr std::size_t kN = 2'000'000;  // 200,000 s ≈ 21,000 correlation times
   const DrydenOptions o = Options(TurbulenceIntensity::kModerate, kCruiseAltitudeM, kDt, 11);
-  const Gust ms = MeanSquares(o, kN);
-  const DrydenScales s = DrydenTurbulence(o).scales();
-  const double total = kN * kDt;
-  const double ratio_u = ms.u_mps / (s.sigma_u_mps * s.sigma_u_mps);
-  const double ratio_w = ms.w_mps / (s.sigma_w_mps * s.sigma_w_mps);
-  std::printf("  cruise dt 0.1 s: var(u)/σ_u² = %.4f, var(w)/σ_w² = %.4f\n", ratio_u, ratio_w);
-  EXPECT_NEAR(ratio_u, 1.0, VarianceTolU(s.length_u_m / o.airspeed_mps, total));
-  EXPECT_NEAR(ratio_w, 1.0, VarianceTolW(s.length_w_m / o.airspeed_mps, total));
+  ExpectVariancesMatch(o, kN, "cruise dt 0.1 s");
 }
 
 TEST(DrydenTurbulence, LowAltitudeVariancesAtASmallStep) {
   constexpr double kDt = 0.01;
   constexpr std::size_t kN = 10'000'000;  // 100,000 s
   const DrydenOptions o = Options(TurbulenceIntensity::kSevere, kLowAltitudeM, kDt, 12);
-  const Gust ms = MeanSquares(o, kN);
-  const DrydenScales s = DrydenTurbulence(o).scales();
-  const double total = kN * kDt;
-  const double ratio_u = ms.u_mps / (s.sigma_u_mps * s.sigma_u_mps);
-  const double ratio_w = ms.w_mps / (s.sigma_w_mps * s.sigma_w_mps);
-  std::printf("  300 ft dt 0.01 s: var(u)/σ_u² = %.4f, var(w)/σ_w² = %.4f\n", ratio_u, ratio_w);
-  EXPECT_NEAR(ratio_u, 1.0, VarianceTolU(s.length_u_m / o.airspeed_mps, total));
-  EXPECT_NEAR(ratio_w, 1.0, VarianceTolW(s.length_w_m / o.airspeed_mps, total));
+  ExpectVariancesMatch(o, kN, "300 ft dt 0.01 s");
 }
 
 TEST(DrydenTurbulence, VariancesHoldWhenTheStepIsNotSmallAgainstTheFilter) {
