@@ -90,17 +90,20 @@ std::string FlightSpec::Validate() const {
 
 FlightResult Fly(const FlightSpec& spec) {
   FlightResult out;
-  if (std::string problem = spec.Validate(); !problem.empty()) {
-    out.status = FlightStatus::kBadInput;
-    out.message = problem;
+  // A flight ended before it started: the result and its summary say the same.
+  auto end_early = [&out](FlightStatus status, std::string message) {
+    out.loop.summary.status = out.status = status;
+    out.loop.summary.message = out.message = std::move(message);
     return out;
+  };
+  if (std::string problem = spec.Validate(); !problem.empty()) {
+    return end_early(FlightStatus::kBadInput, std::move(problem));
   }
   const Aircraft& ac = *spec.aircraft;
   out.trim = Trim(ac, ac.aero, spec.trim);
   if (out.trim.status != TrimStatus::kOk) {
-    out.status = FlightStatus::kTrimFailed;
-    out.message = "trim " + std::string(ToString(out.trim.status)) + ": " + out.trim.message;
-    return out;
+    return end_early(FlightStatus::kTrimFailed,
+                     "trim " + std::string(ToString(out.trim.status)) + ": " + out.trim.message);
   }
   const IcingModel icing(ac, spec.icing);
   FullState x0;
@@ -114,8 +117,6 @@ FlightResult Fly(const FlightSpec& spec) {
       Overloaded{
           [&](const OpenLoopSpec&) {
             const OpenLoopResult r = SimulateOpenLoop(ac, icing, x0, out.trim.u, o.simulation);
-            out.status = r.status;
-            out.message = r.message;
             SummarizeOpenLoop(r, out.trim, &out);
           },
           [&](const ArsLqrSpec& a) {
@@ -130,10 +131,8 @@ FlightResult Fly(const FlightSpec& spec) {
             out.an_ndi = std::move(r.diagnostics);
           }},
       spec.controller);
-  if (!std::holds_alternative<OpenLoopSpec>(spec.controller)) {
-    out.status = out.loop.summary.status;
-    out.message = out.loop.summary.message;
-  }
+  out.status = out.loop.summary.status;
+  out.message = out.loop.summary.message;
   return out;
 }
 

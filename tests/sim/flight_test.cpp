@@ -77,6 +77,8 @@ TEST(Flight, ImpossibleTrimEndsTheFlightTrimFailed) {
   EXPECT_EQ(r.status, FlightStatus::kTrimFailed);
   EXPECT_EQ(ToString(r.status), "trim_failed");
   EXPECT_EQ(r.message.rfind("trim ", 0), 0u) << r.message;
+  EXPECT_EQ(r.loop.summary.status, FlightStatus::kTrimFailed);  // the summary agrees
+  EXPECT_EQ(r.loop.summary.message, r.message);
   EXPECT_TRUE(r.loop.samples.empty());
 }
 
