@@ -11,9 +11,10 @@
 #include <set>
 #include <sstream>
 
-#include "icestab/campaign/random.hpp"
+#include "icestab/common/random.hpp"
 #include "icestab/common/io.hpp"
 #include "icestab/common/toml_reader.hpp"
+#include "plant_reader.hpp"
 
 namespace icestab {
 namespace {
@@ -437,7 +438,7 @@ class AircraftCache {
 
 // The file-level sections every [[scenario]] table falls back to, key by key.
 struct FileSections {
-  TomlSection trim, simulation, icing, controller, reference;
+  TomlSection trim, simulation, icing, controller, reference, plant;
   // `controller = "an_ndi"` (a string, here or in a [[scenario]]) is shorthand for
   // `controller.type = "an_ndi"` with the other controller keys from the [controller] table.
   std::string controller_type;
@@ -453,6 +454,7 @@ FileSections ReadFileSections(TomlDocument* doc, TomlSection root) {
       .controller = shorthand ? TomlSection(doc, nullptr, "controller", nullptr)
                               : root.Table("controller"),
       .reference = root.Table("reference"),
+      .plant = root.Table("plant"),
       .controller_type =
           shorthand ? root.String("controller", kControllers, "open_loop") : "open_loop",
   };
@@ -473,21 +475,25 @@ std::string ReadControllerKind(TomlSection st, const FileSections& f, TomlSectio
 
 // The controller's own keys and its N values; the references of the closed loops.
 void ReadControllerSection(const std::string& kind, TomlSection st, TomlSection ctl,
-                           const FileSections& f, CampaignVariant* v) {
+                           const FileSections& f, CampaignVariant* v,
+                           std::vector<detail::DesignModelReading>* design_models) {
   FlightSpec& sc = v->scenario;
   v->steps = {1};  // open loop: no redesign; AN-NDI: sampled every step, N does not apply
   if (kind == "open_loop") {
     sc.controller = OpenLoopSpec{};
     return;
   }
+  *design_models = detail::ReadDesignModels(ctl, kind == "an_ndi");
   if (kind == "ars_lqr") {
     ArsLqrSpec a;
     ReadController(ctl, &a, &sc.loop);
     v->steps = ReadSteps(ctl);
+    a.design_model = design_models->front().spec;
     sc.controller = std::move(a);
   } else {
     AnNdiSpec a;
     ReadAnNdi(ctl.Table("an_ndi"), &a);
+    a.nominal_aero = design_models->front().spec.aero;
     sc.controller = std::move(a);
   }
   TomlSection ref = st.Table("reference").WithFallback(f.reference);
@@ -507,11 +513,11 @@ void ReadLoopIntegration(TomlSection sim, ClosedLoopOptions* loop) {
   loop->coupled_spectrum = sim.Bool("coupled_spectrum", loop->coupled_spectrum);
 }
 
-// One variant: a [[scenario]] table over the file-level sections (or, without such tables,
-// the file itself).
-CampaignVariant ReadVariant(TomlSection st, TomlSection root, const FileSections& f,
-                            bool single, const Campaign& c, std::set<std::string>* names,
-                            AircraftCache* aircraft) {
+// One scenario: a [[scenario]] table over the file-level sections (or, without such tables,
+// the file itself); one variant per reading of its design model.
+std::vector<CampaignVariant> ReadVariant(TomlSection st, TomlSection root, const FileSections& f,
+                                         bool single, const Campaign& c,
+                                         std::set<std::string>* names, AircraftCache* aircraft) {
   static const std::regex kNamePattern("[A-Za-z0-9][A-Za-z0-9_.-]*");
   TomlSection s = st.WithFallback(root);
   CampaignVariant v;
@@ -533,10 +539,35 @@ CampaignVariant ReadVariant(TomlSection st, TomlSection root, const FileSections
   sc.icing = ReadIcing(ice);
   v.kappas = ReadKappa(ice, c.seed, sc.icing.allow_extrapolation);
   if (!v.kappas.empty()) sc.icing.kappa = v.kappas.front();
-  ReadControllerSection(kind, st, ctl, f, &v);
+  std::vector<detail::DesignModelReading> design_models;
+  ReadControllerSection(kind, st, ctl, f, &v, &design_models);
   if (!v.steps.empty()) sc.loop.steps = v.steps.front();
   ReadLoopIntegration(sim, &sc.loop);
-  return v;
+  TomlSection plant = st.Table("plant").WithFallback(f.plant);
+  sc.plant = detail::ReadPlant(plant);
+  v.dispersions = detail::ReadDispersions(plant.Table("dispersions"));
+  if (kind == "open_loop" && (sc.plant.actuators.any() || sc.plant.sensors.any() ||
+                              sc.plant.turbulence.enabled)) {
+    plant.Problem("actuators", "the open loop has no actuators, sensors or gust model",
+                  "[plant.actuators], [plant.sensors] or [plant.turbulence]",
+                  "a closed-loop controller (ars_lqr or an_ndi); the open loop flies "
+                  "[plant.dispersions] only");
+  }
+  if (design_models.size() <= 1) return {v};
+  // Design-model readings expand into variants, like kappa values expand into runs: the same
+  // initial conditions and plant draws in each (paired).
+  std::vector<CampaignVariant> out;
+  for (const detail::DesignModelReading& r : design_models) {
+    CampaignVariant e = v;
+    e.scenario.name = sc.name + "." + r.label;
+    if (!names->insert(e.scenario.name).second) {
+      st.Problem("name", "duplicate variant name", e.scenario.name, "names unique in the file");
+    }
+    if (auto* a = std::get_if<ArsLqrSpec>(&e.scenario.controller)) a->design_model = r.spec;
+    if (auto* a = std::get_if<AnNdiSpec>(&e.scenario.controller)) a->nominal_aero = r.spec.aero;
+    out.push_back(std::move(e));
+  }
+  return out;
 }
 
 // Explicit initial conditions: [[dh, du, dalpha_deg, dq_deg_s, dtheta_deg], ...].
@@ -684,7 +715,9 @@ Campaign LoadCampaign(const std::filesystem::path& path) {
   if (single) tables.emplace_back(&doc, nullptr, "scenario", nullptr);
   std::set<std::string> names;
   for (TomlSection& st : tables) {
-    c.variants.push_back(ReadVariant(st, root, sections, single, c, &names, &aircraft));
+    for (CampaignVariant& v : ReadVariant(st, root, sections, single, c, &names, &aircraft)) {
+      c.variants.push_back(std::move(v));
+    }
   }
   c.initial_conditions = ReadInitialConditions(root.Table("initial_conditions"), path);
   c.record = ReadRecord(root.Table("record"));
@@ -736,7 +769,13 @@ FlightSpec FlightForRun(const Campaign& c, const RunSpec& run) {
   s.icing.kappa = run.kappa;
   s.loop.steps = run.steps;
   s.initial = InitialOffset{run.delta, c.initial_conditions.third_is_w};
+  ApplyPlantDraws(c, run.variant, run.ic_index, &s);
   return s;
+}
+
+void ApplyPlantDraws(const Campaign& c, int variant, int ic, FlightSpec* flight) {
+  flight->plant.dispersion = DrawDispersion(c.variants[variant].dispersions, c.seed, ic);
+  flight->plant.noise_seed = NoiseSeed(c.seed, ic);
 }
 
 }  // namespace icestab

@@ -12,8 +12,10 @@ using binary::Get;
 using binary::Put;
 
 namespace {
-constexpr std::size_t kRecordBytes = 48;  // without the eigenvalues
+constexpr std::size_t kRecordBytes = 48;  // without the eigenvalues and the true section
 constexpr std::size_t kEigenvalueBytes = 8;
+constexpr std::size_t kTrueBytes = 16;   // true_cl_abscissa, true_certificate_margin
+constexpr std::uint8_t kHasTrue = 1;     // flags bit: the record carries a true section
 }  // namespace
 
 void EncodeFrozen(const std::vector<FrozenRecord>& frozen, FrozenRecording mode,
@@ -29,19 +31,28 @@ void EncodeFrozen(const std::vector<FrozenRecord>& frozen, FrozenRecording mode,
     Put<std::uint8_t>(out, static_cast<std::uint8_t>(d.care_path));
     Put<std::uint8_t>(out, static_cast<std::uint8_t>(eig ? d.eig_plant.size() : 0));
     Put<std::uint8_t>(out, static_cast<std::uint8_t>(eig ? d.eig_closed.size() : 0));
+    const TrueLoop& tl = r.true_loop;
+    Put<std::uint8_t>(out, static_cast<std::uint8_t>(eig && tl.computed ? tl.eigenvalues.size() : 0));
+    Put<std::uint8_t>(out, tl.computed ? kHasTrue : 0);
     Put<std::uint8_t>(out, 0);
-    Put<std::uint16_t>(out, 0);
     Put<double>(out, d.lambda);
     Put<double>(out, d.closed_abscissa);
     Put<double>(out, d.certificate_margin);
     Put<double>(out, d.care_residual);
-    if (!eig) continue;
-    for (const LoopEigenvalues* e : {&d.eig_plant, &d.eig_closed}) {
-      for (int i = 0; i < e->size(); ++i) {
-        Put<float>(out, static_cast<float>((*e)[i].real()));
-        Put<float>(out, static_cast<float>((*e)[i].imag()));
+    auto put_eig = [out](const auto& e) {
+      for (int i = 0; i < e.size(); ++i) {
+        Put<float>(out, static_cast<float>(e[i].real()));
+        Put<float>(out, static_cast<float>(e[i].imag()));
       }
+    };
+    if (eig) {
+      put_eig(d.eig_plant);
+      put_eig(d.eig_closed);
     }
+    if (!tl.computed) continue;
+    Put<double>(out, tl.abscissa);
+    Put<double>(out, tl.certificate_margin);
+    if (eig) put_eig(tl.eigenvalues);
   }
 }
 
@@ -57,16 +68,33 @@ std::vector<FrozenEntry> DecodeFrozen(const std::string& blob) {
     e.care_path = Get<std::uint8_t>(b + 10);
     const int n_plant = Get<std::uint8_t>(b + 11);
     const int n_closed = Get<std::uint8_t>(b + 12);
+    const int n_true = Get<std::uint8_t>(b + 13);
+    e.true_computed = (Get<std::uint8_t>(b + 14) & kHasTrue) != 0;
     e.lambda = Get<double>(b + 16);
     e.closed_abscissa = Get<double>(b + 24);
     e.certificate_margin = Get<double>(b + 32);
     e.care_residual = Get<double>(b + 40);
-    if (p + kRecordBytes + (n_plant + n_closed) * kEigenvalueBytes > blob.size()) break;
+    const std::size_t size =
+        kRecordBytes + (n_plant + n_closed) * kEigenvalueBytes +
+        (e.true_computed ? kTrueBytes + n_true * kEigenvalueBytes : 0);
+    if (p + size > blob.size()) break;
     p += kRecordBytes;
-    for (auto [n, v] : {std::pair{n_plant, &e.eig_plant}, std::pair{n_closed, &e.eig_closed}}) {
+    auto get_eig = [&](int n, std::vector<std::complex<float>>* v) {
       for (int i = 0; i < n; ++i, p += kEigenvalueBytes) {
         v->emplace_back(Get<float>(blob.data() + p), Get<float>(blob.data() + p + 4));
       }
+    };
+    get_eig(n_plant, &e.eig_plant);
+    get_eig(n_closed, &e.eig_closed);
+    if (e.true_computed) {
+      e.true_cl_abscissa = Get<double>(blob.data() + p);
+      e.true_certificate_margin = Get<double>(blob.data() + p + 8);
+      p += kTrueBytes;
+      get_eig(n_true, &e.eig_true);
+    } else {
+      e.true_cl_abscissa = e.closed_abscissa;
+      e.true_certificate_margin = e.certificate_margin;
+      e.eig_true = e.eig_closed;
     }
     out.push_back(std::move(e));
   }

@@ -33,6 +33,38 @@ std::string UtcNow() {
   return buf;
 }
 
+// What makes the variant's plant differ from the nominal aircraft (laws, not draws: those are
+// per run, in runs.csv). Non-finite rate limits (none) are null.
+Json PlantManifest(const PlantSpec& p, const DispersionSpec& d) {
+  Json dispersions = Json::object();
+  for (int g = 0; g < kNumDispersionGroups; ++g) {
+    const DispersionLaw& law = d.laws[g];
+    if (law.kind == DispersionLaw::Kind::kNormal) {
+      dispersions[kDispersionKeys[g]] = {{"distribution", "normal"}, {"sigma", law.sigma}};
+    } else if (law.kind == DispersionLaw::Kind::kUniform) {
+      dispersions[kDispersionKeys[g]] = {{"distribution", "uniform"},
+                                         {"half_width", law.half_width}};
+    }
+  }
+  auto channel = [](const ActuatorChannel& c) {
+    return Json{{"tau_s", c.tau_s}, {"rate_limit", c.rate_limit}};
+  };
+  auto vec = [](const StateVector& v) { return Json(std::vector<double>(v.data(), v.data() + 5)); };
+  Json j;
+  j["dispersions"] = dispersions;
+  j["actuators"] = {{"elevator", channel(p.actuators.elevator)},
+                    {"throttle", channel(p.actuators.throttle)}};
+  j["sensors"] = {{"noise", vec(p.sensors.sigma)},
+                  {"bias", vec(p.sensors.bias)},
+                  {"rate_noise", vec(p.sensors.rate_sigma)},
+                  {"rate_bias", vec(p.sensors.rate_bias)}};
+  j["turbulence"] = p.turbulence.enabled
+                        ? Json{{"intensity", Str(ToString(p.turbulence.intensity))},
+                               {"sigma_mps", p.turbulence.sigma_mps}}
+                        : Json{{"intensity", "none"}};
+  return j;
+}
+
 Json VariantManifest(const CampaignVariant& v, std::int64_t first_run_id) {
   const FlightSpec& sc = v.scenario;
   Json j;
@@ -59,7 +91,16 @@ Json VariantManifest(const CampaignVariant& v, std::int64_t first_run_id) {
     j["control_update"] = Str(ToString(sc.loop.update));
     j["h_ref_m"] = sc.loop.h_ref_m;
     j["u_ref_mps"] = sc.loop.u_ref_mps;
+    const DesignModelSpec& dm = a->design_model;
+    j["design_model"] = {{"ice", Str(ToString(dm.ice))},
+                         {"kappa_factor", dm.kappa_factor},
+                         {"delay_s", dm.delay_s},
+                         {"aero", Str(ToString(dm.aero))},
+                         {"actuators", dm.actuators}};
+  } else if (const auto* n = std::get_if<AnNdiSpec>(&sc.controller)) {
+    j["design_model"] = {{"aero", Str(ToString(n->nominal_aero))}};
   }
+  j["plant"] = PlantManifest(sc.plant, v.dispersions);
   j["first_run_id"] = first_run_id;
   j["kappas"] = v.kappas;
   j["steps"] = v.steps;

@@ -34,6 +34,8 @@ void FillRow(const FlightSpec& flight, const FlightResult& r, RunRow* row) {
   row->metrics = m.metrics;
   row->max_weight_norm = ndi ? m.max_weight_norm : kNaN;
   row->max_coupled_abscissa = lqr ? m.max_coupled_abscissa : kNaN;
+  row->max_true_cl_abscissa = lqr ? m.max_true_cl_abscissa : kNaN;
+  row->min_true_certificate_margin = lqr ? m.min_true_certificate_margin : kNaN;
 }
 
 }  // namespace
@@ -49,6 +51,7 @@ RunOutput ExecuteRun(const Campaign& c, const RunSpec& run) {
   row.delta = run.delta;
   FlightSpec flight = FlightForRun(c, run);
   row.variant = flight.name;
+  row.dispersion = flight.plant.dispersion;
   const bool record_ts = c.record.timeseries_runs < 0 || run.id < c.record.timeseries_runs ||
                          run.ic_index < c.record.timeseries_ics;
   flight.loop.record_time_series = record_ts;

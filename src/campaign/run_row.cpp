@@ -48,6 +48,9 @@ void VisitColumns(Row& r, Visit&& visit) {
   visit("max_alpha_dev_deg", m.max_alpha_dev_deg);
   visit("max_weight_norm", r.max_weight_norm);
   visit("max_coupled_abscissa", r.max_coupled_abscissa);
+  visit("max_true_cl_abscissa", r.max_true_cl_abscissa);
+  visit("min_true_certificate_margin", r.min_true_certificate_margin);
+  VisitDrawnValues(r.dispersion, [&visit](const char* name, auto& v) { visit(name, v); });
 }
 
 // Writes one row's cells.

@@ -25,7 +25,11 @@ ScenarioFile LoadScenarioFile(const std::filesystem::path& path) {
             "campaigns with `icestab run`");
   }
   if (!problems.empty()) throw InputError(problems);
-  for (CampaignVariant& v : c.variants) file.scenarios.push_back(std::move(v.scenario));
+  for (int v = 0; v < static_cast<int>(c.variants.size()); ++v) {
+    FlightSpec flight = std::move(c.variants[v].scenario);
+    ApplyPlantDraws(c, v, 0, &flight);
+    file.scenarios.push_back(std::move(flight));
+  }
   return file;
 }
 

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "icestab/campaign/dispersions.hpp"
 #include "icestab/common/text.hpp"
 
 namespace icestab {
@@ -26,14 +27,16 @@ std::string TimeSeriesCsv(const std::vector<ClosedLoopSample>& samples) {
 
 std::string ClosedLoopTimeSeriesCsv(const std::vector<ClosedLoopSample>& samples) {
   std::string csv =
-      "t,h,w,q,theta,u,alpha,V,delta_e,delta_t,x,ice,mu_e,mu_t,Lambda,sat_e,sat_t,w_cmd,q_cmd\n";
+      "t,h,w,q,theta,u,alpha,V,delta_e,delta_t,x,ice,mu_e,mu_t,Lambda,sat_e,sat_t,w_cmd,q_cmd,"
+      "delta_e_cmd,delta_t_cmd,u_gust,w_gust,ice_believed\n";
   csv.reserve(csv.size() + samples.size() * 320);
   for (const ClosedLoopSample& c : samples) {
     const TimeSample& s = c.base;
     const double row[] = {s.t,       s.h,     s.w,       s.q,       s.theta,  s.u,
                           s.alpha,   s.V,     s.delta_e, s.delta_t, s.x,      s.ice,
                           c.mu_e,    c.mu_t,  c.lambda,  c.sat_e ? 1.0 : 0.0,
-                          c.sat_t ? 1.0 : 0.0, c.w_cmd, c.q_cmd};
+                          c.sat_t ? 1.0 : 0.0, c.w_cmd, c.q_cmd, c.delta_e_cmd, c.delta_t_cmd,
+                          c.u_gust, c.w_gust, c.ice_believed};
     for (std::size_t i = 0; i < std::size(row); ++i) {
       if (i > 0) csv += ',';
       AppendExact(row[i], &csv);
@@ -46,6 +49,8 @@ std::string ClosedLoopTimeSeriesCsv(const std::vector<ClosedLoopSample>& samples
 namespace {
 
 constexpr int kMaxCsvEig = 7;
+constexpr int kMaxCsvTrueEig = kMaxTrueLoopStates;
+constexpr int kMaxCsvCoupledEig = 11;
 
 // The servo structure of an ARS-LQR scenario (frozen-time records exist only for those).
 ServoStructure StructureOf(const FlightSpec& scenario) {
@@ -53,8 +58,9 @@ ServoStructure StructureOf(const FlightSpec& scenario) {
   return a != nullptr ? a->options.structure : ServoStructure::kFull;
 }
 
-void AppendEigenvalues(const LoopEigenvalues& e, std::string* out) {
-  for (int i = 0; i < kMaxCsvEig; ++i) {
+template <typename Eig>
+void AppendEigenvalues(const Eig& e, std::string* out, int columns = kMaxCsvEig) {
+  for (int i = 0; i < columns; ++i) {
     *out += ',';
     if (i < e.size()) AppendExact(e[i].real(), out);
     *out += ',';
@@ -91,8 +97,14 @@ std::string FrozenCsv(const FlightSpec& scenario, const std::vector<FrozenRecord
     }
   }
   csv += ",coupled_abscissa";
-  for (int i = 1; i <= 9; ++i) {
+  for (int i = 1; i <= kMaxCsvCoupledEig; ++i) {
     csv += ",eig_coupled_re_" + std::to_string(i) + ",eig_coupled_im_" + std::to_string(i);
+  }
+  // The true loop: the applied gain on the plant (docs/plant.md). true_computed = 0: the plant
+  // was the design model at that time, the true values are the believed ones.
+  csv += ",true_computed,true_cl_abscissa,true_certificate_margin";
+  for (int i = 1; i <= kMaxCsvTrueEig; ++i) {
+    csv += ",eig_true_re_" + std::to_string(i) + ",eig_true_im_" + std::to_string(i);
   }
   csv += '\n';
   for (const FrozenRecord& r : frozen) {
@@ -129,12 +141,13 @@ std::string FrozenCsv(const FlightSpec& scenario, const std::vector<FrozenRecord
     AppendEigenvalues(d.eig_closed, &csv);
     csv += ',';
     if (!std::isnan(r.coupled_abscissa)) AppendExact(r.coupled_abscissa, &csv);
-    for (int i = 0; i < 9; ++i) {
-      csv += ',';
-      if (i < r.coupled_eigenvalues.size()) AppendExact(r.coupled_eigenvalues[i].real(), &csv);
-      csv += ',';
-      if (i < r.coupled_eigenvalues.size()) AppendExact(r.coupled_eigenvalues[i].imag(), &csv);
-    }
+    AppendEigenvalues(r.coupled_eigenvalues, &csv, kMaxCsvCoupledEig);
+    const TrueLoop& tl = r.true_loop;
+    csv += tl.computed ? ",1," : ",0,";
+    AppendExact(tl.abscissa, &csv);
+    csv += ',';
+    AppendExact(tl.certificate_margin, &csv);
+    AppendEigenvalues(tl.eigenvalues, &csv, kMaxCsvTrueEig);
     csv += '\n';
   }
   return csv;
@@ -151,7 +164,9 @@ std::string FrozenJsonLines(const FlightSpec& scenario,
            ", \"Abar\": " + JsonMatrix(d.Abar) + ", \"Bbar\": " + JsonMatrix(d.Bbar) +
            ", \"Q\": " + JsonMatrix(d.Q) + ", \"R\": " + JsonMatrix(d.R) +
            ", \"Lambda\": " + JsonNumber(d.lambda) + ", \"K\": " + JsonMatrix(d.K) +
-           ", \"P\": " + JsonMatrix(d.P) + "}\n";
+           ", \"P\": " + JsonMatrix(d.P) +
+           ", \"Abar_plant\": " + JsonMatrix(r.true_loop.Abar_plant) +
+           ", \"Bbar_plant\": " + JsonMatrix(r.true_loop.Bbar_plant) + "}\n";
   }
   return out;
 }
@@ -236,11 +251,17 @@ class SummaryJson {
 void ControllerFields(const FlightSpec& scenario, const ClosedLoopSummary& m, SummaryJson* j) {
   if (const auto* a = std::get_if<ArsLqrSpec>(&scenario.controller)) {
     j->Text("weights", a->weights_preset);
+    const DesignModelSpec& dm = a->design_model;
+    j->Text("design_ice", ToString(dm.ice));
+    j->Number("design_kappa_factor", dm.kappa_factor);
+    j->Number("design_delay_s", dm.delay_s);
+    j->Text("design_aero", ToString(dm.aero));
     j->Text("lambda_mode", ToString(a->options.lambda.mode));
     j->Text("control_update", ToString(scenario.loop.update));
     j->Number("steps", scenario.loop.steps);
   } else if (const auto* n = std::get_if<AnNdiSpec>(&scenario.controller)) {
     j->Text("an_ndi_preset", n->preset);
+    j->Text("design_aero", ToString(n->nominal_aero));
     j->Text("altitude_law", ToString(n->options.altitude_law));
     j->Field("adapt", n->options.adapt ? "true" : "false");
     j->Number("max_observer_error_u_mps", m.max_observer_error[0]);
@@ -268,6 +289,8 @@ void ClosedLoopFields(const FlightSpec& scenario, const ClosedLoopSummary& m, Su
     j->Number("max_cl_abscissa", m.max_cl_abscissa);
     j->Number("min_certificate_margin", m.min_certificate_margin);
     j->Number("max_coupled_abscissa", m.max_coupled_abscissa);
+    j->Number("max_true_cl_abscissa", m.max_true_cl_abscissa);
+    j->Number("min_true_certificate_margin", m.min_true_certificate_margin);
     j->Number("lambda_min", m.lambda_min);
     j->Number("lambda_max", m.lambda_max);
     j->Number("n_redesigns", m.n_redesigns);
@@ -315,6 +338,8 @@ std::string SummaryText(const FlightSpec& scenario, const FlightResult& result) 
   j.Number("delta_V_mps", c.delta_v_mps);
   if (closed) ClosedLoopFields(scenario, result.loop.summary, &j);
   j.Number("delta_alpha_deg", c.delta_alpha_deg);
+  VisitDrawnValues(scenario.plant.dispersion,
+                   [&j](const char* name, double v) { j.Number(name, v); });
   return j.Close();
 }
 

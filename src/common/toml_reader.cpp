@@ -487,7 +487,9 @@ std::vector<TomlSection> TomlSection::TableArray(std::string_view key, bool requ
   }
   for (std::size_t i = 0; i < arr->size(); ++i) {
     const toml::node* n = arr->get(i);
-    out.emplace_back(doc_, n->as_table(), Dotted(key) + "[" + std::to_string(i) + "]", n);
+    // Named where it is written (a fallback's array is under the fallback's path).
+    out.emplace_back(doc_, n->as_table(), f.owner->Dotted(key) + "[" + std::to_string(i) + "]",
+                     n);
   }
   return out;
 }

@@ -25,7 +25,8 @@ void SortByModulus(LoopEigenvalues* v) {
   }
 }
 
-double MaxReal(const LoopEigenvalues& v) {
+template <typename Eig>
+double MaxReal(const Eig& v) {
   double m = -std::numeric_limits<double>::infinity();
   for (int i = 0; i < v.size(); ++i) m = std::max(m, v[i].real());
   return m;
@@ -369,6 +370,74 @@ bool ArsLqrController::DesignLoop(int loop, const StateMatrix& A, const InputMat
   d.closed_abscissa = MaxReal(d.eig_closed);
   d.certificate_margin = -d.lambda - d.closed_abscissa;
   return true;
+}
+
+void ArsLqrController::CloseAroundPlant(int loop, const StateMatrix& A, const InputMatrix& B,
+                                        const std::array<double, kNumControls>& tau,
+                                        TrueLoop* out) {
+  const LoopSpec& s = specs_[loop];
+  const LoopDesign& d = designs_[loop];
+  LoopMatrix Ap;
+  LoopInputMatrix Bp;
+  ExtractPlant(loop, A, B, &Ap, &Bp);
+  // The loop's physical inputs with an actuator get a lag state a_j: ȧ_j = (u_j − a_j)/τ_j,
+  // and the loop plant sees a_j where it saw u_j.
+  std::array<int, kMaxLoopInputs> act_row{};
+  int n_act = 0;
+  for (int j = 0; j < s.n_inputs; ++j) {
+    act_row[j] = -1;
+    if (!s.virtual_inputs && tau[s.inputs[j]] > 0.0) act_row[j] = n_act++;
+  }
+  const int n_xi = s.n_states + n_act;
+  const int n = s.n_outputs + n_xi;
+  out->computed = true;
+  out->n_actuators = n_act;
+  TrueLoopMatrix& Ab = out->Abar_plant;
+  TrueLoopInputMatrix& Bb = out->Bbar_plant;
+  Ab.setZero(n, n);
+  Bb.setZero(n, s.n_inputs);
+  for (int i = 0; i < s.n_outputs; ++i) {
+    for (int k = 0; k < s.n_states; ++k) {
+      if (s.states[k] == s.outputs[i]) Ab(i, s.n_outputs + k) = 1.0;
+    }
+  }
+  const int o = s.n_outputs;
+  Ab.block(o, o, s.n_states, s.n_states) = Ap;
+  for (int j = 0; j < s.n_inputs; ++j) {
+    if (act_row[j] < 0) {
+      Bb.block(o, j, s.n_states, 1) = Bp.col(j);
+      continue;
+    }
+    const int a = o + s.n_states + act_row[j];
+    const double inv_tau = 1.0 / tau[s.inputs[j]];
+    Ab.block(o, a, s.n_states, 1) = Bp.col(j);
+    Ab(a, a) = -inv_tau;
+    Bb(a, j) = inv_tau;
+  }
+  // Closed with the applied gain, which acts on [ỹ; ẋ] only.
+  true_closed_ = Ab;
+  const int nk = s.n_outputs + s.n_states;
+  true_closed_.leftCols(nk).noalias() -= Bb * d.K;
+  true_eig_.compute(true_closed_, false);
+  if (true_eig_.info() != Eigen::Success) {
+    out->eigenvalues.resize(0);
+    out->abscissa = std::numeric_limits<double>::quiet_NaN();
+  } else {
+    out->eigenvalues = true_eig_.eigenvalues();
+    out->abscissa = MaxReal(out->eigenvalues);
+  }
+  out->certificate_margin = -d.lambda - out->abscissa;
+}
+
+void ArsLqrController::BelievedAsTrue(int loop, TrueLoop* out) const {
+  const LoopDesign& d = designs_[loop];
+  out->computed = false;
+  out->n_actuators = 0;
+  out->Abar_plant = d.Abar;
+  out->Bbar_plant = d.Bbar;
+  out->eigenvalues = d.eig_closed;
+  out->abscissa = d.closed_abscissa;
+  out->certificate_margin = d.certificate_margin;
 }
 
 bool ArsLqrController::Redesign(const StateMatrix& A, const InputMatrix& B) {

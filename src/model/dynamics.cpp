@@ -7,6 +7,11 @@ namespace icestab {
 
 void Linearize(const Aircraft& ac, const AeroCoefficients& c, const StateVector& x,
                const ControlVector& u, Linearization* out) {
+  Linearize(ac, c, x, u, Gust{}, out);
+}
+
+void Linearize(const Aircraft& ac, const AeroCoefficients& c, const StateVector& x,
+               const ControlVector& u, const Gust& gust, Linearization* out) {
   constexpr int kN = kNumStates + kNumControls;
   using Derivatives = Eigen::Matrix<double, kN, 1>;
   using Dual = Eigen::AutoDiffScalar<Derivatives>;
@@ -18,7 +23,7 @@ void Linearize(const Aircraft& ac, const AeroCoefficients& c, const StateVector&
   for (int j = 0; j < kNumControls; ++j) {
     ud[j] = Dual(u[j], kN, kNumStates + j);
   }
-  const Eigen::Matrix<Dual, kNumStates, 1> fd = LongitudinalDerivative<Dual>(ac, c, xd, ud);
+  const Eigen::Matrix<Dual, kNumStates, 1> fd = LongitudinalDerivative<Dual>(ac, c, xd, ud, gust);
   for (int i = 0; i < kNumStates; ++i) {
     out->f[i] = fd[i].value();
     out->A.row(i) = fd[i].derivatives().head<kNumStates>().transpose();

@@ -6,13 +6,15 @@
 
 #include "icestab/sim/rk4.hpp"
 #include "loop_skeleton.hpp"
+#include "plant_runtime.hpp"
 
 namespace icestab {
 namespace {
 
-// Integrated state: [h, w, q, θ, u, x_ground, x_a (3), Ŵ (12, column-major)].
+// Integrated state: [h, w, q, θ, u, x_ground, x_a (3), Ŵ (12, column-major), δe_act, δt_act].
 constexpr int kNa = kNumStates + 1;
-constexpr int kNy = kNa + kNdiChannels + kRbfUnits * kNdiChannels;
+constexpr int kAct = kNa + kNdiChannels + kRbfUnits * kNdiChannels;
+constexpr int kNy = kAct + kNumControls;
 using Y = Eigen::Matrix<double, kNy, 1>;
 
 AdaptiveState Unpack(const Y& y) {
@@ -29,12 +31,12 @@ void Pack(const AdaptiveState& s, Y* y) {
 
 // The diagnostic row of a sample: observer errors, the RBF estimate against the icing's true
 // disturbance at (x, u), weights, centres and the cascade's commands.
-AnNdiDiagnostic Diagnose(const Aircraft& ac, const IcingModel& icing, double t, const Y& y,
-                         const ControlVector& u, const AnNdiController& ctl) {
+AnNdiDiagnostic Diagnose(const detail::PlantRuntime& plant, const Aircraft& believed, double t,
+                         const Y& y, const ControlVector& u, const AnNdiController& ctl) {
   const AdaptiveState st = Unpack(y);
   const StateVector x = y.head<kNumStates>();
-  const StateVector f_ice = LongitudinalDerivative<double>(ac, icing.At(t), x, u);
-  const StateVector f_clean = LongitudinalDerivative<double>(ac, ac.aero, x, u);
+  const StateVector f_ice = plant.Derivative(t, x, u);
+  const StateVector f_clean = LongitudinalDerivative<double>(believed, believed.aero, x, u);
   AnNdiDiagnostic d;
   d.t = t;
   for (int i = 0; i < kNdiChannels; ++i) {
@@ -59,10 +61,22 @@ AnNdiDiagnostic Diagnose(const Aircraft& ac, const IcingModel& icing, double t, 
 AnNdiResult SimulateAnNdi(const Aircraft& ac, const IcingModel& icing, const FullState& x0,
                           const ControlVector& u0, const AnNdiOptions& copt,
                           const ClosedLoopOptions& o, int substeps) {
+  PlantInstance plant;
+  plant.aircraft = &ac;
+  plant.icing = &icing;
+  plant.trim_altitude_m = x0[kH];
+  plant.trim_airspeed_mps = Airspeed(x0.head<kNumStates>());
+  return SimulateAnNdi(ac, plant, x0, u0, copt, o, substeps);
+}
+
+AnNdiResult SimulateAnNdi(const Aircraft& ac, const PlantInstance& plant_instance,
+                          const FullState& x0, const ControlVector& u0, const AnNdiOptions& copt,
+                          const ClosedLoopOptions& o, int substeps) {
   AnNdiResult result;
   ClosedLoopResult& loop = result.loop;
   ClosedLoopSummary& sum = loop.summary;
   std::string problem = o.Validate();
+  if (problem.empty()) problem = plant_instance.spec.Validate();
   if (problem.empty()) problem = copt.Validate();
   if (problem.empty() && substeps < 1) problem = "substeps must be >= 1";
   if (!problem.empty()) {
@@ -77,35 +91,53 @@ AnNdiResult SimulateAnNdi(const Aircraft& ac, const IcingModel& icing, const Ful
     result.diagnostics.reserve(static_cast<std::size_t>(n_steps) + 1);
   }
 
-  AnNdiController ctl(ac, copt, x0.head<kNumStates>());
+  detail::PlantRuntime plant(*plant_instance.aircraft, *plant_instance.icing,
+                             plant_instance.spec, plant_instance.trim_altitude_m,
+                             plant_instance.trim_airspeed_mps, dt);
+  AnNdiController ctl(ac, copt, plant.MeasuredState(x0.head<kNumStates>()));
   Y y = Y::Zero();
   y.head<kNa>() = x0;
   Pack(ctl.state(), &y);
-  ControlVector u = u0;
+  ControlVector u = u0;  // the commanded controls, held over a step
+  y.segment<kNumControls>(kAct) = u0;  // the actuators start at the command
   ControlVector mu = ControlVector::Zero();
-  detail::LoopSkeleton skeleton(ac, o, x0.head<kNumStates>(), u0, &sum);
+  detail::LoopSkeleton skeleton(*plant_instance.aircraft, o, x0.head<kNumStates>(), u0, &sum);
   const detail::ControlLimits& lim = skeleton.limits;
+  // The controls the aircraft sees: the actuator positions where there are actuators.
+  auto applied = [&](const Y& yy) {
+    ControlVector a = u;
+    for (int j = 0; j < kNumControls; ++j) {
+      if (plant.has_actuator(j)) a[j] = yy[kAct + j];
+    }
+    return a;
+  };
 
   auto record = [&](double t) {
     if (!o.record_time_series) return;
     const FullState xs = y.head<kNa>();
     ClosedLoopSample s;
-    s.base = MakeSample(t, xs, u, icing.Fraction(t));
+    s.base = MakeSample(t, xs, applied(y), plant.icing().Fraction(t));
+    s.delta_e_cmd = u[kElevator];
+    s.delta_t_cmd = u[kThrottle];
+    s.u_gust = plant.gust().u_mps;
+    s.w_gust = plant.gust().w_mps;
     s.mu_e = mu[0];
     s.mu_t = mu[1];
     s.sat_e = lim.AtLimit(0, u[0]);
     s.sat_t = lim.AtLimit(1, u[1]);
     s.q_cmd = ctl.last().q_cmd;
     loop.samples.push_back(s);
-    result.diagnostics.push_back(Diagnose(ac, icing, t, y, u, ctl));
+    result.diagnostics.push_back(Diagnose(plant, ac, t, y, applied(y), ctl));
   };
 
   auto derivative = [&](double tau, const Y& yy) {
     const StateVector x = yy.head<kNumStates>();
+    const ControlVector ua = applied(yy);
     Y dy;
-    dy.head<kNumStates>() = LongitudinalDerivative<double>(ac, icing.At(tau), x, u);
+    dy.head<kNumStates>() = plant.Derivative(tau, x, ua);
     dy[kGroundDistance] = GroundSpeed(x);
-    Pack(ctl.Rates(x, u, Unpack(yy)), &dy);
+    Pack(ctl.Rates(plant.MeasuredState(x), u, Unpack(yy)), &dy);
+    for (int j = 0; j < kNumControls; ++j) dy[kAct + j] = plant.ActuatorRate(j, u[j], yy[kAct + j]);
     return dy;
   };
 
@@ -113,9 +145,11 @@ AnNdiResult SimulateAnNdi(const Aircraft& ac, const IcingModel& icing, const Ful
   sum.max_cl_abscissa = 0.0;
   sum.min_certificate_margin = 0.0;
   bool sampled_ok = true;
-  auto before = [&](int, double t) {
+  auto before = [&](int k, double t) {
+    if (k > 0) plant.NextStep();
     ControlVector next;
-    if (!ctl.Sample(y.head<kNumStates>(), u, o.h_ref_m, o.u_ref_mps, &next)) {
+    if (!ctl.Sample(plant.MeasuredState(y.head<kNumStates>()), u, o.h_ref_m, o.u_ref_mps,
+                    &next)) {
       skeleton.Stop(FlightStatus::kNdiSingular, t, ctl.failure());
       sampled_ok = false;
       return false;
@@ -139,7 +173,7 @@ AnNdiResult SimulateAnNdi(const Aircraft& ac, const IcingModel& icing, const Ful
           std::max(sum.max_observer_error[i], std::abs(x[kChannelState[i]] - st.x_a[i]));
       sum.max_weight_norm = std::max(sum.max_weight_norm, st.w.col(i).norm());
     }
-    return detail::StepEnd{x, u, ClimbRate(x)};
+    return detail::StepEnd{x, applied(y), ClimbRate(x)};
   };
   const double t_end = skeleton.Run(before, advance, state, [](double) {}, after);
   // The final sample (the state reached, with the controls last in force).

@@ -9,15 +9,19 @@
 
 #include "icestab/sim/rk4.hpp"
 #include "loop_skeleton.hpp"
+#include "plant_runtime.hpp"
 
 namespace icestab {
 namespace {
 
-// Closed-loop state: [h, w, q, θ, u, x_ground, δe, δt, w_cmd, q_cmd].
-constexpr int kNy = 10;
-constexpr int kDe = 6, kDt = 7, kWcmd = 8, kQcmd = 9;
+// Closed-loop state: [h, w, q, θ, u, x_ground, δe, δt, w_cmd, q_cmd, δe_act, δt_act]: the
+// servo's commanded controls δe, δt, the sequential commands and the actuator positions
+// (constant without actuators).
+constexpr int kNy = 12;
+constexpr int kDe = 6, kDt = 7, kWcmd = 8, kQcmd = 9, kEa = 10;
 using Y = Eigen::Matrix<double, kNy, 1>;
 
+// The commanded controls, clamped to their limits.
 ControlVector Clamp(const Y& y, const detail::ControlLimits& l) {
   return ControlVector(l.Clamp(0, y[kDe]), l.Clamp(1, y[kDt]));
 }
@@ -30,10 +34,12 @@ void AntiWindup(const Y& y, const detail::ControlLimits& l, ControlVector* rate)
   }
 }
 
-ServoSignals Signals(const Y& y, const StateVector& f, const ClosedLoopOptions& o) {
+// The servo's signals: the measured state and derivative, the references, the commands.
+ServoSignals Signals(const Y& y, const StateVector& f, const ClosedLoopOptions& o,
+                     const detail::PlantRuntime& plant) {
   ServoSignals s;
-  s.x = y.head<kNumStates>();
-  s.xdot = f;
+  s.x = plant.MeasuredState(y.head<kNumStates>());
+  s.xdot = plant.MeasuredRate(f);
   s.h_ref = o.h_ref_m;
   s.u_ref = o.u_ref_mps;
   s.w_cmd = y[kWcmd];
@@ -46,25 +52,25 @@ ServoSignals Signals(const Y& y, const StateVector& f, const ClosedLoopOptions& 
 // only adds an exact zero eigenvalue). Returns the abscissa (NaN when the QR fails).
 template <typename Field>
 double CoupledSpectrum(const Y& y, Field&& field, CoupledEigenvalues* eig) {
-  constexpr int kIdx[9] = {kH, kW, kQ, kTheta, kU, kDe, kDt, kWcmd, kQcmd};
-  Eigen::Matrix<double, 9, 9> J;
-  for (int j = 0; j < 9; ++j) {
+  constexpr int kIdx[11] = {kH, kW, kQ, kTheta, kU, kDe, kDt, kWcmd, kQcmd, kEa, kEa + 1};
+  Eigen::Matrix<double, 11, 11> J;
+  for (int j = 0; j < 11; ++j) {
     const double step = 1e-6 * std::max(1.0, std::abs(y[kIdx[j]]));
     Y yp = y, ym = y;
     yp[kIdx[j]] += step;
     ym[kIdx[j]] -= step;
     const Y fp = field(yp), fm = field(ym);
-    for (int i = 0; i < 9; ++i) J(i, j) = (fp[kIdx[i]] - fm[kIdx[i]]) / (2.0 * step);
+    for (int i = 0; i < 11; ++i) J(i, j) = (fp[kIdx[i]] - fm[kIdx[i]]) / (2.0 * step);
   }
-  int keep[9], n = 0;
-  for (int i = 0; i < 9; ++i) {
+  int keep[11], n = 0;
+  for (int i = 0; i < 11; ++i) {
     if (J.row(i).cwiseAbs().maxCoeff() > 0.0) keep[n++] = i;
   }
-  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 9, 9> Jr(n, n);
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 11, 11> Jr(n, n);
   for (int a = 0; a < n; ++a) {
     for (int b = 0; b < n; ++b) Jr(a, b) = J(keep[a], keep[b]);
   }
-  Eigen::EigenSolver<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 9, 9>> es(Jr, false);
+  Eigen::EigenSolver<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 11, 11>> es(Jr, false);
   if (es.info() != Eigen::Success) {
     eig->resize(0);
     return std::numeric_limits<double>::quiet_NaN();
@@ -98,10 +104,20 @@ namespace {
 // records. SimulateArsLqr runs it in the loop skeleton.
 class ArsLqrLoop {
  public:
-  ArsLqrLoop(const Aircraft& ac, const IcingModel& icing, ArsLqrController* controller,
+  ArsLqrLoop(const PlantInstance& plant, const DesignModel& design, ArsLqrController* controller,
              const ClosedLoopOptions& o, ClosedLoopResult* result)
-      : ac_(ac), icing_(icing), ctl_(*controller), o_(o), lim_(ac), result_(*result),
-        sum_(result->summary) {}
+      : plant_(*plant.aircraft, *plant.icing, plant.spec, plant.trim_altitude_m,
+               plant.trim_airspeed_mps, o.simulation.dt_s),
+        design_(design), ctl_(*controller), o_(o), lim_(*plant.aircraft), result_(*result),
+        sum_(result->summary),
+        // The plant is the design model at every frozen time when the design aircraft is the
+        // plant's, the ice exact, and nothing else differs (no actuators, gusts or sensor
+        // errors): the true loops are the believed ones without recomputing them.
+        plant_is_design_(&design.aircraft() == plant.aircraft &&
+                         design.spec().ice == DesignIce::kExact && !plant.spec.actuators.any() &&
+                         !plant.spec.turbulence.enabled && !plant.spec.sensors.any()) {
+    for (int j = 0; j < kNumControls; ++j) tau_[j] = plant_.actuator_tau(j);
+  }
 
   // Starts from x0 with controls u0: the commands start at the state's w and q.
   void Start(const FullState& x0, const ControlVector& u0) {
@@ -110,6 +126,10 @@ class ArsLqrLoop {
     y_[kDt] = u0[kThrottle];
     y_[kWcmd] = x0[kW];
     y_[kQcmd] = x0[kQ];
+    y_[kEa] = y_[kDe];  // the actuators start at the command
+    y_[kEa + 1] = y_[kDt];
+    sum_.max_true_cl_abscissa = -std::numeric_limits<double>::infinity();
+    sum_.min_true_certificate_margin = std::numeric_limits<double>::infinity();
     sum_.lambda_min = std::numeric_limits<double>::infinity();
     sum_.lambda_max = -std::numeric_limits<double>::infinity();
     sum_.max_cl_abscissa = -std::numeric_limits<double>::infinity();
@@ -119,10 +139,11 @@ class ArsLqrLoop {
 
   // The closed-loop field at (tau, yy); the controller's rates into *rates_out when asked.
   Y Derivative(double tau, const Y& yy, ServoRates* rates_out) const {
-    const ControlVector u = Clamp(yy, lim_);
+    const ControlVector cmd = Clamp(yy, lim_);
+    const ControlVector u = Applied(yy, cmd);
     const StateVector x = yy.head<kNumStates>();
-    const StateVector f = LongitudinalDerivative<double>(ac_, icing_.At(tau), x, u);
-    ServoRates r = ctl_.Rate(Signals(yy, f, o_));
+    const StateVector f = plant_.Derivative(tau, x, u);
+    ServoRates r = ctl_.Rate(Signals(yy, f, o_, plant_));
     AntiWindup(yy, lim_, &r.control_rate);
     if (rates_out != nullptr) *rates_out = r;
     Y dy;
@@ -137,14 +158,26 @@ class ArsLqrLoop {
     }
     dy[kWcmd] = r.w_cmd_rate;
     dy[kQcmd] = r.q_cmd_rate;
+    for (int j = 0; j < kNumControls; ++j) dy[kEa + j] = plant_.ActuatorRate(j, cmd[j], yy[kEa + j]);
     return dy;
+  }
+
+  // A new step: its gust and sensor errors (step 0's were drawn with the plant).
+  void BeginStep(int k) {
+    if (k > 0) plant_.NextStep();
   }
 
   void RecordSample(double t) {
     if (!o_.record_time_series) return;
     const FullState xs = y_.head<kNumStates + 1>();
     ClosedLoopSample s;
-    s.base = MakeSample(t, xs, Clamp(y_, lim_), icing_.Fraction(t));
+    const ControlVector cmd = Clamp(y_, lim_);
+    s.base = MakeSample(t, xs, Applied(y_, cmd), plant_.icing().Fraction(t));
+    s.delta_e_cmd = cmd[kElevator];
+    s.delta_t_cmd = cmd[kThrottle];
+    s.u_gust = plant_.gust().u_mps;
+    s.w_gust = plant_.gust().w_mps;
+    s.ice_believed = design_.Fraction(t);
     s.mu_e = rates_.control_rate[0];
     s.mu_t = rates_.control_rate[1];
     s.lambda = ctl_.design(0).lambda;
@@ -158,11 +191,20 @@ class ArsLqrLoop {
   // Linearizes at the current state, controls and ice, redesigns every loop and records the
   // designs. False when a CARE failed.
   bool Redesign(double t) {
-    const ControlVector u = Clamp(y_, lim_);
+    // The design model at the measured state and the commanded controls.
+    const ControlVector cmd = Clamp(y_, lim_);
+    const StateVector x = y_.head<kNumStates>();
     Linearization lin;
-    Linearize(ac_, icing_.At(t), y_.head<kNumStates>(), u, &lin);
+    Linearize(design_.aircraft(), design_.At(t), plant_.MeasuredState(x), cmd, &lin);
     const bool ok = ctl_.Redesign(lin.A, lin.B);
     ++sum_.n_redesigns;
+    // The plant at the true state and the controls the aircraft sees.
+    bool same = plant_is_design_;
+    Linearization plant_lin;
+    if (ok && !same) {
+      plant_.Linearize(t, x, Applied(y_, cmd), &plant_lin);
+      same = !plant_.has_actuators() && plant_lin.A == lin.A && plant_lin.B == lin.B;
+    }
     CoupledEigenvalues coupled_eig;
     double coupled = std::numeric_limits<double>::quiet_NaN();
     if (ok && o_.coupled_spectrum) {
@@ -174,7 +216,15 @@ class ArsLqrLoop {
     }
     for (int l = 0; l < ctl_.loops(); ++l) {
       const LoopDesign& d = ctl_.design(l);
-      if (o_.record_frozen) result_.frozen.push_back(FrozenRecord{t, l, d, coupled, coupled_eig});
+      TrueLoop& truth = true_[l];
+      if (same || !ok) {
+        ctl_.BelievedAsTrue(l, &truth);
+      } else {
+        ctl_.CloseAroundPlant(l, plant_lin.A, plant_lin.B, tau_, &truth);
+      }
+      if (o_.record_frozen) {
+        result_.frozen.push_back(FrozenRecord{t, l, d, truth, coupled, coupled_eig});
+      }
       // Ill-conditioned designs are used (their closed loop is certified from K): count them.
       if (d.care_status != CareStatus::kOk && d.care_status != CareStatus::kIllConditioned) {
         continue;
@@ -184,6 +234,9 @@ class ArsLqrLoop {
       sum_.max_cl_abscissa = std::max(sum_.max_cl_abscissa, d.closed_abscissa);
       sum_.min_certificate_margin = std::min(sum_.min_certificate_margin, d.certificate_margin);
       sum_.max_riccati_rel_residual = std::max(sum_.max_riccati_rel_residual, d.care_residual);
+      sum_.max_true_cl_abscissa = std::max(sum_.max_true_cl_abscissa, truth.abscissa);
+      sum_.min_true_certificate_margin =
+          std::min(sum_.min_true_certificate_margin, truth.certificate_margin);
     }
     ChooseSubsteps();
     return ok;
@@ -204,15 +257,17 @@ class ArsLqrLoop {
     }
     y_[kDe] = lim_.Clamp(0, y_[kDe]);
     y_[kDt] = lim_.Clamp(1, y_[kDt]);
+    y_[kEa] = lim_.Clamp(0, y_[kEa]);
+    y_[kEa + 1] = lim_.Clamp(1, y_[kEa + 1]);
   }
 
   // The end of a step: the rates there, the sample, the running LQR cost.
   detail::StepEnd After(double t_next) {
     const Y dy = Derivative(t_next, y_, &rates_);
     RecordSample(t_next);
-    sum_.cost_lqr +=
-        o_.simulation.dt_s * ctl_.LqrRunningCost(Signals(y_, dy.head<kNumStates>(), o_), rates_);
-    return detail::StepEnd{y_.head<kNumStates>(), Clamp(y_, lim_), dy[kH]};
+    sum_.cost_lqr += o_.simulation.dt_s *
+                     ctl_.LqrRunningCost(Signals(y_, dy.head<kNumStates>(), o_, plant_), rates_);
+    return detail::StepEnd{y_.head<kNumStates>(), Applied(y_, Clamp(y_, lim_)), dy[kH]};
   }
 
   // The rates at the start (for the first sample).
@@ -221,8 +276,19 @@ class ArsLqrLoop {
   bool finite() const { return y_.allFinite(); }
 
  private:
+  // The controls the aircraft sees: the actuator positions where there are actuators, else
+  // the (clamped) commands.
+  ControlVector Applied(const Y& y, const ControlVector& cmd) const {
+    if (!plant_.has_actuators()) return cmd;
+    ControlVector u = cmd;
+    for (int j = 0; j < kNumControls; ++j) {
+      if (plant_.has_actuator(j)) u[j] = y[kEa + j];
+    }
+    return u;
+  }
+
   // The fewest equal RK4 sub-steps that keep |λ|·h within the bound for every closed-loop
-  // eigenvalue of the current design.
+  // eigenvalue of the current design, believed and true (the true loop is what is integrated).
   void ChooseSubsteps() {
     substeps_ = 1;
     if (o_.rk4_max_eig_step <= 0.0) return;
@@ -230,14 +296,18 @@ class ArsLqrLoop {
     for (int l = 0; l < ctl_.loops(); ++l) {
       const LoopDesign& d = ctl_.design(l);
       for (int i = 0; i < d.eig_closed.size(); ++i) max_abs = std::max(max_abs, std::abs(d.eig_closed[i]));
+      const TrueLoop& truth = true_[l];
+      for (int i = 0; i < truth.eigenvalues.size(); ++i) {
+        max_abs = std::max(max_abs, std::abs(truth.eigenvalues[i]));
+      }
     }
     const double needed = std::ceil(max_abs * o_.simulation.dt_s / o_.rk4_max_eig_step);
     substeps_ = static_cast<int>(std::clamp(needed, 1.0, static_cast<double>(o_.max_substeps)));
     sum_.max_substeps_used = std::max(sum_.max_substeps_used, substeps_);
   }
 
-  const Aircraft& ac_;
-  const IcingModel& icing_;
+  detail::PlantRuntime plant_;
+  const DesignModel& design_;
   ArsLqrController& ctl_;
   const ClosedLoopOptions& o_;
   const detail::ControlLimits lim_;
@@ -246,6 +316,9 @@ class ArsLqrLoop {
   Y y_;
   ServoRates rates_;  // the controller's rates at the last sample
   int substeps_ = 1;
+  const bool plant_is_design_;
+  std::array<double, kNumControls> tau_{};  // actuator lags (0: none)
+  std::array<TrueLoop, kMaxLoops> true_;    // the current design's true loops
 };
 
 }  // namespace
@@ -253,9 +326,26 @@ class ArsLqrLoop {
 ClosedLoopResult SimulateArsLqr(const Aircraft& ac, const IcingModel& icing, const FullState& x0,
                                 const ControlVector& u0, ArsLqrController* controller,
                                 const ClosedLoopOptions& o) {
+  PlantInstance plant;
+  plant.aircraft = &ac;
+  plant.icing = &icing;
+  plant.trim_altitude_m = x0[kH];
+  plant.trim_airspeed_mps = Airspeed(x0.head<kNumStates>());
+  const DesignModel design(ac, icing.schedule(), DesignModelSpec{});
+  return SimulateArsLqr(plant, design, x0, u0, controller, o);
+}
+
+ClosedLoopResult SimulateArsLqr(const PlantInstance& plant, const DesignModel& design,
+                                const FullState& x0, const ControlVector& u0,
+                                ArsLqrController* controller, const ClosedLoopOptions& o) {
   ClosedLoopResult result;
   ClosedLoopSummary& sum = result.summary;
-  if (std::string problem = o.Validate(); !problem.empty()) {
+  std::string problem = o.Validate();
+  if (problem.empty()) problem = plant.spec.Validate();
+  if (problem.empty() && (plant.aircraft == nullptr || plant.icing == nullptr)) {
+    problem = "no plant aircraft";
+  }
+  if (!problem.empty()) {
     sum.status = FlightStatus::kBadInput;
     sum.message = problem;
     return result;
@@ -265,7 +355,7 @@ ClosedLoopResult SimulateArsLqr(const Aircraft& ac, const IcingModel& icing, con
   if (o.record_frozen) {
     result.frozen.reserve(static_cast<std::size_t>((n_steps / o.steps + 1) * controller->loops()));
   }
-  ArsLqrLoop run(ac, icing, controller, o, &result);
+  ArsLqrLoop run(plant, design, controller, o, &result);
   run.Start(x0, u0);
   if (!run.Redesign(0.0)) {
     sum.status = FlightStatus::kRiccatiFailed;
@@ -275,8 +365,9 @@ ClosedLoopResult SimulateArsLqr(const Aircraft& ac, const IcingModel& icing, con
   }
   run.StartRates();
   run.RecordSample(0.0);
-  detail::LoopSkeleton loop(ac, o, x0.head<kNumStates>(), u0, &sum);
+  detail::LoopSkeleton loop(*plant.aircraft, o, x0.head<kNumStates>(), u0, &sum);
   auto before = [&](int k, double t) {
+    run.BeginStep(k);
     if (k > 0 && k % o.steps == 0 && !run.Redesign(t)) {
       loop.Stop(FlightStatus::kRiccatiFailed, t, controller->failure());
       return false;

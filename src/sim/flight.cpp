@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "icestab/sim/metrics.hpp"
+#include "icestab/model/plant.hpp"
 
 namespace icestab {
 namespace {
@@ -74,10 +75,23 @@ std::string FlightSpec::Validate() const {
       if (!std::isfinite(d)) return "initial offset: values must be finite";
     }
   }
+  if (std::string p = plant.Validate(); !p.empty()) return "plant: " + p;
   return std::visit(
-      Overloaded{[](const OpenLoopSpec&) { return std::string(); },
+      Overloaded{[this](const OpenLoopSpec&) {
+                   // Controls held at the trim: no actuator, sensor or (wired) gust applies.
+                   if (plant.actuators.any() || plant.sensors.any() || plant.turbulence.enabled) {
+                     return std::string(
+                         "open_loop: plant actuators, sensors and turbulence need a closed loop "
+                         "(the open loop flies dispersions only)");
+                   }
+                   return std::string();
+                 },
                  [](const ArsLqrSpec& a) {
                    std::string p = a.options.Validate();
+                   if (p.empty()) p = a.design_model.Validate();
+                   if (p.empty() && a.design_model.actuators) {
+                     p = "design_model.actuators = true is not available yet (docs/plant.md)";
+                   }
                    return p.empty() ? p : "ars_lqr: " + p;
                  },
                  [](const AnNdiSpec& a) {
@@ -99,13 +113,29 @@ FlightResult Fly(const FlightSpec& spec) {
   if (std::string problem = spec.Validate(); !problem.empty()) {
     return end_early(FlightStatus::kBadInput, std::move(problem));
   }
-  const Aircraft& ac = *spec.aircraft;
+  // The plant: the nominal aircraft with its dispersions (the same object when there are none).
+  const Aircraft& nominal = *spec.aircraft;
+  std::optional<Aircraft> dispersed;
+  if (!spec.plant.dispersion.identity()) {
+    dispersed.emplace(DispersedAircraft(nominal, spec.plant.dispersion));
+  }
+  const Aircraft& ac = dispersed ? *dispersed : nominal;
   out.trim = Trim(ac, ac.aero, spec.trim);
   if (out.trim.status != TrimStatus::kOk) {
     return end_early(FlightStatus::kTrimFailed,
                      "trim " + std::string(ToString(out.trim.status)) + ": " + out.trim.message);
   }
-  const IcingModel icing(ac, spec.icing);
+  const IcingSchedule schedule = DispersedSchedule(spec.icing, spec.plant.dispersion);
+  if (std::string p = schedule.Validate(); !p.empty()) {
+    return end_early(FlightStatus::kBadInput, "plant: dispersed icing: " + p);
+  }
+  const IcingModel icing(ac, schedule);
+  PlantInstance plant;
+  plant.aircraft = &ac;
+  plant.icing = &icing;
+  plant.spec = spec.plant;
+  plant.trim_altitude_m = out.trim.x[kH];
+  plant.trim_airspeed_mps = Airspeed(out.trim.x);
   FullState x0;
   x0.head<kNumStates>() =
       spec.initial ? PerturbedState(out.trim.x, spec.initial->delta, spec.initial->third_is_w)
@@ -120,13 +150,26 @@ FlightResult Fly(const FlightSpec& spec) {
             SummarizeOpenLoop(r, out.trim, &out);
           },
           [&](const ArsLqrSpec& a) {
+            // The design model's aircraft, and its clean trim: Eq. 53's reference A_0.
+            const Aircraft& believed = a.design_model.aero == DesignAero::kPlant ? ac : nominal;
+            TrimResult believed_trim = out.trim;
+            if (&believed != &ac) believed_trim = Trim(believed, believed.aero, spec.trim);
+            if (believed_trim.status != TrimStatus::kOk) {
+              end_early(FlightStatus::kTrimFailed,
+                        "design model trim " + std::string(ToString(believed_trim.status)) +
+                            ": " + believed_trim.message);
+              return;
+            }
             Linearization clean;
-            Linearize(ac, ac.aero, out.trim.x, out.trim.u, &clean);
+            Linearize(believed, believed.aero, believed_trim.x, believed_trim.u, &clean);
             ArsLqrController controller(a.options, clean.A, clean.B);
-            out.loop = SimulateArsLqr(ac, icing, x0, out.trim.u, &controller, o);
+            const DesignModel design(believed, schedule, a.design_model);
+            out.loop = SimulateArsLqr(plant, design, x0, out.trim.u, &controller, o);
           },
           [&](const AnNdiSpec& a) {
-            AnNdiResult r = SimulateAnNdi(ac, icing, x0, out.trim.u, a.options, o, a.substeps);
+            const Aircraft& believed = a.nominal_aero == DesignAero::kPlant ? ac : nominal;
+            AnNdiResult r =
+                SimulateAnNdi(believed, plant, x0, out.trim.u, a.options, o, a.substeps);
             out.loop = std::move(r.loop);
             out.an_ndi = std::move(r.diagnostics);
           }},

@@ -367,7 +367,15 @@ TEST(RunsCsv, HeaderIsTheDocumentedOne) {
             "min_certificate_margin,max_abs_h_err_m,max_abs_u_err_mps,settling_time_s,"
             "saturated_steps,n_redesigns,controller,iae_h,iae_u,effort_e,effort_t,"
             "q_sign_changes,tv_delta_e,tv_delta_t,max_alpha_dev_deg,max_weight_norm,"
-            "max_coupled_abscissa\n");
+            "max_coupled_abscissa,max_true_cl_abscissa,min_true_certificate_margin,"
+            "true_CX0_factor,true_CX_alpha_factor,true_CX_alpha2_factor,true_CZ0_factor,"
+            "true_CZ_alpha_factor,true_CZ_q_factor,true_CZ_de_factor,true_Cm0_factor,"
+            "true_Cm_alpha_factor,true_Cm_q_factor,true_Cm_de_factor,true_mass_factor,"
+            "true_iyy_factor,true_dC_CX0_factor,true_dC_CX_alpha_factor,"
+            "true_dC_CX_alpha2_factor,true_dC_CZ0_factor,true_dC_CZ_alpha_factor,"
+            "true_dC_CZ_q_factor,true_dC_CZ_de_factor,true_dC_Cm0_factor,"
+            "true_dC_Cm_alpha_factor,true_dC_Cm_q_factor,true_dC_Cm_de_factor,"
+            "true_ice_onset_shift_s,true_ice_duration_factor\n");
 }
 
 // A row with a distinct value in every column, and free text that needs quoting.
@@ -396,6 +404,16 @@ RunRow DistinctRow() {
   r.metrics = {1.25, 2.5, 3.75, 5.0, 11, 6.25, 7.5, 8.75};
   r.max_weight_norm = -std::numeric_limits<double>::infinity();
   r.max_coupled_abscissa = -1e-12;
+  r.max_true_cl_abscissa = 0.0625;
+  r.min_true_certificate_margin = -0.03125;
+  for (int i = 0; i < kNumAero; ++i) {
+    r.dispersion.aero_factor.value[i] = 1.0 + 0.01 * (i + 1);
+    r.dispersion.ice_delta_factor.value[i] = 1.0 - 0.02 * (i + 1);
+  }
+  r.dispersion.mass_factor = 1.03;
+  r.dispersion.iyy_factor = 0.97;
+  r.dispersion.ice_onset_shift_s = -0.4;
+  r.dispersion.ice_duration_factor = 1.2;
   return r;
 }
 

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "icestab/campaign/dispersions.hpp"
 #include "icestab/campaign/scenario.hpp"
 
 namespace icestab {
@@ -51,6 +52,8 @@ struct CampaignVariant {
   FlightSpec scenario;        ///< κ and N in it are those of the first run; runs override them
   std::vector<double> kappas;
   std::vector<int> steps;
+  /// [plant.dispersions]: each initial condition draws its plant from these (paired).
+  DispersionSpec dispersions;
 };
 
 struct Campaign {
@@ -94,6 +97,10 @@ IcDelta DrawInitialCondition(const Campaign& c, int ic);
 
 /// The flight of one run: the variant's, with the run's κ, N and initial condition.
 FlightSpec FlightForRun(const Campaign& c, const RunSpec& run);
+
+/// Sets the flight's plant dispersion and noise seed to initial condition `ic`'s draws
+/// (DrawDispersion, NoiseSeed): the same in every variant, κ and N.
+void ApplyPlantDraws(const Campaign& c, int variant, int ic, FlightSpec* flight);
 
 /// FNV-1a 64-bit hash (change detection, not cryptographic).
 std::uint64_t Fnv1a64(std::string_view text);

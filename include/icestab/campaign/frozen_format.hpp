@@ -27,6 +27,12 @@ struct FrozenEntry {
   /// the campaign records abscissas only.
   std::vector<std::complex<float>> eig_plant;
   std::vector<std::complex<float>> eig_closed;
+  /// The true loop (the applied gain on the plant, docs/plant.md). When the record has no true
+  /// section (the plant was the design model at that time) these are the believed values.
+  bool true_computed = false;
+  double true_cl_abscissa = 0.0;
+  double true_certificate_margin = 0.0;
+  std::vector<std::complex<float>> eig_true;
 };
 
 /// Appends a run's frozen-time records in frozen.bin format (nothing for kNone; abscissas

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "icestab/campaign/campaign.hpp"
+#include "icestab/campaign/dispersions.hpp"
 #include "icestab/common/csv.hpp"
 #include "icestab/sim/metrics.hpp"
 
@@ -43,6 +44,11 @@ struct RunRow {
   double max_weight_norm = 0.0;  ///< AN-NDI's max ‖Ŵ_i‖; NaN for the others
   /// ARS-LQR with simulation.coupled_spectrum: max coupled closed-loop abscissa; else NaN
   double max_coupled_abscissa = 0.0;
+  /// ARS-LQR: the applied gains on the plant (docs/plant.md); NaN for the others
+  double max_true_cl_abscissa = 0.0;
+  double min_true_certificate_margin = 0.0;
+  /// The plant's drawn dispersion (the identity without [plant.dispersions])
+  PlantDispersion dispersion;
 };
 
 /// The header of runs.csv (with its line end).

@@ -142,6 +142,31 @@ struct LoopDesign {
   int chord_iterations = 0;     ///< of which chord steps (CareResult::chord_iterations)
 };
 
+/// A loop's design as applied to the plant (docs/plant.md, "The true frozen-time loop"): the
+/// loop plant taken from the plant's Jacobians the same way as from the design model's,
+/// with a first-order lag state for each of its physical inputs that has an actuator,
+/// servo-augmented the same way (Eq. 42), closed with the applied K̄ (zero on the actuator
+/// states: the servo measures ẋ, not the actuators' rates).
+inline constexpr int kMaxTrueLoopStates = kMaxLoopStates + kMaxLoopInputs;
+using TrueLoopMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0,
+                                     kMaxTrueLoopStates, kMaxTrueLoopStates>;
+using TrueLoopInputMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0,
+                                          kMaxTrueLoopStates, kMaxLoopInputs>;
+using TrueLoopEigenvalues =
+    Eigen::Matrix<std::complex<double>, Eigen::Dynamic, 1, 0, kMaxTrueLoopStates, 1>;
+
+struct TrueLoop {
+  /// false: the plant's Jacobians at that frozen time were the design model's bit for bit and
+  /// the plant has no actuators, so the true loop is the believed one (copied, not recomputed).
+  bool computed = false;
+  int n_actuators = 0;          ///< lag states appended to the loop plant
+  TrueLoopMatrix Abar_plant;    ///< Ā of the plant, (n_out + n_plant + n_actuators)²
+  TrueLoopInputMatrix Bbar_plant;
+  TrueLoopEigenvalues eigenvalues;  ///< λ(Ā_plant − B̄_plant·[K̄, 0])
+  double abscissa = 0.0;            ///< true_cl_abscissa
+  double certificate_margin = 0.0;  ///< true_certificate_margin = −Λ_i − abscissa
+};
+
 /// Signals the controller needs at one instant (a RK4 stage).
 struct ServoSignals {
   StateVector x;      ///< aircraft state
@@ -177,6 +202,13 @@ class ArsLqrController {
   LoopVector AugmentedState(int loop, const ServoSignals& s) const;
   /// Running LQR cost Σ_loops (z̄'Qz̄ + μ'Rμ) at these signals.
   double LqrRunningCost(const ServoSignals& s, const ServoRates& r) const;
+
+  /// The current design of `loop` closed around the plant linearization (A, B) with actuator
+  /// lags tau[j] (s; 0: none) on the physical inputs. No allocation.
+  void CloseAroundPlant(int loop, const StateMatrix& A, const InputMatrix& B,
+                        const std::array<double, kNumControls>& tau, TrueLoop* out);
+  /// The believed loop as the true one (when the plant is the design model at that time).
+  void BelievedAsTrue(int loop, TrueLoop* out) const;
 
   int loops() const { return n_loops_; }
   const LoopDesign& design(int loop) const { return designs_[loop]; }
@@ -228,6 +260,8 @@ class ArsLqrController {
   Eigen::EigenSolver<LoopMatrix> eig_;  // fallback of Eigenvalues()
   LyapunovMatrix schur_T_, schur_Z_;     // Eigenvalues() workspace
   LoopEigenvalues plant_hints_;          // the previous design's λ(A_i), for DesignLoop
+  TrueLoopMatrix true_closed_;           // CloseAroundPlant workspace
+  Eigen::EigenSolver<TrueLoopMatrix> true_eig_;
   std::string failure_;
 };
 

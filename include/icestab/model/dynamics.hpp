@@ -44,6 +44,12 @@ Eigen::AutoDiffScalar<typename Eigen::internal::remove_all<Der>::type::PlainObje
 }
 }  // namespace detail
 
+/// One sample of the gust velocity of the air, in body axes (x forward, z down), m/s.
+struct Gust {
+  double u_mps = 0.0;  ///< u_g: along body x; positive = air moving forward (tail gust)
+  double w_mps = 0.0;  ///< w_g: along body z; positive = air moving down (downdraft)
+};
+
 /// ẋ = f(x, u; C) for the coefficients C in force (clean, or iced at time t: IcingModel::At):
 ///   V = √(u² + w²), α = atan2(w, u), q̄S = ½ρ(h)V²S, q̂ = q·c̄/(2V)
 ///   X = q̄S·CX + δt·n·T_max,  Z = q̄S·CZ,  M = q̄S·c̄·Cm        (Eqs. 15–17, body axes)
@@ -53,11 +59,15 @@ Eigen::AutoDiffScalar<typename Eigen::internal::remove_all<Der>::type::PlainObje
 ///   θ̇ = q                                                      (Eq. 11)
 ///   u̇ = X/m − g sinθ − q w                                     (Eq. 2)
 /// @pre V > 0 (callers stop a run before the airspeed vanishes).
+/// With a gust (u_g, w_g) (model/turbulence.hpp) the aerodynamics see the air-relative
+/// velocity (u − u_g, w − w_g) — in V, α and q̂ — while the kinematics (ḣ, the q·u and q·w
+/// terms) keep the ground-relative u, w. A zero gust gives the same bits as none.
 template <typename T>
 Eigen::Matrix<T, kNumStates, 1> LongitudinalDerivative(const Aircraft& ac,
                                                         const AeroCoefficients& c,
                                                         const Eigen::Matrix<T, kNumStates, 1>& x,
-                                                        const Eigen::Matrix<T, kNumControls, 1>& u) {
+                                                        const Eigen::Matrix<T, kNumControls, 1>& u,
+                                                        const Gust& gust = Gust{}) {
   using std::cos;
   using std::sin;
   using std::sqrt;
@@ -69,9 +79,11 @@ Eigen::Matrix<T, kNumStates, 1> LongitudinalDerivative(const Aircraft& ac,
   const T& de = u[kElevator];
   const T& dt = u[kThrottle];
 
-  const T v2 = ub * ub + w * w;
+  const T ua = ub - gust.u_mps;  // air-relative velocity
+  const T wa = w - gust.w_mps;
+  const T v2 = ua * ua + wa * wa;
   const T v = sqrt(v2);
-  const T alpha = detail::Atan2(w, ub);
+  const T alpha = detail::Atan2(wa, ua);
   const T qbar_s = (0.5 * ac.wing_area_m2) * IsaDensity(h) * v2;
   const T qhat = (0.5 * ac.mean_chord_m) * q / v;
 
@@ -125,5 +137,8 @@ struct Linearization {
 /// No allocation; thread-safe.
 void Linearize(const Aircraft& ac, const AeroCoefficients& c, const StateVector& x,
                const ControlVector& u, Linearization* out);
+/// The same in a gust held constant (the plant's Jacobians at a frozen time in turbulence).
+void Linearize(const Aircraft& ac, const AeroCoefficients& c, const StateVector& x,
+               const ControlVector& u, const Gust& gust, Linearization* out);
 
 }  // namespace icestab

@@ -60,11 +60,7 @@ struct DrydenOptions {
   std::string Validate() const;
 };
 
-/// One sample of the gust velocity of the air, in body axes (x forward, z down), m/s.
-struct Gust {
-  double u_mps = 0.0;  ///< u_g: along body x; positive = air moving forward (tail gust)
-  double w_mps = 0.0;  ///< w_g: along body z; positive = air moving down (downdraft)
-};
+// Gust (one sample of the air's velocity, body axes) is in model/dynamics.hpp, which takes it.
 
 /// The Dryden gusts of one run, sampled at t_k = k·dt. Filters (MIL-F-8785C, T = L/V):
 ///   H_u(s) = σ_u·√(2L_u/(πV)) / (1 + T_u s)

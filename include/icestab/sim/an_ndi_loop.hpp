@@ -45,4 +45,13 @@ AnNdiResult SimulateAnNdi(const Aircraft& ac, const IcingModel& icing, const Ful
                           const ControlVector& u0, const AnNdiOptions& controller_options,
                           const ClosedLoopOptions& options, int substeps = 1);
 
+/// The same with the plant apart from the controller's model (docs/plant.md): AN-NDI's nominal
+/// model is the clean `believed` aircraft (it knows no ice; its adaptation learns it), the
+/// aircraft integrated is the plant's, with its actuators inside the RK4 stages, its gusts,
+/// and the controller sampling the measured state.
+AnNdiResult SimulateAnNdi(const Aircraft& believed, const PlantInstance& plant,
+                          const FullState& x0, const ControlVector& u0,
+                          const AnNdiOptions& controller_options, const ClosedLoopOptions& options,
+                          int substeps = 1);
+
 }  // namespace icestab

@@ -17,6 +17,7 @@
 #include "icestab/control/ars_lqr.hpp"
 #include "icestab/model/aircraft.hpp"
 #include "icestab/model/icing.hpp"
+#include "icestab/model/plant.hpp"
 #include "icestab/sim/metrics.hpp"
 #include "icestab/sim/open_loop.hpp"
 
@@ -71,18 +72,27 @@ struct ClosedLoopSample {
   bool sat_t = false;     ///< throttle at a limit
   double w_cmd = 0.0;     ///< sequential: the outer loop's commands
   double q_cmd = 0.0;
+  /// The servo's commanded controls (base.delta_e/t are what the aircraft sees: the actuator
+  /// positions when the plant has actuators, else these).
+  double delta_e_cmd = 0.0;
+  double delta_t_cmd = 0.0;
+  double u_gust = 0.0;        ///< the gust held over the step (m/s; 0 without turbulence)
+  double w_gust = 0.0;
+  double ice_believed = 0.0;  ///< the design model's ice fraction ŝ(t) (base.ice is the plant's)
 };
 
-/// Eigenvalues of the coupled closed loop: at most 9 states (h, w, q, θ, u, δe, δt, w_cmd,
-/// q_cmd; states whose rate is identically zero, e.g. unused commands, are left out: each only
-/// adds an exact zero eigenvalue).
-using CoupledEigenvalues = Eigen::Matrix<std::complex<double>, Eigen::Dynamic, 1, 0, 9, 1>;
+/// Eigenvalues of the coupled closed loop (of the plant, as flown): at most 11 states (h, w, q,
+/// θ, u, δe, δt, w_cmd, q_cmd, and the actuator positions when the plant has actuators; states
+/// whose rate is identically zero, e.g. unused commands, are left out: each only adds an exact
+/// zero eigenvalue).
+using CoupledEigenvalues = Eigen::Matrix<std::complex<double>, Eigen::Dynamic, 1, 0, 11, 1>;
 
 /// One loop's design at one frozen time.
 struct FrozenRecord {
   double t = 0.0;
   int loop = 0;
-  LoopDesign design;
+  LoopDesign design;  ///< what the controller believes (its design model's loop)
+  TrueLoop true_loop;  ///< the same gain on the plant at that time (docs/plant.md)
   /// With ClosedLoopOptions::coupled_spectrum: the coupled closed loop at t (the same for every
   /// loop of that time); NaN and empty otherwise.
   double coupled_abscissa = std::numeric_limits<double>::quiet_NaN();
@@ -103,6 +113,9 @@ struct ClosedLoopSummary {
   double max_climb_rate_mps = 0.0;   ///< max ḣ
   double max_cl_abscissa = 0.0;      ///< max over frozen times and loops
   double min_certificate_margin = 0.0;  ///< min of −Λ_i − abscissa_i
+  /// The same of the true loops (the applied gains on the plant, docs/plant.md)
+  double max_true_cl_abscissa = 0.0;
+  double min_true_certificate_margin = 0.0;
   /// max over frozen times of the coupled closed loop's abscissa (coupled_spectrum; else NaN)
   double max_coupled_abscissa = std::numeric_limits<double>::quiet_NaN();
   double lambda_min = 0.0;
@@ -129,8 +142,29 @@ struct ClosedLoopResult {
 /// @param controller built with the clean trim's A_0, B_0; redesigned during the run.
 /// Options that fail Validate() end the run `bad_input` before it starts. Allocates only the
 /// record buffers, before the loop; a step and a redesign allocate nothing.
+/// The plant is the design model: `ac` with `icing`, exact (today's loop).
 ClosedLoopResult SimulateArsLqr(const Aircraft& ac, const IcingModel& icing, const FullState& x0,
                                 const ControlVector& u0, ArsLqrController* controller,
                                 const ClosedLoopOptions& options);
+
+/// The plant a closed loop flies: the true aircraft and its icing (both outliving the flight),
+/// what else makes it differ from the nominal aircraft, and the trim that sets the turbulence
+/// scales.
+struct PlantInstance {
+  const Aircraft* aircraft = nullptr;
+  const IcingModel* icing = nullptr;
+  PlantSpec spec;
+  double trim_altitude_m = 0.0;
+  double trim_airspeed_mps = 0.0;
+};
+
+/// The loop with the plant apart from the controller's design model: every redesign linearizes
+/// `design` at the measured state, the commanded controls and t; the servo is fed the plant's
+/// measured state and state derivative; the aircraft integrated is `plant`'s, its actuators
+/// inside the RK4 stages. Each frozen record carries the true loop beside the believed one.
+/// @param controller built with the design model's clean trim A_0, B_0.
+ClosedLoopResult SimulateArsLqr(const PlantInstance& plant, const DesignModel& design,
+                                const FullState& x0, const ControlVector& u0,
+                                ArsLqrController* controller, const ClosedLoopOptions& options);
 
 }  // namespace icestab

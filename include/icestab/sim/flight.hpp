@@ -41,6 +41,8 @@ struct ArsLqrSpec {
   /// What the weights were chosen as (recorded in outputs): "paper_cruise", "paper_climb",
   /// "tuned_sequential" or "custom".
   std::string weights_preset = "paper_cruise";
+  /// What the controller believes at each redesign (default: the plant, exactly).
+  DesignModelSpec design_model;
 };
 
 /// The AN-NDI baseline (paper §3.1).
@@ -48,6 +50,9 @@ struct AnNdiSpec {
   AnNdiOptions options = PaperClimbAnNdi();
   std::string preset = "paper_climb";  ///< "paper_climb" or "paper_cruise" (Table 7's rows)
   int substeps = 1;                    ///< equal RK4 sub-steps of each simulation step
+  /// Whose clean aircraft AN-NDI's nominal model is (`[controller.design_model] aero`): the
+  /// nominal one, or the plant's dispersed one. Its nominal model never knows the ice.
+  DesignAero nominal_aero = DesignAero::kNominal;
 };
 
 /// The controller of a flight. New controllers add an alternative here.
@@ -83,6 +88,9 @@ struct FlightSpec {
   /// for the open loop), N and the loop's limits and records. alpha_trim_rad is set by Fly.
   ClosedLoopOptions loop;
   ControllerSpec controller = OpenLoopSpec{};
+  /// What makes the true aircraft differ from `aircraft` (dispersions, actuators, sensors,
+  /// turbulence; docs/plant.md). Default: nothing.
+  PlantSpec plant;
 
   /// Empty when the flight can be flown, else the first problem found.
   std::string Validate() const;
@@ -91,7 +99,7 @@ struct FlightSpec {
 struct FlightResult {
   FlightStatus status = FlightStatus::kBadInput;
   std::string message = "not run";
-  TrimResult trim;
+  TrimResult trim;  ///< the plant's clean trim (the start)
   /// Summary, time series and frozen-time designs. For the open loop the summary holds the
   /// drift from the trim (max |h − h_trim|, max |u − u_trim|, the comparison metrics) and the
   /// samples carry no controller columns; `frozen` is filled by ARS-LQR only.
