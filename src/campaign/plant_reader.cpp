@@ -16,8 +16,7 @@ DispersionLaw ReadLaw(TomlSection s, const char* key, bool relative, const char*
   DispersionLaw law;
   s.Raw(key);  // known even when absent (suggestions for typos)
   if (!s.Has(key)) return law;
-  TomlSection t = s.Table(key);
-  if (!t.exists()) return law;
+  TomlSection t = s.Table(key);  // here, or only in the file-level fallback
   const std::string d = t.String("distribution", {"normal", "uniform"});
   const NumberRule rule = relative ? NumberRule::Closed(0.0, 1.0, "relative, 0.1 = 10 %")
                                    : NumberRule::NonNegative(unit);
@@ -84,7 +83,7 @@ PlantSpec ReadPlant(TomlSection plant) {
   p.sensors.rate_sigma = ReadStateErrors(s.Table("rate_noise"), true, true);
   p.sensors.rate_bias = ReadStateErrors(s.Table("rate_bias"), true, false);
   TomlSection t = plant.Table("turbulence");
-  if (t.exists() || t.Has("intensity")) {
+  if (t.exists() || t.Has("intensity") || t.Has("sigma_mps")) {
     const std::string level =
         t.String("intensity", {"none", "light", "moderate", "severe", "sigma"});
     if (level != "none" && !level.empty()) {
