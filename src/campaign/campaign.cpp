@@ -553,6 +553,13 @@ std::vector<CampaignVariant> ReadVariant(TomlSection st, TomlSection root, const
                   "a closed-loop controller (ars_lqr or an_ndi); the open loop flies "
                   "[plant.dispersions] only");
   }
+  for (const detail::DesignModelReading& r : design_models) {
+    if (r.spec.actuators && !sc.plant.actuators.any()) {
+      ctl.Problem("design_model", "actuators = true, but the plant has no actuators to model",
+                  ctl.Given("design_model"),
+                  "[plant.actuators] with a lag (elevator_tau_s or throttle_tau_s > 0)");
+    }
+  }
   if (design_models.size() <= 1) return {v};
   // Design-model readings expand into variants, like kappa values expand into runs: the same
   // initial conditions and plant draws in each (paired).

@@ -151,9 +151,11 @@ std::vector<DesignModelReading> ReadDesignModels(TomlSection ctl, bool an_ndi) {
       }
       m.actuators = t.Bool("actuators", false);
       if (m.actuators) {
-        t.Problem("actuators", "not available yet", t.Given("actuators"),
-                  "false (a design model with the actuators' lag states is future work: "
-                  "docs/plant.md)");
+        m.actuator_rate_weight =
+            t.Number("actuator_rate_weight", NumberRule::NonNegative(), m.actuator_rate_weight);
+      } else if (t.Has("actuator_rate_weight")) {
+        t.Problem("actuator_rate_weight", "only with actuators = true",
+                  t.Given("actuator_rate_weight"), "actuators = true");
       }
     }
     if (list) {

@@ -48,7 +48,7 @@ std::string ClosedLoopTimeSeriesCsv(const std::vector<ClosedLoopSample>& samples
 
 namespace {
 
-constexpr int kMaxCsvEig = 7;
+constexpr int kMaxCsvEig = kMaxLoopStates;
 constexpr int kMaxCsvTrueEig = kMaxTrueLoopStates;
 constexpr int kMaxCsvCoupledEig = 11;
 

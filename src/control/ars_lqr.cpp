@@ -112,6 +112,12 @@ std::string ArsLqrOptions::Validate() const {
     return "the inner-loop integral weight must be >= 0";
   }
   if (std::string p = lambda.Validate(); !p.empty()) return p;
+  for (double tau : actuator_tau_s) {
+    if (!std::isfinite(tau) || tau < 0.0) return "actuator lags must be finite and >= 0";
+  }
+  if (!std::isfinite(actuator_rate_weight) || actuator_rate_weight < 0.0) {
+    return "the actuator-rate weight must be finite and >= 0";
+  }
   return care.Validate();
 }
 
@@ -142,6 +148,21 @@ ArsLqrController::ArsLqrController(const ArsLqrOptions& options, const StateMatr
 }
 
 void ArsLqrController::Configure() {
+  ConfigureLoops();
+  // A modeled actuator adds its position to every loop plant it drives.
+  for (int l = 0; l < n_loops_; ++l) {
+    LoopSpec& s = specs_[l];
+    if (s.virtual_inputs) continue;
+    for (int j = 0; j < s.n_inputs; ++j) {
+      if (options_.actuator_tau_s[s.inputs[j]] <= 0.0) continue;
+      s.states[s.n_states] = kNumStates + s.inputs[j];
+      s.q[s.n_outputs + s.n_states] = options_.actuator_rate_weight;
+      ++s.n_states;
+    }
+  }
+}
+
+void ArsLqrController::ConfigureLoops() {
   const ServoWeights& w = options_.weights;
   if (options_.structure == ServoStructure::kFull) {
     // Eq. 56 with outputs h, u: z̄ = [h̃, ũ, ḣ, ẇ, q̇, θ̇, u̇] (Table 8 order).
@@ -221,7 +242,7 @@ void ArsLqrController::Eigenvalues(const LoopMatrix& M, LoopEigenvalues* out,
   *out = eig_.eigenvalues();
 }
 
-void ArsLqrController::ExtractPlant(int loop, const StateMatrix& A, const InputMatrix& B,
+void ArsLqrController::ExtractPlant(int loop, const DesignMatrix& A, const DesignInputMatrix& B,
                                     LoopMatrix* Ap, LoopInputMatrix* Bp) const {
   const LoopSpec& s = specs_[loop];
   Ap->resize(s.n_states, s.n_states);
@@ -283,7 +304,24 @@ double ArsLqrController::ComputeLambda(int loop, LoopDesign* d) {
   return std::max(lambda, o.floor);
 }
 
-bool ArsLqrController::DesignLoop(int loop, const StateMatrix& A, const InputMatrix& B) {
+void ArsLqrController::Extend(const StateMatrix& A, const InputMatrix& B,
+                              const std::array<double, kNumControls>& tau, DesignMatrix* Ax,
+                              DesignInputMatrix* Bx) const {
+  Ax->setZero();
+  Bx->setZero();
+  Ax->topLeftCorner<kNumStates, kNumStates>() = A;
+  for (int j = 0; j < kNumControls; ++j) {
+    if (tau[j] > 0.0) {
+      Ax->block<kNumStates, 1>(0, kNumStates + j) = B.col(j);
+      (*Ax)(kNumStates + j, kNumStates + j) = -1.0 / tau[j];
+      (*Bx)(kNumStates + j, j) = 1.0 / tau[j];
+    } else {
+      Bx->block<kNumStates, 1>(0, j) = B.col(j);
+    }
+  }
+}
+
+bool ArsLqrController::DesignLoop(int loop, const DesignMatrix& A, const DesignInputMatrix& B) {
   const LoopSpec& s = specs_[loop];
   LoopDesign& d = designs_[loop];
   d.n_plant = s.n_states;
@@ -377,16 +415,24 @@ void ArsLqrController::CloseAroundPlant(int loop, const StateMatrix& A, const In
                                         TrueLoop* out) {
   const LoopSpec& s = specs_[loop];
   const LoopDesign& d = designs_[loop];
+  // The actuators the design models are in the loop plant already (with the plant's lags:
+  // Fly() gives the design the plant's); the others get a lag state a_j here:
+  // ȧ_j = (u_j − a_j)/τ_j, and the loop plant sees a_j where it saw u_j.
+  DesignMatrix Ax;
+  DesignInputMatrix Bx;
+  std::array<double, kNumControls> modeled{}, unmodeled{};
+  for (int j = 0; j < kNumControls; ++j) {
+    (options_.actuator_tau_s[j] > 0.0 ? modeled : unmodeled)[j] = tau[j];
+  }
+  Extend(A, B, modeled, &Ax, &Bx);
   LoopMatrix Ap;
   LoopInputMatrix Bp;
-  ExtractPlant(loop, A, B, &Ap, &Bp);
-  // The loop's physical inputs with an actuator get a lag state a_j: ȧ_j = (u_j − a_j)/τ_j,
-  // and the loop plant sees a_j where it saw u_j.
+  ExtractPlant(loop, Ax, Bx, &Ap, &Bp);
   std::array<int, kMaxLoopInputs> act_row{};
   int n_act = 0;
   for (int j = 0; j < s.n_inputs; ++j) {
     act_row[j] = -1;
-    if (!s.virtual_inputs && tau[s.inputs[j]] > 0.0) act_row[j] = n_act++;
+    if (!s.virtual_inputs && unmodeled[s.inputs[j]] > 0.0) act_row[j] = n_act++;
   }
   const int n_xi = s.n_states + n_act;
   const int n = s.n_outputs + n_xi;
@@ -443,7 +489,10 @@ void ArsLqrController::BelievedAsTrue(int loop, TrueLoop* out) const {
 bool ArsLqrController::Redesign(const StateMatrix& A, const InputMatrix& B) {
   bool ok = true;
   failure_.clear();
-  for (int l = 0; l < n_loops_; ++l) ok = DesignLoop(l, A, B) && ok;
+  DesignMatrix Ax;
+  DesignInputMatrix Bx;
+  Extend(A, B, options_.actuator_tau_s, &Ax, &Bx);
+  for (int l = 0; l < n_loops_; ++l) ok = DesignLoop(l, Ax, Bx) && ok;
   return ok;
 }
 
@@ -460,7 +509,10 @@ LoopVector ArsLqrController::AugmentedState(int loop, const ServoSignals& s) con
     }
     z[i] = s.x[k] - ref;  // Eq. 40: ỹ = y − y_ref
   }
-  for (int k = 0; k < spec.n_states; ++k) z[spec.n_outputs + k] = s.xdot[spec.states[k]];
+  for (int k = 0; k < spec.n_states; ++k) {
+    const int i = spec.states[k];
+    z[spec.n_outputs + k] = i < kNumStates ? s.xdot[i] : s.actuator_rate[i - kNumStates];
+  }
   return z;
 }
 

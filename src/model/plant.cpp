@@ -158,6 +158,9 @@ std::string DesignModelSpec::Validate() const {
   if (!(delay_s >= 0.0) || !std::isfinite(delay_s)) {
     return "design_model: delay_s must be finite and >= 0";
   }
+  if (!(actuator_rate_weight >= 0.0) || !std::isfinite(actuator_rate_weight)) {
+    return "design_model: actuator_rate_weight must be finite and >= 0";
+  }
   if (ice != DesignIce::kEstimated && (kappa_factor != 1.0 || delay_s != 0.0)) {
     return "design_model: kappa_factor and delay_s need ice = \"estimated\"";
   }

@@ -35,9 +35,10 @@ void AntiWindup(const Y& y, const detail::ControlLimits& l, ControlVector* rate)
 }
 
 // The servo's signals: the measured state and derivative, the references, the commands.
-ServoSignals Signals(const Y& y, const StateVector& f, const ClosedLoopOptions& o,
-                     const detail::PlantRuntime& plant) {
+ServoSignals Signals(const Y& y, const StateVector& f, const ControlVector& actuator_rate,
+                     const ClosedLoopOptions& o, const detail::PlantRuntime& plant) {
   ServoSignals s;
+  s.actuator_rate = actuator_rate;
   s.x = plant.MeasuredState(y.head<kNumStates>());
   s.xdot = plant.MeasuredRate(f);
   s.h_ref = o.h_ref_m;
@@ -143,7 +144,8 @@ class ArsLqrLoop {
     const ControlVector u = Applied(yy, cmd);
     const StateVector x = yy.head<kNumStates>();
     const StateVector f = plant_.Derivative(tau, x, u);
-    ServoRates r = ctl_.Rate(Signals(yy, f, o_, plant_));
+    const ControlVector act = ActuatorRates(yy, cmd);
+    ServoRates r = ctl_.Rate(Signals(yy, f, act, o_, plant_));
     AntiWindup(yy, lim_, &r.control_rate);
     if (rates_out != nullptr) *rates_out = r;
     Y dy;
@@ -158,7 +160,7 @@ class ArsLqrLoop {
     }
     dy[kWcmd] = r.w_cmd_rate;
     dy[kQcmd] = r.q_cmd_rate;
-    for (int j = 0; j < kNumControls; ++j) dy[kEa + j] = plant_.ActuatorRate(j, cmd[j], yy[kEa + j]);
+    dy.segment<kNumControls>(kEa) = act;
     return dy;
   }
 
@@ -191,19 +193,25 @@ class ArsLqrLoop {
   // Linearizes at the current state, controls and ice, redesigns every loop and records the
   // designs. False when a CARE failed.
   bool Redesign(double t) {
-    // The design model at the measured state and the commanded controls.
+    // The design model at the measured state and the commanded controls (the actuator
+    // positions when it models the actuators).
     const ControlVector cmd = Clamp(y_, lim_);
     const StateVector x = y_.head<kNumStates>();
+    const ControlVector applied = Applied(y_, cmd);
     Linearization lin;
-    Linearize(design_.aircraft(), design_.At(t), plant_.MeasuredState(x), cmd, &lin);
+    Linearize(design_.aircraft(), design_.At(t), plant_.MeasuredState(x),
+              design_.spec().actuators ? applied : cmd, &lin);
     const bool ok = ctl_.Redesign(lin.A, lin.B);
     ++sum_.n_redesigns;
     // The plant at the true state and the controls the aircraft sees.
     bool same = plant_is_design_;
     Linearization plant_lin;
     if (ok && !same) {
-      plant_.Linearize(t, x, Applied(y_, cmd), &plant_lin);
-      same = !plant_.has_actuators() && plant_lin.A == lin.A && plant_lin.B == lin.B;
+      plant_.Linearize(t, x, applied, &plant_lin);
+      // With actuators the true loop has their states unless the design models them (it has
+      // the plant's lags then: Fly()).
+      same = (!plant_.has_actuators() || design_.spec().actuators) && plant_lin.A == lin.A &&
+             plant_lin.B == lin.B;
     }
     CoupledEigenvalues coupled_eig;
     double coupled = std::numeric_limits<double>::quiet_NaN();
@@ -265,8 +273,11 @@ class ArsLqrLoop {
   detail::StepEnd After(double t_next) {
     const Y dy = Derivative(t_next, y_, &rates_);
     RecordSample(t_next);
-    sum_.cost_lqr += o_.simulation.dt_s *
-                     ctl_.LqrRunningCost(Signals(y_, dy.head<kNumStates>(), o_, plant_), rates_);
+    sum_.cost_lqr +=
+        o_.simulation.dt_s *
+        ctl_.LqrRunningCost(
+            Signals(y_, dy.head<kNumStates>(), dy.segment<kNumControls>(kEa), o_, plant_),
+            rates_);
     return detail::StepEnd{y_.head<kNumStates>(), Applied(y_, Clamp(y_, lim_)), dy[kH]};
   }
 
@@ -276,6 +287,13 @@ class ArsLqrLoop {
   bool finite() const { return y_.allFinite(); }
 
  private:
+  // The actuators' rates at (y, cmd) (0 without actuators).
+  ControlVector ActuatorRates(const Y& y, const ControlVector& cmd) const {
+    ControlVector r;
+    for (int j = 0; j < kNumControls; ++j) r[j] = plant_.ActuatorRate(j, cmd[j], y[kEa + j]);
+    return r;
+  }
+
   // The controls the aircraft sees: the actuator positions where there are actuators, else
   // the (clamped) commands.
   ControlVector Applied(const Y& y, const ControlVector& cmd) const {

@@ -86,11 +86,11 @@ std::string FlightSpec::Validate() const {
                    }
                    return std::string();
                  },
-                 [](const ArsLqrSpec& a) {
+                 [this](const ArsLqrSpec& a) {
                    std::string p = a.options.Validate();
                    if (p.empty()) p = a.design_model.Validate();
-                   if (p.empty() && a.design_model.actuators) {
-                     p = "design_model.actuators = true is not available yet (docs/plant.md)";
+                   if (p.empty() && a.design_model.actuators && !plant.actuators.any()) {
+                     p = "design_model.actuators = true needs plant actuators to model";
                    }
                    return p.empty() ? p : "ars_lqr: " + p;
                  },
@@ -162,7 +162,13 @@ FlightResult Fly(const FlightSpec& spec) {
             }
             Linearization clean;
             Linearize(believed, believed.aero, believed_trim.x, believed_trim.u, &clean);
-            ArsLqrController controller(a.options, clean.A, clean.B);
+            ArsLqrOptions options = a.options;
+            if (a.design_model.actuators) {  // the design models the plant's actuator lags
+              options.actuator_tau_s = {spec.plant.actuators.elevator.tau_s,
+                                        spec.plant.actuators.throttle.tau_s};
+              options.actuator_rate_weight = a.design_model.actuator_rate_weight;
+            }
+            ArsLqrController controller(options, clean.A, clean.B);
             const DesignModel design(believed, schedule, a.design_model);
             out.loop = SimulateArsLqr(plant, design, x0, out.trim.u, &controller, o);
           },

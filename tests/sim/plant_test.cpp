@@ -221,6 +221,40 @@ TEST(TrueLoop, WithActuatorLagsIsTheFlownLoop) {
   ExpectTrueLoopIsTheFlownLoop(f, 9);
 }
 
+TEST(TrueLoop, ADesignThatModelsTheActuatorsBelievesTheFlownLoop) {
+  // The design model with the plant's lags: its own loop (9 states, ȧ in z̄) is the flown one,
+  // the finite differences of the implemented field say, and the true loop is the believed.
+  FlightSpec f = Climb();
+  f.plant.actuators.elevator.tau_s = 0.05;
+  f.plant.actuators.throttle.tau_s = 1.0;
+  DesignModelSpec dm;
+  dm.actuators = true;
+  f = WithDesign(f, dm);
+  f.loop.coupled_spectrum = true;
+  const FlightResult r = Fly(f);
+  ASSERT_EQ(r.status, FlightStatus::kOk) << r.message;
+  int checked = 0;
+  for (const FrozenRecord& rec : r.loop.frozen) {
+    ASSERT_EQ(rec.design.eig_closed.size(), 9);
+    EXPECT_FALSE(rec.true_loop.computed);
+    if (rec.t < 10.0) continue;
+    ExpectSameSpectrum(ToVector(rec.design.eig_closed), ToVector(rec.coupled_eigenvalues), 2e-4,
+                       "believed loop with actuators vs finite differences of the flown field");
+    ++checked;
+  }
+  EXPECT_GT(checked, 50);
+  // Without the actuators in the design the believed loop has 7 states and is not the flown.
+  FlightSpec g = f;
+  std::get<ArsLqrSpec>(g.controller).design_model.actuators = false;
+  const FlightResult q = Fly(g);
+  ASSERT_EQ(q.status, FlightStatus::kOk) << q.message;
+  EXPECT_EQ(q.loop.frozen.back().design.eig_closed.size(), 7);
+  EXPECT_TRUE(q.loop.frozen.back().true_loop.computed);
+  // A design model with actuators but a plant without them is refused.
+  FlightSpec h = WithDesign(Climb(), dm);
+  EXPECT_EQ(Fly(h).status, FlightStatus::kBadInput);
+}
+
 TEST(Actuators, TheSurfaceLagsTheCommandAndRespectsItsRateLimit) {
   FlightSpec f = Climb(20.0);
   f.plant.actuators.elevator.tau_s = 0.1;

@@ -94,13 +94,20 @@ struct ArsLqrOptions {
   /// accepted only at the residual tolerance, and a non-stabilizing guess falls back to cold
   /// (docs/riccati.md). For designs δ apart, order k leaves an O(δ^(k+1)) error in the guess.
   int warm_start_extrapolation = 2;
+  /// The design model's actuator lags (s) on [δe, δt]; 0: not modeled. A modeled lag adds its
+  /// position as a state of the loop plants that command it (ȧ = (u − a)/τ), so the servo
+  /// state of that loop gains ȧ (docs/plant.md, "A design model with actuators").
+  std::array<double, kNumControls> actuator_tau_s{0.0, 0.0};
+  /// Q weight of each modeled actuator rate ȧ in z̄ (≥ 0).
+  double actuator_rate_weight = 0.0;
   std::string Validate() const;
 };
 
 /// Loops of a design: kFull has one (kLoopFull); kSequential has three.
 enum LoopId : int { kLoopFull = 0, kLoopVelocity = 0, kLoopOuter = 1, kLoopInner = 2 };
 inline constexpr int kMaxLoops = 3;
-inline constexpr int kMaxLoopStates = 7;   ///< augmented states of one loop
+/// Augmented states of one loop: 7 for the full structure, 9 with two modeled actuators.
+inline constexpr int kMaxLoopStates = 9;
 inline constexpr int kMaxLoopInputs = 2;
 std::string_view LoopName(ServoStructure s, int loop);
 
@@ -175,6 +182,8 @@ struct ServoSignals {
   double u_ref = 0.0;
   double w_cmd = 0.0;  ///< sequential: the outer loop's commands (integrator states)
   double q_cmd = 0.0;
+  /// The actuators' rates ȧ (read only for actuators the design models).
+  ControlVector actuator_rate = ControlVector::Zero();
 };
 
 /// Rates produced by the controller: μ for the physical controls and, for the sequential
@@ -217,9 +226,18 @@ class ArsLqrController {
   const std::string& failure() const { return failure_; }
 
  private:
+  // The aircraft's Jacobians extended by the modeled actuators' positions a = [δe_a, δt_a]:
+  // states [h, w, q, θ, u, δe_a, δt_a], ẋ = A x + B a for the modeled channels.
+  static constexpr int kDesignStates = kNumStates + kNumControls;
+  using DesignMatrix = Eigen::Matrix<double, kDesignStates, kDesignStates>;
+  using DesignInputMatrix = Eigen::Matrix<double, kDesignStates, kNumControls>;
+  void Extend(const StateMatrix& A, const InputMatrix& B,
+              const std::array<double, kNumControls>& tau, DesignMatrix* Ax,
+              DesignInputMatrix* Bx) const;
   void Configure();
-  bool DesignLoop(int loop, const StateMatrix& A, const InputMatrix& B);
-  void ExtractPlant(int loop, const StateMatrix& A, const InputMatrix& B, LoopMatrix* Ap,
+  void ConfigureLoops();
+  bool DesignLoop(int loop, const DesignMatrix& A, const DesignInputMatrix& B);
+  void ExtractPlant(int loop, const DesignMatrix& A, const DesignInputMatrix& B, LoopMatrix* Ap,
                     LoopInputMatrix* Bp) const;
   double ComputeLambda(int loop, LoopDesign* d);
   // λ(M) of a loop-sized matrix (order ≤ kMaxLoopStates), no allocation.
@@ -227,7 +245,7 @@ class ArsLqrController {
                    std::span<const std::complex<double>> hints = {});
 
   struct LoopSpec {
-    std::array<int, 5> states{};   ///< plant state indices into x
+    std::array<int, kMaxLoopStates> states{};  ///< plant state indices into [x; a]
     int n_states = 0;
     std::array<int, 2> outputs{};  ///< tracked state indices (into x)
     int n_outputs = 0;

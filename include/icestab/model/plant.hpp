@@ -125,8 +125,11 @@ struct DesignModelSpec {
   double kappa_factor = 1.0;  ///< kEstimated: κ̂ = factor·κ (> 0)
   double delay_s = 0.0;       ///< kEstimated: ŝ(t) = s(t − delay) (≥ 0)
   DesignAero aero = DesignAero::kNominal;
-  /// Whether the design model includes the plant's actuators (their lags in the loop plant).
+  /// Whether the design model includes the plant's actuators (their lags, as states of the loop
+  /// plants they drive; needs plant actuators).
   bool actuators = false;
+  /// With `actuators`: the Q weight of each actuator rate ȧ in the servo state (≥ 0).
+  double actuator_rate_weight = 0.0;
   std::string Validate() const;
 };
 
