@@ -464,14 +464,21 @@ void ArsLqrController::CloseAroundPlant(int loop, const StateMatrix& A, const In
   true_closed_ = Ab;
   const int nk = s.n_outputs + s.n_states;
   true_closed_.leftCols(nk).noalias() -= Bb * d.K;
-  true_eig_.compute(true_closed_, false);
-  if (true_eig_.info() != Eigen::Success) {
-    out->eigenvalues.resize(0);
-    out->abscissa = std::numeric_limits<double>::quiet_NaN();
+  // The real Schur form by the CARE solver's kernel (as Eigenvalues() does), shifted by the
+  // believed loop's eigenvalues, which are close; Eigen's EigenSolver if it does not converge.
+  out->eigenvalues.resize(n);
+  schur_T_ = true_closed_;
+  const std::span<const std::complex<double>> hints(d.eig_closed.data(), d.eig_closed.size());
+  bool ok = RealSchurInPlace(schur_T_, schur_Z_, false, hints);
+  if (ok) {
+    QuasiTriangularEigenvalues(schur_T_, out->eigenvalues);
   } else {
-    out->eigenvalues = true_eig_.eigenvalues();
-    out->abscissa = MaxReal(out->eigenvalues);
+    true_eig_.compute(true_closed_, false);
+    ok = true_eig_.info() == Eigen::Success;
+    if (ok) out->eigenvalues = true_eig_.eigenvalues();
   }
+  if (!ok) out->eigenvalues.resize(0);
+  out->abscissa = ok ? MaxReal(out->eigenvalues) : std::numeric_limits<double>::quiet_NaN();
   out->certificate_margin = -d.lambda - out->abscissa;
 }
 
