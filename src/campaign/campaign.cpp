@@ -438,7 +438,7 @@ class AircraftCache {
 
 // The file-level sections every [[scenario]] table falls back to, key by key.
 struct FileSections {
-  TomlSection trim, simulation, icing, controller, reference, plant;
+  TomlSection trim, simulation, icing, controller, reference, plant, analysis;
   // `controller = "an_ndi"` (a string, here or in a [[scenario]]) is shorthand for
   // `controller.type = "an_ndi"` with the other controller keys from the [controller] table.
   std::string controller_type;
@@ -455,6 +455,7 @@ FileSections ReadFileSections(TomlDocument* doc, TomlSection root) {
                               : root.Table("controller"),
       .reference = root.Table("reference"),
       .plant = root.Table("plant"),
+      .analysis = root.Table("analysis"),
       .controller_type =
           shorthand ? root.String("controller", kControllers, "open_loop") : "open_loop",
   };
@@ -543,6 +544,10 @@ std::vector<CampaignVariant> ReadVariant(TomlSection st, TomlSection root, const
   ReadControllerSection(kind, st, ctl, f, &v, &design_models);
   if (!v.steps.empty()) sc.loop.steps = v.steps.front();
   ReadLoopIntegration(sim, &sc.loop);
+  // [analysis]: what is computed beside the flight (ARS-LQR's frozen-time designs; AN-NDI has
+  // none, so the switches do not apply to it: docs/margins.md).
+  TomlSection analysis = st.Table("analysis").WithFallback(f.analysis);
+  sc.loop.margins = analysis.Bool("margins", false) && kind == "ars_lqr";
   TomlSection plant = st.Table("plant").WithFallback(f.plant);
   sc.plant = detail::ReadPlant(plant);
   v.dispersions = detail::ReadDispersions(plant.Table("dispersions"));

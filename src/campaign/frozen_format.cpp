@@ -2,6 +2,7 @@
 #include "icestab/campaign/frozen_format.hpp"
 
 #include <cstdint>
+#include <limits>
 #include <utility>
 
 #include "binary.hpp"
@@ -16,6 +17,8 @@ constexpr std::size_t kRecordBytes = 48;  // without the eigenvalues and the tru
 constexpr std::size_t kEigenvalueBytes = 8;
 constexpr std::size_t kTrueBytes = 16;   // true_cl_abscissa, true_certificate_margin
 constexpr std::uint8_t kHasTrue = 1;     // flags bit: the record carries a true section
+constexpr std::uint8_t kHasMargins = 2;  // flags bit: the record carries a margins section
+constexpr std::size_t kMarginBytes = 8 * kNumRecordedMargins;
 }  // namespace
 
 void EncodeFrozen(const std::vector<FrozenRecord>& frozen, FrozenRecording mode,
@@ -33,8 +36,9 @@ void EncodeFrozen(const std::vector<FrozenRecord>& frozen, FrozenRecording mode,
     Put<std::uint8_t>(out, static_cast<std::uint8_t>(eig ? d.eig_closed.size() : 0));
     const TrueLoop& tl = r.true_loop;
     Put<std::uint8_t>(out, static_cast<std::uint8_t>(eig && tl.computed ? tl.eigenvalues.size() : 0));
-    Put<std::uint8_t>(out, tl.computed ? kHasTrue : 0);
-    Put<std::uint8_t>(out, 0);
+    const bool margins = r.margins.status != MarginStatus::kNotRun;
+    Put<std::uint8_t>(out, (tl.computed ? kHasTrue : 0) | (margins ? kHasMargins : 0));
+    Put<std::uint8_t>(out, static_cast<std::uint8_t>(r.margins.status));
     Put<double>(out, d.lambda);
     Put<double>(out, d.closed_abscissa);
     Put<double>(out, d.certificate_margin);
@@ -49,10 +53,14 @@ void EncodeFrozen(const std::vector<FrozenRecord>& frozen, FrozenRecording mode,
       put_eig(d.eig_plant);
       put_eig(d.eig_closed);
     }
-    if (!tl.computed) continue;
-    Put<double>(out, tl.abscissa);
-    Put<double>(out, tl.certificate_margin);
-    if (eig) put_eig(tl.eigenvalues);
+    if (tl.computed) {
+      Put<double>(out, tl.abscissa);
+      Put<double>(out, tl.certificate_margin);
+      if (eig) put_eig(tl.eigenvalues);
+    }
+    if (margins) {
+      VisitRecordedMargins(r.margins, [out](const char*, double v) { Put<double>(out, v); });
+    }
   }
 }
 
@@ -69,14 +77,17 @@ std::vector<FrozenEntry> DecodeFrozen(const std::string& blob) {
     const int n_plant = Get<std::uint8_t>(b + 11);
     const int n_closed = Get<std::uint8_t>(b + 12);
     const int n_true = Get<std::uint8_t>(b + 13);
-    e.true_computed = (Get<std::uint8_t>(b + 14) & kHasTrue) != 0;
+    const std::uint8_t flags = Get<std::uint8_t>(b + 14);
+    e.true_computed = (flags & kHasTrue) != 0;
+    const bool margins = (flags & kHasMargins) != 0;
     e.lambda = Get<double>(b + 16);
     e.closed_abscissa = Get<double>(b + 24);
     e.certificate_margin = Get<double>(b + 32);
     e.care_residual = Get<double>(b + 40);
     const std::size_t size =
         kRecordBytes + (n_plant + n_closed) * kEigenvalueBytes +
-        (e.true_computed ? kTrueBytes + n_true * kEigenvalueBytes : 0);
+        (e.true_computed ? kTrueBytes + n_true * kEigenvalueBytes : 0) +
+        (margins ? kMarginBytes : 0);
     if (p + size > blob.size()) break;
     p += kRecordBytes;
     auto get_eig = [&](int n, std::vector<std::complex<float>>* v) {
@@ -95,6 +106,14 @@ std::vector<FrozenEntry> DecodeFrozen(const std::string& blob) {
       e.true_cl_abscissa = e.closed_abscissa;
       e.true_certificate_margin = e.certificate_margin;
       e.eig_true = e.eig_closed;
+    }
+    e.margins.fill(std::numeric_limits<double>::quiet_NaN());
+    if (margins) {
+      e.margins_status = Get<std::uint8_t>(b + 15);
+      for (double& v : e.margins) {
+        v = Get<double>(blob.data() + p);
+        p += 8;
+      }
     }
     out.push_back(std::move(e));
   }

@@ -101,6 +101,7 @@ Json VariantManifest(const CampaignVariant& v, std::int64_t first_run_id) {
     j["design_model"] = {{"aero", Str(ToString(n->nominal_aero))}};
   }
   j["plant"] = PlantManifest(sc.plant, v.dispersions);
+  j["analysis"] = {{"margins", sc.loop.margins}};
   j["first_run_id"] = first_run_id;
   j["kappas"] = v.kappas;
   j["steps"] = v.steps;

@@ -50,6 +50,12 @@ void VisitColumns(Row& r, Visit&& visit) {
   visit("max_coupled_abscissa", r.max_coupled_abscissa);
   visit("max_true_cl_abscissa", r.max_true_cl_abscissa);
   visit("min_true_certificate_margin", r.min_true_certificate_margin);
+  visit("min_pm_deg", r.min_pm_deg);
+  visit("min_delay_margin_s", r.min_delay_margin_s);
+  visit("min_disk_alpha", r.min_disk_alpha);
+  visit("min_disk_gm_db", r.min_disk_gm_db);
+  visit("min_disk_pm_deg", r.min_disk_pm_deg);
+  visit("max_gm_low_db", r.max_gm_low_db);
   VisitDrawnValues(r.dispersion, [&visit](const char* name, auto& v) { visit(name, v); });
 }
 

@@ -82,6 +82,18 @@ std::string JsonMatrix(const M& m) {
   return s + "]";
 }
 
+// `, "margins": {...}` with the recorded margins (±∞ as ±1e308, NaN as null), or nothing when
+// they were not computed.
+std::string MarginsJson(const LoopMargins& m) {
+  if (m.status == MarginStatus::kNotRun) return {};
+  std::string out = ", \"margins\": {\"status\": " + JsonQuote(ToString(m.status));
+  VisitRecordedMargins(m, [&out](const char* name, double v) {
+    if (std::isinf(v)) v = v > 0 ? 1e308 : -1e308;
+    out += std::string(", \"") + name + "\": " + JsonNumber(v);
+  });
+  return out + "}";
+}
+
 }  // namespace
 
 std::string FrozenCsv(const FlightSpec& scenario, const std::vector<FrozenRecord>& frozen) {
@@ -106,6 +118,10 @@ std::string FrozenCsv(const FlightSpec& scenario, const std::vector<FrozenRecord
   for (int i = 1; i <= kMaxCsvTrueEig; ++i) {
     csv += ",eig_true_re_" + std::to_string(i) + ",eig_true_im_" + std::to_string(i);
   }
+  // The margins of the loop as flown (analysis.margins; empty when off), docs/margins.md.
+  csv += ",margins_status";
+  LoopMargins names;
+  VisitRecordedMargins(names, [&csv](const char* name, double&) { csv += std::string(",") + name; });
   csv += '\n';
   for (const FrozenRecord& r : frozen) {
     const LoopDesign& d = r.design;
@@ -148,6 +164,13 @@ std::string FrozenCsv(const FlightSpec& scenario, const std::vector<FrozenRecord
     csv += ',';
     AppendExact(tl.certificate_margin, &csv);
     AppendEigenvalues(tl.eigenvalues, &csv, kMaxCsvTrueEig);
+    const bool has_margins = r.margins.status != MarginStatus::kNotRun;
+    csv += ',';
+    if (has_margins) csv += ToString(r.margins.status);
+    VisitRecordedMargins(r.margins, [&](const char*, double v) {
+      csv += ',';
+      if (has_margins) AppendExact(v, &csv);
+    });
     csv += '\n';
   }
   return csv;
@@ -166,7 +189,8 @@ std::string FrozenJsonLines(const FlightSpec& scenario,
            ", \"Lambda\": " + JsonNumber(d.lambda) + ", \"K\": " + JsonMatrix(d.K) +
            ", \"P\": " + JsonMatrix(d.P) +
            ", \"Abar_plant\": " + JsonMatrix(r.true_loop.Abar_plant) +
-           ", \"Bbar_plant\": " + JsonMatrix(r.true_loop.Bbar_plant) + "}\n";
+           ", \"Bbar_plant\": " + JsonMatrix(r.true_loop.Bbar_plant) + MarginsJson(r.margins) +
+           "}\n";
   }
   return out;
 }
@@ -291,6 +315,16 @@ void ClosedLoopFields(const FlightSpec& scenario, const ClosedLoopSummary& m, Su
     j->Number("max_coupled_abscissa", m.max_coupled_abscissa);
     j->Number("max_true_cl_abscissa", m.max_true_cl_abscissa);
     j->Number("min_true_certificate_margin", m.min_true_certificate_margin);
+    j->Field("margins", scenario.loop.margins ? "true" : "false");
+    if (scenario.loop.margins) {
+      j->Number("min_pm_deg", m.min_pm_deg);
+      j->Number("min_delay_margin_s", m.min_delay_margin_s);
+      j->Number("min_disk_alpha", m.min_disk_alpha);
+      j->Number("min_disk_gm_db", m.min_disk_gm_db);
+      j->Number("min_disk_pm_deg", m.min_disk_pm_deg);
+      j->Number("max_gm_low_db", m.max_gm_low_db);
+      j->Number("margin_failures", m.margin_failures);
+    }
     j->Number("lambda_min", m.lambda_min);
     j->Number("lambda_max", m.lambda_max);
     j->Number("n_redesigns", m.n_redesigns);

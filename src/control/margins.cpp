@@ -267,7 +267,7 @@ void UseModelXdot(const StateMatrix& A, const InputMatrix& B, ServoController* c
 
 MarginStatus ArsLqrLoop(ServoStructure structure, std::span<const LoopDesign> designs,
                         const StateMatrix& A, const InputMatrix& B, XdotSignal xdot,
-                        LoopTransfer* out) {
+                        LoopTransfer* out, const std::array<double, kNumControls>& actuator_tau) {
   if (!A.allFinite() || !B.allFinite()) return MarginStatus::kBadInput;
   ServoController c;
   if (structure == ServoStructure::kFull) {
@@ -284,14 +284,36 @@ MarginStatus ArsLqrLoop(ServoStructure structure, std::span<const LoopDesign> de
     SequentialController(designs, &c);
   }
   if (xdot == XdotSignal::kModel) UseModelXdot(A, B, &c);
-  // The controller reads y = [x; ẋ] = [I; A]x + [0; B]u.
-  ControllerMatrix Cp(2 * kNumStates, kNumStates), Dp(2 * kNumStates, kNumControls);
-  Cp.topRows(kNumStates).setIdentity();
-  Cp.bottomRows(kNumStates) = A;
-  Dp.topRows(kNumStates).setZero();
-  Dp.bottomRows(kNumStates) = B;
+  // The plant: the aircraft, and a lag state a_j per input with an actuator (ȧ_j = (u_j −
+  // a_j)/τ_j; the aircraft sees a_j). The loop is broken at the plant inputs, the commands.
+  int n_act = 0;
+  for (double tau : actuator_tau) {
+    if (!std::isfinite(tau) || tau < 0.0) return MarginStatus::kBadInput;
+    n_act += tau > 0.0;
+  }
+  const int n = kNumStates + n_act;
+  MarginMatrix Ap = MarginMatrix::Zero(n, n);
+  MarginInputMatrix Bp = MarginInputMatrix::Zero(n, kNumControls);
+  // The controller reads y = [x; ẋ]: ẋ = A x + B_lagged a + B_direct u.
+  ControllerMatrix Cp = ControllerMatrix::Zero(2 * kNumStates, n);
+  ControllerMatrix Dp = ControllerMatrix::Zero(2 * kNumStates, kNumControls);
+  Ap.topLeftCorner(kNumStates, kNumStates) = A;
+  Cp.topLeftCorner(kNumStates, kNumStates).setIdentity();
+  Cp.block(kNumStates, 0, kNumStates, kNumStates) = A;
+  for (int j = 0, a = kNumStates; j < kNumControls; ++j) {
+    if (actuator_tau[j] > 0.0) {
+      Ap.block(0, a, kNumStates, 1) = B.col(j);
+      Ap(a, a) = -1.0 / actuator_tau[j];
+      Bp(a, j) = 1.0 / actuator_tau[j];
+      Cp.block(kNumStates, a, kNumStates, 1) = B.col(j);
+      ++a;
+    } else {
+      Bp.block(0, j, kNumStates, 1) = B.col(j);
+      Dp.block(kNumStates, j, kNumStates, 1) = B.col(j);
+    }
+  }
   c.Dc.setZero(2, 2 * kNumStates);
-  return ComposeLoop(A, B, Cp, Dp, c.Ac, c.Bc, c.Cc, c.Dc, out);
+  return ComposeLoop(Ap, Bp, Cp, Dp, c.Ac, c.Bc, c.Cc, c.Dc, out);
 }
 
 MarginAnalyzer::MarginAnalyzer(const MarginOptions& options) : options_(options) {

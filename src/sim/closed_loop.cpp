@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
+#include <span>
 
 #include <Eigen/Eigenvalues>
 
@@ -103,14 +105,15 @@ namespace {
 
 // One ARS-LQR run: the closed-loop state, the field it integrates, the redesigns and the
 // records. SimulateArsLqr runs it in the loop skeleton.
-class ArsLqrLoop {
+class ArsLqrRun {
  public:
-  ArsLqrLoop(const PlantInstance& plant, const DesignModel& design, ArsLqrController* controller,
+  ArsLqrRun(const PlantInstance& plant, const DesignModel& design, ArsLqrController* controller,
              const ClosedLoopOptions& o, ClosedLoopResult* result)
       : plant_(*plant.aircraft, *plant.icing, plant.spec, plant.trim_altitude_m,
                plant.trim_airspeed_mps, o.simulation.dt_s),
         design_(design), ctl_(*controller), o_(o), lim_(*plant.aircraft), result_(*result),
         sum_(result->summary),
+        margins_(o.margins ? std::make_unique<MarginAnalyzer>() : nullptr),
         // The plant is the design model at every frozen time when the design aircraft is the
         // plant's, the ice exact, and nothing else differs (no actuators, gusts or sensor
         // errors): the true loops are the believed ones without recomputing them.
@@ -118,6 +121,11 @@ class ArsLqrLoop {
                          design.spec().ice == DesignIce::kExact && !plant.spec.actuators.any() &&
                          !plant.spec.turbulence.enabled && !plant.spec.sensors.any()) {
     for (int j = 0; j < kNumControls; ++j) tau_[j] = plant_.actuator_tau(j);
+    if (margins_) {
+      sum_.min_pm_deg = sum_.min_delay_margin_s = sum_.min_disk_alpha = kInf;
+      sum_.min_disk_gm_db = sum_.min_disk_pm_deg = kInf;
+      sum_.max_gm_low_db = -kInf;
+    }
   }
 
   // Starts from x0 with controls u0: the commands start at the state's w and q.
@@ -222,6 +230,8 @@ class ArsLqrLoop {
                                       ? coupled
                                       : std::max(sum_.max_coupled_abscissa, coupled);
     }
+    const LoopMargins* margins = nullptr;
+    if (ok && margins_) margins = &Margins(same ? lin : plant_lin);
     for (int l = 0; l < ctl_.loops(); ++l) {
       const LoopDesign& d = ctl_.design(l);
       TrueLoop& truth = true_[l];
@@ -231,7 +241,8 @@ class ArsLqrLoop {
         ctl_.CloseAroundPlant(l, plant_lin.A, plant_lin.B, tau_, &truth);
       }
       if (o_.record_frozen) {
-        result_.frozen.push_back(FrozenRecord{t, l, d, truth, coupled, coupled_eig});
+        result_.frozen.push_back(FrozenRecord{t, l, d, truth, coupled, coupled_eig,
+                                              margins ? *margins : LoopMargins{}});
       }
       // Ill-conditioned designs are used (their closed loop is certified from K): count them.
       if (d.care_status != CareStatus::kOk && d.care_status != CareStatus::kIllConditioned) {
@@ -287,6 +298,35 @@ class ArsLqrLoop {
   bool finite() const { return y_.allFinite(); }
 
  private:
+  // The margins of the loop as flown at this frozen time (the plant's Jacobians `plant`), and
+  // the run's worst margins.
+  const LoopMargins& Margins(const Linearization& plant) {
+    LoopTransfer loop;
+    const std::span<const LoopDesign> designs(&ctl_.design(0), ctl_.loops());
+    const MarginStatus built = icestab::ArsLqrLoop(ctl_.options().structure, designs, plant.A,
+                                                   plant.B, XdotSignal::kMeasured, &loop, tau_);
+    if (built != MarginStatus::kOk) {
+      unbuilt_ = LoopMargins{};
+      unbuilt_.status = built;
+      unbuilt_.message = "the loop does not fit the margin analysis (docs/margins.md)";
+      ++sum_.margin_failures;
+      return unbuilt_;
+    }
+    const LoopMargins& m = margins_->Compute(loop);
+    if (m.status != MarginStatus::kOk) {
+      ++sum_.margin_failures;
+      return m;
+    }
+    sum_.min_pm_deg = std::min({sum_.min_pm_deg, m.e.pm_deg, m.t.pm_deg});
+    sum_.min_delay_margin_s =
+        std::min({sum_.min_delay_margin_s, m.e.delay_margin_s, m.t.delay_margin_s});
+    sum_.min_disk_alpha = std::min(sum_.min_disk_alpha, m.disk_alpha);
+    sum_.min_disk_gm_db = std::min(sum_.min_disk_gm_db, m.disk_gm_db);
+    sum_.min_disk_pm_deg = std::min(sum_.min_disk_pm_deg, m.disk_pm_deg);
+    sum_.max_gm_low_db = std::max({sum_.max_gm_low_db, m.e.gm_low_db, m.t.gm_low_db});
+    return m;
+  }
+
   // The actuators' rates at (y, cmd) (0 without actuators).
   ControlVector ActuatorRates(const Y& y, const ControlVector& cmd) const {
     ControlVector r;
@@ -334,9 +374,12 @@ class ArsLqrLoop {
   Y y_;
   ServoRates rates_;  // the controller's rates at the last sample
   int substeps_ = 1;
+  std::unique_ptr<MarginAnalyzer> margins_;  // with ClosedLoopOptions::margins
   const bool plant_is_design_;
   std::array<double, kNumControls> tau_{};  // actuator lags (0: none)
   std::array<TrueLoop, kMaxLoops> true_;    // the current design's true loops
+  LoopMargins unbuilt_;                      // the record of a loop the analysis cannot take
+  static constexpr double kInf = std::numeric_limits<double>::infinity();
 };
 
 }  // namespace
@@ -373,7 +416,7 @@ ClosedLoopResult SimulateArsLqr(const PlantInstance& plant, const DesignModel& d
   if (o.record_frozen) {
     result.frozen.reserve(static_cast<std::size_t>((n_steps / o.steps + 1) * controller->loops()));
   }
-  ArsLqrLoop run(plant, design, controller, o, &result);
+  ArsLqrRun run(plant, design, controller, o, &result);
   run.Start(x0, u0);
   if (!run.Redesign(0.0)) {
     sum.status = FlightStatus::kRiccatiFailed;

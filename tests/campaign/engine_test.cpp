@@ -368,6 +368,8 @@ TEST(RunsCsv, HeaderIsTheDocumentedOne) {
             "saturated_steps,n_redesigns,controller,iae_h,iae_u,effort_e,effort_t,"
             "q_sign_changes,tv_delta_e,tv_delta_t,max_alpha_dev_deg,max_weight_norm,"
             "max_coupled_abscissa,max_true_cl_abscissa,min_true_certificate_margin,"
+            "min_pm_deg,min_delay_margin_s,min_disk_alpha,min_disk_gm_db,min_disk_pm_deg,"
+            "max_gm_low_db,"
             "true_CX0_factor,true_CX_alpha_factor,true_CX_alpha2_factor,true_CZ0_factor,"
             "true_CZ_alpha_factor,true_CZ_q_factor,true_CZ_de_factor,true_Cm0_factor,"
             "true_Cm_alpha_factor,true_Cm_q_factor,true_Cm_de_factor,true_mass_factor,"
@@ -406,6 +408,12 @@ RunRow DistinctRow() {
   r.max_coupled_abscissa = -1e-12;
   r.max_true_cl_abscissa = 0.0625;
   r.min_true_certificate_margin = -0.03125;
+  r.min_pm_deg = 61.5;
+  r.min_delay_margin_s = 0.041;
+  r.min_disk_alpha = 1.25;
+  r.min_disk_gm_db = 12.5;
+  r.min_disk_pm_deg = std::numeric_limits<double>::quiet_NaN();
+  r.max_gm_low_db = -std::numeric_limits<double>::infinity();
   for (int i = 0; i < kNumAero; ++i) {
     r.dispersion.aero_factor.value[i] = 1.0 + 0.01 * (i + 1);
     r.dispersion.ice_delta_factor.value[i] = 1.0 - 0.02 * (i + 1);

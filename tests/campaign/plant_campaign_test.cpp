@@ -123,7 +123,9 @@ TEST(PlantCampaign, DesignModelReadingsExpandIntoPairedVariants) {
     EXPECT_FALSE(blobs[exact.run_id].empty());
     EXPECT_EQ(blobs[est1.run_id], blobs[exact.run_id]);
     // No ice knowledge costs more at κ = 3.
-    if (exact.kappa == 3.0) EXPECT_GT(none.cost_J, exact.cost_J);
+    if (exact.kappa == 3.0) {
+      EXPECT_GT(none.cost_J, exact.cost_J);
+    }
   }
 }
 

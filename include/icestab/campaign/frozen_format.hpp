@@ -4,6 +4,7 @@
 /// "Frozen record"): 48 bytes per frozen time and loop, then the eigenvalues as float pairs.
 /// Pure functions, thread-safe.
 
+#include <array>
 #include <complex>
 #include <string>
 #include <vector>
@@ -33,6 +34,11 @@ struct FrozenEntry {
   double true_cl_abscissa = 0.0;
   double true_certificate_margin = 0.0;
   std::vector<std::complex<float>> eig_true;
+  /// With analysis.margins: the margins of the loop as flown at t (MarginStatus as an integer;
+  /// the values in VisitRecordedMargins order, control/margins.hpp); status 0 (not run) and
+  /// NaN values otherwise.
+  int margins_status = 0;
+  std::array<double, kNumRecordedMargins> margins{};
 };
 
 /// Appends a run's frozen-time records in frozen.bin format (nothing for kNone; abscissas

@@ -47,6 +47,13 @@ struct RunRow {
   /// ARS-LQR: the applied gains on the plant (docs/plant.md); NaN for the others
   double max_true_cl_abscissa = 0.0;
   double min_true_certificate_margin = 0.0;
+  /// ARS-LQR with analysis.margins: the worst margins of the run (docs/margins.md); NaN else
+  double min_pm_deg = 0.0;
+  double min_delay_margin_s = 0.0;
+  double min_disk_alpha = 0.0;
+  double min_disk_gm_db = 0.0;
+  double min_disk_pm_deg = 0.0;
+  double max_gm_low_db = 0.0;
   /// The plant's drawn dispersion (the identity without [plant.dispersions])
   PlantDispersion dispersion;
 };

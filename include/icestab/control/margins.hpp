@@ -148,11 +148,39 @@ enum class XdotSignal {
 /// Loop states [x (5); δe; δt (; q_cmd)].
 /// @param designs one (kFull) or three (kSequential) LoopDesign, as ArsLqrController::design.
 /// @param A, B the plant linearization at this frozen time (the design model, or another).
+/// @param actuator_tau the plant's actuator lags on [δe, δt] (s; 0: none): each adds a lag
+///   state to the plant, and the loop is broken at the actuator commands. Designs that model
+///   the actuators themselves (ArsLqrOptions::actuator_tau_s) do not fit (kBadInput).
 /// @returns kOk, or kBadInput (design sizes do not fit the structure, non-finite entries).
 /// No allocation.
 MarginStatus ArsLqrLoop(ServoStructure structure, std::span<const LoopDesign> designs,
                         const StateMatrix& A, const InputMatrix& B, XdotSignal xdot,
-                        LoopTransfer* out);
+                        LoopTransfer* out,
+                        const std::array<double, kNumControls>& actuator_tau = {0.0, 0.0});
+
+/// The recorded margins of one frozen time, by their file names (issue 14; frozen.csv, the
+/// store, --dump-frozen): gm_low_db_e, gm_high_db_e, pm_deg_e, wc_e, delay_margin_s_e, the same
+/// with _t, disk_alpha_e, disk_alpha_t, disk_alpha, disk_gm_db, disk_pm_deg.
+/// `visit(const char* name, double& or const double& value)`.
+inline constexpr int kNumRecordedMargins = 15;
+template <typename Margins, typename Visit>
+void VisitRecordedMargins(Margins& m, Visit&& visit) {
+  visit("gm_low_db_e", m.e.gm_low_db);
+  visit("gm_high_db_e", m.e.gm_high_db);
+  visit("pm_deg_e", m.e.pm_deg);
+  visit("wc_e", m.e.wc);
+  visit("delay_margin_s_e", m.e.delay_margin_s);
+  visit("gm_low_db_t", m.t.gm_low_db);
+  visit("gm_high_db_t", m.t.gm_high_db);
+  visit("pm_deg_t", m.t.pm_deg);
+  visit("wc_t", m.t.wc);
+  visit("delay_margin_s_t", m.t.delay_margin_s);
+  visit("disk_alpha_e", m.e.disk_alpha);
+  visit("disk_alpha_t", m.t.disk_alpha);
+  visit("disk_alpha", m.disk_alpha);
+  visit("disk_gm_db", m.disk_gm_db);
+  visit("disk_pm_deg", m.disk_pm_deg);
+}
 
 /// Workspace computing the margins of loops (one per thread; not thread-safe itself).
 /// Compute allocates nothing (its workspace is bounded and made with the analyzer).

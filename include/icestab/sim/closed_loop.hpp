@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "icestab/control/ars_lqr.hpp"
+#include "icestab/control/margins.hpp"
 #include "icestab/model/aircraft.hpp"
 #include "icestab/model/icing.hpp"
 #include "icestab/model/plant.hpp"
@@ -56,6 +57,10 @@ struct ClosedLoopOptions {
   /// they are the coupled spectrum the loop-wise certificates do not cover. Off by default
   /// (~6 µs per redesign). docs/controller.md, "Coupled closed-loop spectrum".
   bool coupled_spectrum = false;
+  /// At every redesign, the robustness margins of the loop as flown (`analysis.margins`,
+  /// docs/margins.md): broken at the plant inputs, the whole implemented controller around the
+  /// plant's linearization at that time (with its actuators). Off by default.
+  bool margins = false;
   bool record_time_series = true;
   bool record_frozen = true;
   std::string Validate() const;
@@ -97,6 +102,9 @@ struct FrozenRecord {
   /// loop of that time); NaN and empty otherwise.
   double coupled_abscissa = std::numeric_limits<double>::quiet_NaN();
   CoupledEigenvalues coupled_eigenvalues;
+  /// With ClosedLoopOptions::margins: the margins of the loop as flown at t (the same for every
+  /// loop of that time); status kNotRun otherwise.
+  LoopMargins margins;
 };
 
 struct ClosedLoopSummary {
@@ -118,6 +126,16 @@ struct ClosedLoopSummary {
   double min_true_certificate_margin = 0.0;
   /// max over frozen times of the coupled closed loop's abscissa (coupled_spectrum; else NaN)
   double max_coupled_abscissa = std::numeric_limits<double>::quiet_NaN();
+  /// With ClosedLoopOptions::margins, the worst over the run's frozen times (NaN when off):
+  /// min over channels of the phase and delay margins, the simultaneous disk margin and its
+  /// gain and phase margins, and the lower gain margin closest to 0 dB.
+  double min_pm_deg = std::numeric_limits<double>::quiet_NaN();
+  double min_delay_margin_s = std::numeric_limits<double>::quiet_NaN();
+  double min_disk_alpha = std::numeric_limits<double>::quiet_NaN();
+  double min_disk_gm_db = std::numeric_limits<double>::quiet_NaN();
+  double min_disk_pm_deg = std::numeric_limits<double>::quiet_NaN();
+  double max_gm_low_db = std::numeric_limits<double>::quiet_NaN();
+  int margin_failures = 0;  ///< frozen times whose margins could not be computed
   double lambda_min = 0.0;
   double lambda_max = 0.0;
   int n_redesigns = 0;
