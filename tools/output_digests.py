@@ -5,10 +5,14 @@
 Runs the paper's scenario files (`icestab simulate`) and two paper campaigns (`icestab run`) into
 a temporary folder and digests what they write:
   - CSV files (timeseries.csv, frozen.csv, an_ndi.csv, runs.csv, frozen.idx): one SHA-256 per
-    column, keyed by the column's name, so that a later issue may add columns;
+    column, keyed by the column's name, so that a later issue may add columns (frozen.idx:
+    run_id only; its offsets and lengths follow from the record sizes);
   - summary.json: one digest per key (paths under the repository root are made relative first,
     so that clones in different folders agree);
-  - frozen.bin: the whole file.
+  - frozen.bin: decoded record by record (docs/results-format.md, "Frozen record"), one digest
+    per field over all records (t, loop, statuses, Λ, abscissa, margin, residual, each
+    eigenvalue group; and the later optional sections' fields), so that new sections are new
+    fields, not a changed file.
 A file or column that exists in the reference must exist with the same digest; new ones are
 listed, not failed.
 
@@ -23,6 +27,7 @@ import hashlib
 import io
 import json
 import os
+import struct
 import subprocess
 import sys
 import tempfile
@@ -59,6 +64,53 @@ def csv_digests(path):
     return out
 
 
+MARGIN_NAMES = ["gm_low_db_e", "gm_high_db_e", "pm_deg_e", "wc_e", "delay_margin_s_e",
+                "gm_low_db_t", "gm_high_db_t", "pm_deg_t", "wc_t", "delay_margin_s_t",
+                "disk_alpha_e", "disk_alpha_t", "disk_alpha", "disk_gm_db", "disk_pm_deg"]
+
+
+def frozen_digests(path):
+    """Per-field digests of frozen.bin's records (48-byte header, eigenvalues as f32 pairs,
+    flags bit 0: a true section, bit 1: a margins section)."""
+    with open(path, "rb") as f:
+        blob = f.read()
+    fields = {}
+
+    def add(name, text):
+        fields.setdefault(name, []).append(text)
+
+    p, n = 0, 0
+    while p + 48 <= len(blob):
+        t, loop, status, path_, n_plant, n_closed, n_true, flags, mstatus = struct.unpack_from(
+            "<dBBBBBBBB", blob, p)
+        lam, absc, margin, resid = struct.unpack_from("<dddd", blob, p + 16)
+        p += 48
+        for name, v in (("t", t), ("loop", loop), ("riccati_status", status),
+                        ("riccati_path", path_), ("Lambda", lam), ("cl_abscissa", absc),
+                        ("certificate_margin", margin), ("riccati_rel_residual", resid)):
+            add(name, repr(v))
+        for name, k in (("eig_A", n_plant), ("eig_cl", n_closed)):
+            add(name, blob[p:p + 8 * k].hex())
+            p += 8 * k
+        if flags & 1:
+            ta, tm = struct.unpack_from("<dd", blob, p)
+            p += 16
+            add("true_cl_abscissa", repr(ta))
+            add("true_certificate_margin", repr(tm))
+            add("eig_true", blob[p:p + 8 * n_true].hex())
+            p += 8 * n_true
+        if flags & 2:
+            add("margins_status", repr(mstatus))
+            for name in MARGIN_NAMES:
+                add(name, repr(struct.unpack_from("<d", blob, p)[0]))
+                p += 8
+        n += 1
+    out = {"<records>": str(n), "<trailing_bytes>": str(len(blob) - p)}
+    for name, values in fields.items():
+        out[name] = sha("\n".join(values).encode())
+    return out
+
+
 def relative_paths(value):
     if isinstance(value, str) and value.startswith(ROOT + os.sep):
         return os.path.relpath(value, ROOT)
@@ -82,8 +134,7 @@ def digest_tree(top, prefix):
             elif name == "summary.json":
                 out[key] = json_digests(path)
             elif name == "frozen.bin":
-                with open(path, "rb") as f:
-                    out[key] = {"<bytes>": sha(f.read())}
+                out[key] = frozen_digests(path)
     return out
 
 
@@ -115,9 +166,14 @@ def digest_tree_file(top, name, prefix):
     path = os.path.join(top, name)
     key = prefix + "/" + name
     if name == "frozen.bin":
-        with open(path, "rb") as f:
-            return {key: {"<bytes>": sha(f.read())}}
-    return {key: csv_digests(path)}
+        return {key: frozen_digests(path)}
+    digests = csv_digests(path)
+    if name == "frozen.idx":
+        # Offsets and lengths follow from the records' sizes, which grow when a record gains an
+        # optional section; the records themselves are checked field by field in frozen.bin.
+        digests.pop("offset", None)
+        digests.pop("bytes", None)
+    return {key: digests}
 
 
 def main():
