@@ -9,7 +9,7 @@ endfunction()
 
 icestab_add_benchmark(NAME model_bench SOURCES model_bench.cpp LIBS icestab_sim icestab_model)
 icestab_add_benchmark(NAME ars_lqr_bench SOURCES ars_lqr_bench.cpp
-                      LIBS icestab_sim icestab_control icestab_model)
+                      LIBS icestab_campaign icestab_sim icestab_control icestab_model)
 icestab_add_benchmark(NAME an_ndi_bench SOURCES an_ndi_bench.cpp
                       LIBS icestab_sim icestab_control icestab_model)
 icestab_add_benchmark(NAME campaign_bench SOURCES campaign_bench.cpp LIBS icestab_campaign)

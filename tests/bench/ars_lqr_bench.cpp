@@ -1,15 +1,21 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // ARS-LQR benchmarks (docs/performance.md): one full redesign (Jacobian + Λ + CARE + closed-loop
-// eigenvalues) along a run, the warm CAREs of those redesigns alone, and one 100 s closed-loop
-// run at N = 3 (fig11 "full" and fig12).
+// eigenvalues) along a run, the warm CAREs of those redesigns alone, one 100 s closed-loop
+// run at N = 3 (fig11 "full" and fig12), and the fig11 climb through Fly() with the plant
+// apart from the design model (issue 13) against the same flight with defaults.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <chrono>
+#include <memory>
+#include <numbers>
 #include <vector>
 
+#include "icestab/campaign/dispersions.hpp"
 #include "icestab/control/ars_lqr.hpp"
 #include "icestab/model/trim.hpp"
 #include "icestab/sim/closed_loop.hpp"
+#include "icestab/sim/flight.hpp"
 #include "bench_flight.hpp"
 
 namespace icestab {
@@ -142,6 +148,111 @@ void BM_ClosedLoop100sClimbNoRecords(benchmark::State& state) {
   RunClosedLoop(state, 1800.0, false);
 }
 BENCHMARK(BM_ClosedLoop100sClimbNoRecords)->Arg(3)->Unit(benchmark::kMillisecond);
+
+// The fig11 "full" climb (κ = 3, N = 3, time series and frozen records kept) as a FlightSpec:
+// Fly() validates, trims, builds the controller and flies, like every campaign run.
+FlightSpec ClimbSpec() {
+  FlightSpec f;
+  f.aircraft = std::make_shared<const Aircraft>(Get().ac);
+  f.icing.kappa = 3.0;
+  f.loop.h_ref_m = 1800.0;
+  f.controller = ArsLqrSpec{};
+  return f;
+}
+
+// The effects of issue 13, one bit each (docs/performance.md): the design model's ice estimated
+// (κ̂ = 0.5κ, 10 s late) on the nominal aircraft; the plant dispersed (aero σ 10 % and ΔC
+// ±30 %, the draws of campaigns/robustness/dispersions.toml's initial condition 0, seed 13);
+// actuators (τ_e 0.05 s, 30 deg/s; τ_t 1 s, 0.5 /s); sensor noise (that campaign's values);
+// moderate Dryden turbulence.
+enum Effect : int {
+  kEstimatedIce = 1,
+  kDispersions = 2,
+  kActuators = 4,
+  kSensorNoise = 8,
+  kTurbulence = 16,
+  kAllEffects = 31,
+};
+
+FlightSpec ClimbSpecWith(int effects) {
+  FlightSpec f = ClimbSpec();
+  constexpr double kDeg = std::numbers::pi / 180.0;
+  if (effects & kEstimatedIce) {
+    auto& a = std::get<ArsLqrSpec>(f.controller);
+    a.design_model.ice = DesignIce::kEstimated;
+    a.design_model.kappa_factor = 0.5;
+    a.design_model.delay_s = 10.0;
+  }
+  if (effects & kDispersions) {
+    DispersionSpec d;
+    d.law(DispersionGroup::kAero) = {DispersionLaw::Kind::kNormal, 0.10, 0.0};
+    d.law(DispersionGroup::kIceDelta) = {DispersionLaw::Kind::kUniform, 0.0, 0.30};
+    f.plant.dispersion = DrawDispersion(d, 13, 0);
+  }
+  if (effects & kActuators) {
+    f.plant.actuators.elevator = {0.05, 30.0 * kDeg};
+    f.plant.actuators.throttle = {1.0, 0.5};
+  }
+  if (effects & kSensorNoise) {
+    f.plant.sensors.sigma << 0.5, 0.1, 0.05 * kDeg, 0.1 * kDeg, 0.2;       // h, w, q, θ, u
+    f.plant.sensors.rate_sigma << 0.1, 0.2, 0.5 * kDeg, 0.05 * kDeg, 0.1;  // their rates
+  }
+  if (effects & kTurbulence) {
+    f.plant.turbulence.enabled = true;
+    f.plant.turbulence.intensity = TurbulenceIntensity::kModerate;
+  }
+  f.plant.noise_seed = NoiseSeed(13, 0);
+  return f;
+}
+
+// Flies the spec; counters: the share of warm CARE solves, refinement steps per solve and
+// the largest RK4 sub-step count (where a flight's own behaviour, not a feature's per-step
+// cost, moves the time).
+void FlyClimb(benchmark::State& state, const FlightSpec& spec) {
+  FlightResult r;
+  for (auto _ : state) {
+    r = Fly(spec);
+    benchmark::DoNotOptimize(r.loop.summary.cost_J);
+  }
+  if (r.status != FlightStatus::kOk) state.SkipWithError(r.message.c_str());
+  int warm = 0, steps = 0;
+  for (const FrozenRecord& f : r.loop.frozen) {
+    warm += f.design.care_path == CarePath::kWarm;
+    steps += f.design.newton_iterations;
+  }
+  const double n = std::max<std::size_t>(r.loop.frozen.size(), 1);
+  state.counters["warm_share"] = warm / n;
+  state.counters["care_steps"] = steps / n;
+  state.counters["max_substeps"] = r.loop.summary.max_substeps_used;
+}
+
+// The baseline: Fly() with defaults (the plant is the design model); against
+// BM_ClosedLoop100sClimb/3 it adds Fly's validation and trim.
+void BM_Fly100sClimbDefaults(benchmark::State& state) {
+  static const FlightSpec spec = ClimbSpecWith(0);
+  FlyClimb(state, spec);
+}
+BENCHMARK(BM_Fly100sClimbDefaults)->Unit(benchmark::kMillisecond);
+// Everything on (issue 13's acceptance: ≤ 1.5× the baseline).
+void BM_Fly100sClimbAllOn(benchmark::State& state) {
+  static const FlightSpec spec = ClimbSpecWith(kAllEffects);
+  FlyClimb(state, spec);
+}
+BENCHMARK(BM_Fly100sClimbAllOn)->Unit(benchmark::kMillisecond);
+// One effect at a time (the Effect bit as the argument), to see where the time goes.
+void BM_Fly100sClimbEffect(benchmark::State& state) {
+  const FlightSpec spec = ClimbSpecWith(static_cast<int>(state.range(0)));
+  FlyClimb(state, spec);
+}
+BENCHMARK(BM_Fly100sClimbEffect)
+    ->Arg(kEstimatedIce)
+    ->Arg(kDispersions)
+    ->Arg(kActuators)
+    ->Arg(kSensorNoise)
+    ->Arg(kTurbulence)
+    ->Arg(kAllEffects & ~kTurbulence)
+    ->Arg(kAllEffects & ~kActuators)
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace icestab
