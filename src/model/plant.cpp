@@ -4,6 +4,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "icestab/common/text.hpp"
 #include "icestab/model/atmosphere.hpp"
 
 namespace icestab {
@@ -138,17 +139,13 @@ std::string_view ToString(DesignAero a) {
 }
 
 std::optional<DesignIce> ParseDesignIce(std::string_view s) {
-  for (DesignIce i : {DesignIce::kExact, DesignIce::kNone, DesignIce::kEstimated}) {
-    if (s == ToString(i)) return i;
-  }
-  return std::nullopt;
+  constexpr DesignIce kAll[] = {DesignIce::kExact, DesignIce::kNone, DesignIce::kEstimated};
+  return ParseByName(s, kAll);
 }
 
 std::optional<DesignAero> ParseDesignAero(std::string_view s) {
-  for (DesignAero a : {DesignAero::kNominal, DesignAero::kPlant}) {
-    if (s == ToString(a)) return a;
-  }
-  return std::nullopt;
+  constexpr DesignAero kAll[] = {DesignAero::kNominal, DesignAero::kPlant};
+  return ParseByName(s, kAll);
 }
 
 std::string DesignModelSpec::Validate() const {

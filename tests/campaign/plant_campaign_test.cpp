@@ -20,19 +20,13 @@
 #include "icestab/campaign/frozen_format.hpp"
 #include "icestab/campaign/results_reader.hpp"
 #include "icestab/common/csv.hpp"
+#include "icestab/common/io.hpp"
 
 namespace icestab {
 namespace {
 
 namespace fs = std::filesystem;
 const fs::path kSource(ICESTAB_SOURCE_DIR);
-
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 fs::path Write(const std::string& name, const std::string& text) {
   const fs::path p = icestab::testing::TempDir("plant_campaign") / name;
@@ -75,7 +69,7 @@ const char* kPlant =
 
 // Each run's bytes of frozen.bin, by frozen.idx.
 std::map<std::int64_t, std::string> FrozenBlobs(const fs::path& dir) {
-  const std::string bin = Slurp(dir / "frozen.bin");
+  const std::string bin = ReadFile(dir / "frozen.bin");
   const CsvTable idx = CsvTable::Read(dir / "frozen.idx");
   std::map<std::int64_t, std::string> out;
   for (std::size_t r = 0; r < idx.records().size(); ++r) {
@@ -136,7 +130,7 @@ TEST(PlantCampaign, DispersedRunsArePairedAcrossVariantsAndThreadCountsGiveTheSa
   ASSERT_TRUE(RunInto(c, one, 1).complete);
   ASSERT_TRUE(RunInto(c, two, 2).complete);
   for (const char* f : {"runs.csv", "frozen.bin", "frozen.idx"}) {
-    EXPECT_EQ(Slurp(one / f), Slurp(two / f)) << f;
+    EXPECT_EQ(ReadFile(one / f), ReadFile(two / f)) << f;
   }
   const ResultsReader reader(one);
   std::map<int, PlantDispersion> by_ic;

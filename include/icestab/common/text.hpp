@@ -8,6 +8,9 @@
 #include <string_view>
 
 // WriteFileAtomic, for the writers that format with these functions and write the result.
+#include <optional>
+#include <string_view>
+
 #include "icestab/common/io.hpp"
 
 namespace icestab {
@@ -20,5 +23,14 @@ void AppendExact(double v, std::string* out);
 std::string JsonQuote(std::string_view s);
 /// A JSON number for v; non-finite values become null (JSON has no NaN).
 std::string JsonNumber(double v);
+
+/// The value of `all` whose ToString is `s` (the inverse of an enum's ToString), or nullopt.
+template <typename Enum, std::size_t N>
+std::optional<Enum> ParseByName(std::string_view s, const Enum (&all)[N]) {
+  for (Enum e : all) {
+    if (ToString(e) == s) return e;
+  }
+  return std::nullopt;
+}
 
 }  // namespace icestab

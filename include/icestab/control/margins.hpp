@@ -165,16 +165,18 @@ MarginStatus ArsLqrLoop(ServoStructure structure, std::span<const LoopDesign> de
 inline constexpr int kNumRecordedMargins = 15;
 template <typename Margins, typename Visit>
 void VisitRecordedMargins(Margins& m, Visit&& visit) {
-  visit("gm_low_db_e", m.e.gm_low_db);
-  visit("gm_high_db_e", m.e.gm_high_db);
-  visit("pm_deg_e", m.e.pm_deg);
-  visit("wc_e", m.e.wc);
-  visit("delay_margin_s_e", m.e.delay_margin_s);
-  visit("gm_low_db_t", m.t.gm_low_db);
-  visit("gm_high_db_t", m.t.gm_high_db);
-  visit("pm_deg_t", m.t.pm_deg);
-  visit("wc_t", m.t.wc);
-  visit("delay_margin_s_t", m.t.delay_margin_s);
+  static constexpr const char* kNames[2][5] = {
+      {"gm_low_db_e", "gm_high_db_e", "pm_deg_e", "wc_e", "delay_margin_s_e"},
+      {"gm_low_db_t", "gm_high_db_t", "pm_deg_t", "wc_t", "delay_margin_s_t"}};
+  int k = 0;
+  for (auto* c : {&m.e, &m.t}) {
+    visit(kNames[k][0], c->gm_low_db);
+    visit(kNames[k][1], c->gm_high_db);
+    visit(kNames[k][2], c->pm_deg);
+    visit(kNames[k][3], c->wc);
+    visit(kNames[k][4], c->delay_margin_s);
+    ++k;
+  }
   visit("disk_alpha_e", m.e.disk_alpha);
   visit("disk_alpha_t", m.t.disk_alpha);
   visit("disk_alpha", m.disk_alpha);
