@@ -115,11 +115,11 @@ class ArsLqrRun {
         sum_(result->summary),
         margins_(o.margins ? std::make_unique<MarginAnalyzer>() : nullptr),
         // The plant is the design model at every frozen time when the design aircraft is the
-        // plant's, the ice exact, and nothing else differs (no actuators, gusts or sensor
-        // errors): the true loops are the believed ones without recomputing them.
+        // plant's, the ice exact, and nothing else differs (no actuators or gusts): the true
+        // loops are the believed ones without recomputing them.
         plant_is_design_(&design.aircraft() == plant.aircraft &&
                          design.spec().ice == DesignIce::kExact && !plant.spec.actuators.any() &&
-                         !plant.spec.turbulence.enabled && !plant.spec.sensors.any()) {
+                         !plant.spec.turbulence.enabled) {
     for (int j = 0; j < kNumControls; ++j) tau_[j] = plant_.actuator_tau(j);
     if (margins_) {
       sum_.min_pm_deg = sum_.min_delay_margin_s = sum_.min_disk_alpha = kInf;
@@ -201,14 +201,16 @@ class ArsLqrRun {
   // Linearizes at the current state, controls and ice, redesigns every loop and records the
   // designs. False when a CARE failed.
   bool Redesign(double t) {
-    // The design model at the measured state and the commanded controls (the actuator
-    // positions when it models the actuators).
+    // The design model at the state, the time and the commanded controls (the actuator
+    // positions when it models the actuators). Sensor errors enter the servo law, not the
+    // redesign point (issue 13: "A_i, B_i are the Jacobians of the design model at (x, u, t)";
+    // docs/plant.md).
     const ControlVector cmd = Clamp(y_, lim_);
     const StateVector x = y_.head<kNumStates>();
     const ControlVector applied = Applied(y_, cmd);
     Linearization lin;
-    Linearize(design_.aircraft(), design_.At(t), plant_.MeasuredState(x),
-              design_.spec().actuators ? applied : cmd, &lin);
+    Linearize(design_.aircraft(), design_.At(t), x, design_.spec().actuators ? applied : cmd,
+              &lin);
     const bool ok = ctl_.Redesign(lin.A, lin.B);
     ++sum_.n_redesigns;
     // The plant at the true state and the controls the aircraft sees.
