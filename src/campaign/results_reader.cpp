@@ -47,7 +47,23 @@ std::vector<FrozenEntry> ResultsReader::Frozen(std::int64_t run_id) const {
                              " bytes at offset " + std::to_string(it->second.first) +
                              ") cannot be read");
   }
-  return DecodeFrozen(blob);
+  std::vector<FrozenEntry> entries = DecodeFrozen(blob);
+  if (loop_ == FrozenLoop::kTrue) {
+    for (FrozenEntry& e : entries) {
+      e.closed_abscissa = e.true_cl_abscissa;
+      e.certificate_margin = e.true_certificate_margin;
+      e.eig_closed = std::move(e.eig_true);
+      e.eig_true.clear();
+      e.eig_plant.clear();
+    }
+  }
+  return entries;
+}
+
+ResultsReader ResultsReader::TrueLoop() const {
+  ResultsReader r = *this;
+  r.loop_ = FrozenLoop::kTrue;
+  return r;
 }
 
 }  // namespace icestab

@@ -2,7 +2,9 @@
 #pragma once
 /// @file The reader every consumer of a results directory uses (the report, the analyses, the
 /// tests): the manifest's counts, the runs.csv rows and each run's frozen records. A partial
-/// store reads the same way, with complete() false.
+/// store reads the same way, with complete() false. A reader shows one frozen-time loop: the
+/// believed one (the design model's, as recorded) or the true one (the applied gain on the
+/// plant, docs/plant.md), so that every analysis of frozen records runs unchanged on either.
 
 #include <cstdint>
 #include <filesystem>
@@ -15,6 +17,12 @@
 
 namespace icestab {
 
+/// Which frozen-time loop ResultsReader::Frozen() returns.
+enum class FrozenLoop {
+  kBelieved,  ///< the design model's loop, the records as stored
+  kTrue,      ///< the plant's loop: see ResultsReader::TrueLoop()
+};
+
 class ResultsReader {
  public:
   /// Opens DIR: reads manifest.json, runs.csv (by column name) and frozen.idx. Throws
@@ -25,9 +33,16 @@ class ResultsReader {
   bool complete() const { return complete_; }
   std::uint64_t campaign_hash() const { return hash_; }
   const std::vector<RunRow>& runs() const { return runs_; }
-  /// The frozen records of one run (empty if none recorded). Throws std::runtime_error when
-  /// frozen.bin is shorter than its index says.
+  /// The frozen records of one run (empty if none recorded), of loop(). Throws
+  /// std::runtime_error when frozen.bin is shorter than its index says.
   std::vector<FrozenEntry> Frozen(std::int64_t run_id) const;
+  FrozenLoop loop() const { return loop_; }
+  /// The same store read as the true loop: each frozen record's closed_abscissa,
+  /// certificate_margin and eig_closed are its true_cl_abscissa, true_certificate_margin and
+  /// eig_true (equal to the believed ones where the record has no true section); eig_plant is
+  /// empty, because the plant's own open-loop eigenvalues are not recorded (the stored ones are
+  /// the design model's). Λ, the CARE fields and runs() are unchanged. Copies runs().
+  ResultsReader TrueLoop() const;
 
  private:
   std::filesystem::path dir_;
@@ -35,6 +50,7 @@ class ResultsReader {
   bool complete_ = false;
   std::uint64_t hash_ = 0;
   std::vector<RunRow> runs_;
+  FrozenLoop loop_ = FrozenLoop::kBelieved;
   std::map<std::int64_t, std::pair<std::uint64_t, std::uint64_t>> frozen_index_;
 };
 
