@@ -9,7 +9,9 @@ only draws them (it computes no statistics: quantiles, means, ratios and hulls a
 the CSVs give them). It writes REPORT_DIR/figures/<name>.svg and <name>.pdf for each figure it
 can draw and REPORT_DIR/figures/figures.json = [{"name", "title", "caption"}, ...] in display
 order. A figure whose input is missing or empty is skipped (and named on stderr); a missing
-optional file is never an error. RESULTS_DIR (optional) gives the recorded time series
+optional file is never an error. The true-loop figures (envelope_true_*, eigen_clouds_true) are
+drawn when the report wrote true_envelopes.csv / true_clouds.csv (a store whose plant is apart
+from its design model) and are not named otherwise. RESULTS_DIR (optional) gives the recorded time series
 (RESULTS_DIR/timeseries/run_*.csv), the run labels (runs.csv) and manifest.json (whether
 the campaign perturbs α or w).
 
@@ -48,6 +50,9 @@ FIGURES = [
     "envelope_margin",
     "fraction_stable",
     "eigen_clouds",
+    "envelope_true_abscissa",
+    "envelope_true_margin",
+    "eigen_clouds_true",
     "step_cost",
     "stability_map",
     "timeseries",
@@ -92,6 +97,8 @@ CLOSED_COLOR = "#1f77b4"
 OPEN_COLOR = "#ff7f0e"
 STABLE_COLOR = "#2ca02c"
 UNSTABLE_COLOR = "#d62728"
+BELIEVED_COLOR = CLOSED_COLOR  # the design model's loop (what the controller certifies)
+TRUE_COLOR = "#d62728"         # the applied gain on the plant
 
 
 # ---------------------------------------------------------------------------------------------
@@ -366,6 +373,29 @@ def layout_axes(layout, sharey=False, panel_w=3.6, panel_h=2.45):
     return fig, out
 
 
+def label_envelope_panel(ax, title, ylabel):
+    ax.set_title(title)
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel(ylabel)
+    ax.tick_params(labelbottom=True, labelleft=True)
+
+
+def envelope_caption_notes(panels, values, approx, notes, source):
+    """One y scale for the shared axes of `panels`, and what the caption says of it, of sketch
+    quantiles (`approx`, the `source` CSV) and of the panels left out (`notes`)."""
+    symlog = ""
+    for ax, _ in panels:
+        symlog = choose_yscale(ax, values)
+    text = ""
+    if symlog:
+        text += " Symmetric-log y axis (linear near 0)."
+    if approx:
+        text += f" Some quantiles are sketch approximations ({source}exact = 0)."
+    if notes:
+        text += " " + " ".join(notes)
+    return text
+
+
 def envelope_figure(w, rows, name, prefix, title, ylabel, what, zero_line=True):
     if not rows:
         w.skip(name, "envelopes.csv missing or empty")
@@ -392,13 +422,8 @@ def envelope_figure(w, rows, name, prefix, title, ylabel, what, zero_line=True):
         values += lo + hi + med
         if zero_line:
             ax.axhline(0.0, color="0.25", linewidth=0.7, linestyle=":")
-        ax.set_title(ptitle(p))
-        ax.set_xlabel("time t (s)")
-        ax.set_ylabel(ylabel)
-        ax.tick_params(labelbottom=True, labelleft=True)
-    symlog = ""
-    for ax, _ in panels:  # one y scale for the shared axes
-        symlog = choose_yscale(ax, values)
+        label_envelope_panel(ax, ptitle(p), ylabel)
+    more = envelope_caption_notes(panels, values, approx, notes, "envelopes.csv, ")
     handles = [Patch(color="0.5", alpha=0.18, label="min–max"),
                Patch(color="0.5", alpha=0.55, label="5–95 %"),
                Line2D([], [], color="0.3", label="median")]
@@ -406,13 +431,52 @@ def envelope_figure(w, rows, name, prefix, title, ylabel, what, zero_line=True):
                bbox_to_anchor=(0.5, 1.0))
     caption = (f"{what} across runs at each frozen time: light band min–max, dark band 5th–95th "
                f"percentile, line median; one panel per group (κ, N); {count_phrase(counts)}.")
-    if symlog:
-        caption += " Symmetric-log y axis (linear near 0)."
-    if approx:
-        caption += " Some quantiles are sketch approximations (envelopes.csv, exact = 0)."
-    if notes:
-        caption += " " + " ".join(notes)
-    w.save(fig, name, title, caption)
+    w.save(fig, name, title, caption + more)
+
+
+def true_envelope_figure(w, env, true_env, name, prefix, title, ylabel, what, extreme):
+    """The envelope of `prefix` of the believed loop (envelopes.csv) and of the true loop
+    (true_envelopes.csv) in the same panels: per loop the 5–95 % band, the median and the
+    `extreme` ("min" or "max", the side that decides the certificate) as a thin line."""
+    if true_env is None:
+        return  # no true loop apart from the believed one: not this report's figure
+    cols = [f"{prefix}_{q}" for q in ("p05", "median", "p95", extreme)]
+    loops = [(lbl, color, [r for r in (rows or []) if any(finite(num(r.get(c))) for c in cols)])
+             for lbl, color, rows in (("believed", BELIEVED_COLOR, env), ("true", TRUE_COLOR, true_env))]
+    if not loops[0][2] or not loops[1][2]:
+        w.skip(name, f"no {prefix} values in envelopes.csv or true_envelopes.csv")
+        return
+    _, layout, _, ptitle, notes = envelope_layout(loops[0][2])
+    by_loop = [(lbl, color, envelope_layout(rows)[0]) for lbl, color, rows in loops]
+    fig, panels = layout_axes(layout, sharey=True)
+    counts, approx, values = [], False, []
+    for ax, p in panels:
+        (v, lp, kappa), steps = p
+        for _, color, groups in by_loop:
+            g = groups.get((v, kappa, steps, lp), [])
+            t = [num(r["t"]) for r in g]
+            p05, med, p95, ext = ([num(r[c]) for r in g] for c in cols)
+            ax.fill_between(t, p05, p95, color=color, alpha=0.3, linewidth=0)
+            ax.plot(t, med, color=color, linewidth=1.1)
+            ax.plot(t, ext, color=color, linewidth=0.6, linestyle="--")
+            counts += [num(r.get("n")) for r in g]
+            approx = approx or any(num(r.get("exact")) == 0 for r in g)
+            values += p05 + p95 + med + ext
+        ax.axhline(0.0, color="0.25", linewidth=0.7, linestyle=":")
+        label_envelope_panel(ax, ptitle(p), ylabel)
+    more = envelope_caption_notes(panels, values, approx, notes, "")
+    handles = [Patch(color=BELIEVED_COLOR, alpha=0.5, label="believed (design model) 5–95 %"),
+               Patch(color=TRUE_COLOR, alpha=0.5, label="true (plant) 5–95 %"),
+               Line2D([], [], color="0.3", label="median"),
+               Line2D([], [], color="0.3", linewidth=0.6, linestyle="--", label=extreme)]
+    fig.legend(handles=handles, loc="upper center", ncol=4, frameon=False,
+               bbox_to_anchor=(0.5, 1.0))
+    caption = (f"{what} across runs at each frozen time, of the believed loop (blue: the design "
+               "model's, what the controller certifies) and of the true loop (red: the applied "
+               "gain on the plant): band 5th–95th percentile, line median, dashed line the "
+               f"{'minimum' if extreme == 'min' else 'maximum'}; one panel per group (κ, N); "
+               f"{count_phrase(counts, per='per group and loop')}.")
+    w.save(fig, name, title, caption + more)
 
 
 def fraction_stable_figure(w, rows):
@@ -505,10 +569,17 @@ def group_run_counts(step_rows, env_rows):
     return runs
 
 
-def draw_cloud_panel(ax, k, pts, polys, zoomed, raster):
-    """One panel of a group's points and hulls; returns the points right of -ZOOM_RE (zoom)."""
+# (kind, colour, zorder, hull line style) of the Fig. 13 clouds: open loop below closed loop.
+OPEN_CLOSED_SERIES = (("open", OPEN_COLOR, 1, "--"), ("closed", CLOSED_COLOR, 2, "-"))
+# The believed closed loop below the true one.
+BELIEVED_TRUE_SERIES = (("believed", BELIEVED_COLOR, 1, "--"), ("true", TRUE_COLOR, 2, "-"))
+
+
+def draw_cloud_panel(ax, k, pts, polys, zoomed, raster, series=OPEN_CLOSED_SERIES):
+    """One panel of a group's points and hulls, one cloud per series (kind, colour, zorder,
+    hull line style); returns the points right of -ZOOM_RE (zoom)."""
     zoom_pts = []
-    for kind, color, z in (("open", OPEN_COLOR, 1), ("closed", CLOSED_COLOR, 2)):
+    for kind, color, z, ls in series:
         if (k, kind) in pts:
             x, y = pts[(k, kind)]
             ax.plot(x, y, linestyle="none", marker="o", markersize=1.6 if not zoomed else 2.0,
@@ -517,7 +588,6 @@ def draw_cloud_panel(ax, k, pts, polys, zoomed, raster):
                 zoom_pts += [(a, b) for a, b in zip(x, y) if a >= -ZOOM_RE]
         if (k, kind) in polys:
             vs = [(a, b) for (_, a, b) in sorted(polys[(k, kind)])]
-            ls = "-" if kind == "closed" else "--"
             if len(vs) >= 3:
                 ax.add_patch(Polygon(vs, closed=True, fill=False, edgecolor=color,
                                      linewidth=1.0, linestyle=ls, zorder=z + 2))
@@ -548,17 +618,13 @@ def set_zoom_limits(zax, zoom_pts):
     zax.set_ylim(-1.08 * top, 1.08 * top)
 
 
-def eigen_clouds_figure(w, clouds, hulls, step_rows, env_rows):
-    name = "eigen_clouds"
-    clouds, hulls = clouds or [], hulls or []
-    if not clouds and not hulls:
-        w.skip(name, "clouds.csv and hulls.csv missing or empty (eigenvalues not recorded)")
-        return
-    pts, polys = cloud_points(clouds), hull_polygons(hulls)
+def cloud_panels(pts, polys, series, step_rows, env_rows):
+    """The figure of per-group cloud panels (the whole plane and a zoom on the slow modes,
+    Re λ ≥ −ZOOM_RE) of `pts` and `polys` ({(group, kind): ...}) for the kinds of `series`;
+    (fig, run counts, rasterized, note), or None when no group has a finite eigenvalue."""
     keys = sorted({k for (k, _) in pts} | {k for (k, _) in polys})
     if not keys:
-        w.skip(name, "no finite eigenvalues in clouds.csv / hulls.csv")
-        return
+        return None
     keys, note = pick_groups(keys, MAX_GROUP_PANELS)
     loops_by_variant = {}
     for (v, _, _, lp) in {k for (k, _) in pts} | {k for (k, _) in polys}:
@@ -566,17 +632,16 @@ def eigen_clouds_figure(w, clouds, hulls, step_rows, env_rows):
     lnames = loop_names(loops_by_variant)
     variants = sorted(loops_by_variant)
     runs = group_run_counts(step_rows, env_rows)
-    n_points = sum(len(pts[(k, kind)][0]) for k in keys for kind in ("closed", "open")
+    n_points = sum(len(pts[(k, kind)][0]) for k in keys for kind in [s[0] for s in series]
                    if (k, kind) in pts)
     raster = n_points > RASTER_POINTS
-    # Per group two panels: the whole plane and a zoom on the slow modes (Re λ ≥ −ZOOM_RE).
     fig, axes = subplots(2 * len(keys), panel_w=3.1, panel_h=2.75, max_cols=4 if len(keys) > 1 else 2)
     counts = []
     for i, k in enumerate(keys):
         v, kappa, steps, lp = k
-        draw_cloud_panel(axes[2 * i], k, pts, polys, False, raster)
+        draw_cloud_panel(axes[2 * i], k, pts, polys, False, raster, series)
         zax = axes[2 * i + 1]
-        set_zoom_limits(zax, draw_cloud_panel(zax, k, pts, polys, True, raster))
+        set_zoom_limits(zax, draw_cloud_panel(zax, k, pts, polys, True, raster, series))
         counts.append(runs.get((v, kappa, steps), math.nan))
         parts = [v] if len(variants) > 1 else []
         if lnames.get((v, lp)):
@@ -584,11 +649,32 @@ def eigen_clouds_figure(w, clouds, hulls, step_rows, env_rows):
         parts.append(f"κ = {fmt_num(kappa)}, N = {steps}")
         axes[2 * i].set_title(", ".join(parts))
         zax.set_title(f"zoom Re λ ≥ −{ZOOM_RE:g} 1/s")
-    handles = [Line2D([], [], color=CLOSED_COLOR, marker="o", linestyle="-", markersize=3,
-                      label="closed loop Ā − B̄K̄ (points, hull)"),
-               Line2D([], [], color=OPEN_COLOR, marker="o", linestyle="--", markersize=3,
-                      label="open loop A (points, hull)")]
+    return fig, counts, raster, note
+
+
+def cloud_legend(fig, series, labels):
+    """One legend entry per (kind, label) of `labels`, in that order: the colour of its series,
+    a point and its hull line style."""
+    style = {kind: (color, ls) for kind, color, _, ls in series}
+    handles = [Line2D([], [], color=style[kind][0], marker="o", linestyle=style[kind][1],
+                      markersize=3, label=label) for kind, label in labels]
     fig.legend(handles=handles, loc="upper center", ncol=2, frameon=False, bbox_to_anchor=(0.5, 1.0))
+
+
+def eigen_clouds_figure(w, clouds, hulls, step_rows, env_rows):
+    name = "eigen_clouds"
+    clouds, hulls = clouds or [], hulls or []
+    if not clouds and not hulls:
+        w.skip(name, "clouds.csv and hulls.csv missing or empty (eigenvalues not recorded)")
+        return
+    drawn = cloud_panels(cloud_points(clouds), hull_polygons(hulls), OPEN_CLOSED_SERIES,
+                         step_rows, env_rows)
+    if drawn is None:
+        w.skip(name, "no finite eigenvalues in clouds.csv / hulls.csv")
+        return
+    fig, counts, raster, note = drawn
+    cloud_legend(fig, OPEN_CLOSED_SERIES, [("closed", "closed loop Ā − B̄K̄ (points, hull)"),
+                                           ("open", "open loop A (points, hull)")])
     caption = ("Eigenvalues of the closed-loop (blue) and open-loop (orange) frozen-time "
                "matrices over all frozen times of all runs (subsampled points) with the convex "
                "hull of every eigenvalue over the whole run (window all); dotted line Re λ = 0; "
@@ -597,6 +683,43 @@ def eigen_clouds_figure(w, clouds, hulls, step_rows, env_rows):
     if raster:
         caption += " Points are rasterized."
     w.save(fig, name, "Eigenvalue clouds (Fig. 13)", caption + note)
+
+
+def closed_as(d, kind):
+    """The closed-loop entries of a {(group, kind): ...} map, relabelled (group, kind)."""
+    return {(k, kind): v for (k, kd), v in d.items() if kd == "closed"}
+
+
+def eigen_clouds_true_figure(w, clouds, hulls, true_clouds, true_hulls, step_rows, env_rows):
+    """Fig. 13 with the true loop: per group the believed closed-loop cloud (the design model's
+    Ā − B̄K̄) and the true one (the applied K̄ on the plant), points and whole-run hulls."""
+    name = "eigen_clouds_true"
+    if true_clouds is None and true_hulls is None:
+        return  # no true loop apart from the believed one: not this report's figure
+    if not true_clouds and not true_hulls:
+        w.skip(name, "true_clouds.csv and true_hulls.csv empty (eigenvalues not recorded)")
+        return
+    pts = {**closed_as(cloud_points(clouds or []), "believed"),
+           **closed_as(cloud_points(true_clouds or []), "true")}
+    polys = {**closed_as(hull_polygons(hulls or []), "believed"),
+             **closed_as(hull_polygons(true_hulls or []), "true")}
+    drawn = cloud_panels(pts, polys, BELIEVED_TRUE_SERIES, step_rows, env_rows)
+    if drawn is None:
+        w.skip(name, "no finite eigenvalues in true_clouds.csv / true_hulls.csv")
+        return
+    fig, counts, raster, note = drawn
+    cloud_legend(fig, BELIEVED_TRUE_SERIES,
+                 [("believed", "believed: design model Ā − B̄K̄ (points, hull)"),
+                  ("true", "true: plant with the applied K̄ (points, hull)")])
+    caption = ("Closed-loop frozen-time eigenvalues of the believed loop (blue, dashed hull: the "
+               "design model's, what the controller certifies) and of the true loop (red, solid "
+               "hull: the applied gain on the plant's Jacobians at the same frozen time) over "
+               "all frozen times of all runs (subsampled points) with the convex hull of every "
+               "eigenvalue over the whole run; dotted line Re λ = 0; per group the whole plane "
+               f"and a zoom on Re λ ≥ −{ZOOM_RE:g} 1/s; {count_phrase(counts)}.")
+    if raster:
+        caption += " Points are rasterized."
+    w.save(fig, name, "Eigenvalue clouds, true beside believed", caption + note)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -1030,6 +1153,7 @@ def main(argv):
     rd = lambda f: read_csv(os.path.join(report_dir, f))  # noqa: E731
     env = rd("envelopes.csv")
     steps = rd("step_table.csv")
+    true_env = rd("true_envelopes.csv")
     w = Writer(report_dir)
     jobs = [
         ("envelope_abscissa", lambda: envelope_figure(
@@ -1043,6 +1167,17 @@ def main(argv):
             "margin −Λ − abscissa (1/s)", "Stability-certificate margin −Λ − max Re λ")),
         ("fraction_stable", lambda: fraction_stable_figure(w, env)),
         ("eigen_clouds", lambda: eigen_clouds_figure(w, rd("clouds.csv"), rd("hulls.csv"), steps, env)),
+        ("envelope_true_abscissa", lambda: true_envelope_figure(
+            w, env, true_env, "envelope_true_abscissa", "cl_abscissa",
+            "Closed-loop spectral abscissa, true beside believed", "max Re λ (1/s)",
+            "Closed-loop spectral abscissa", "max")),
+        ("envelope_true_margin", lambda: true_envelope_figure(
+            w, env, true_env, "envelope_true_margin", "margin",
+            "Certificate margin, true beside believed", "margin −Λ − abscissa (1/s)",
+            "Stability-certificate margin −Λ − max Re λ", "min")),
+        ("eigen_clouds_true", lambda: eigen_clouds_true_figure(
+            w, rd("clouds.csv"), rd("hulls.csv"), rd("true_clouds.csv"), rd("true_hulls.csv"),
+            steps, env)),
         ("step_cost", lambda: step_cost_figure(w, steps)),
         ("stability_map", lambda: stability_map_figure(
             w, rd("ic_points.csv"), rd("stability_hulls.csv"), results_dir)),

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <string>
@@ -12,9 +13,11 @@
 #include "figures.hpp"
 #include "icestab/campaign/results_store.hpp"
 #include "icestab/common/io.hpp"
+#include "icestab/common/json.hpp"
 #include "icestab/common/text.hpp"
 #include "report_tables.hpp"
 #include "table.hpp"
+#include "true_loop.hpp"
 
 namespace icestab {
 namespace {
@@ -34,6 +37,13 @@ struct Analyses {
   std::vector<StabilityHull> stability;
   std::map<std::string, int> statuses;
   std::set<std::string> no_frozen;  ///< variants without frozen-time designs (AN-NDI)
+  /// The plant apart from the design model (true_loop.hpp): set only when some run's true
+  /// loop differs from its believed one, so that other stores' reports stay as they were.
+  bool has_true_loop = false;
+  std::vector<GroupEnvelope> true_envelopes;
+  std::vector<GroupCloud> true_clouds;
+  std::vector<report::TrueBesideBelieved> true_beside_believed;
+  report::DesignModelComparison design_models;
 };
 
 Analyses Analyse(const ResultsReader& store, const fs::path& results, double step_tolerance) {
@@ -54,12 +64,49 @@ Analyses Analyse(const ResultsReader& store, const fs::path& results, double ste
   }
   a.clouds = ComputeClouds(store, t_end > 0 ? t_end : 1.0);
   a.stability = ComputeStabilityMap(a.lqr_runs);
+  a.design_models = report::CompareDesignModels(
+      store.runs(), ReadJsonFile(results / "manifest.json").value("variants", nlohmann::json()));
+  a.has_true_loop = report::HasTrueLoop(a.lqr_runs);
+  if (!a.has_true_loop) return a;
+  const ResultsReader true_store = store.TrueLoop();
+  a.true_envelopes = ComputeEnvelopes(true_store);
+  a.true_clouds = ComputeClouds(true_store, t_end > 0 ? t_end : 1.0);
+  a.true_beside_believed = report::CompareTrueLoop(a.lqr_runs);
   return a;
 }
 
 std::string KappaLabel(double k) { return std::isnan(k) ? "all" : FormatExact(k); }
 
-// Every CSV table of the report (docs/report.md); the comparison's only when it applies.
+// Writes `tables` into `out` when `applies`, else removes them (left by an earlier report).
+void WriteOrRemove(bool applies, const std::vector<std::pair<std::string, Table>>& tables,
+                   const fs::path& out) {
+  for (const auto& [name, table] : tables) {
+    if (applies) {
+      WriteFileAtomic(out / name, table.Csv());
+    } else {
+      std::error_code ec;
+      fs::remove(out / name, ec);
+    }
+  }
+}
+
+// The true loop's CSV tables (docs/report.md, "True loop"), laid out as the believed ones;
+// empty tables when the store has no true loop apart from the believed one.
+std::vector<std::pair<std::string, Table>> TrueLoopTables(const Analyses& a) {
+  const report::CloudTables clouds = report::MakeCloudTables(a.true_clouds);
+  return {{"true_envelopes.csv", report::EnvelopesTable(a.true_envelopes)},
+          {"true_groups.csv", report::GroupsTable(a.true_envelopes)},
+          {"true_hulls.csv", clouds.hulls},
+          {"true_hull_summary.csv", clouds.hull_summary},
+          {"true_clouds.csv", clouds.points},
+          {"true_alpha_shapes.csv", clouds.alpha_shapes},
+          {"true_vs_believed.csv", report::TrueBesideBelievedTable(a.true_beside_believed)},
+          {"believed_holds_true_fails.csv",
+           report::BelievedHoldsTrueFailsTable(a.true_beside_believed)}};
+}
+
+// Every CSV table of the report (docs/report.md); the comparison's, the true loop's and the
+// design models' only when they apply.
 void WriteTables(const Analyses& a, const std::vector<RunRow>& runs, const fs::path& results,
                  const fs::path& out) {
   const report::CloudTables clouds = report::MakeCloudTables(a.clouds);
@@ -75,6 +122,10 @@ void WriteTables(const Analyses& a, const std::vector<RunRow>& runs, const fs::p
       {"step_table.csv", report::StepTableModel(a.steps)},
       {"recommendations.csv", report::RecommendationsTable(a.steps)}};
   for (const auto& [name, table] : tables) WriteFileAtomic(out / name, table.Csv());
+  WriteOrRemove(a.has_true_loop, TrueLoopTables(a), out);
+  WriteOrRemove(a.design_models.applies(),
+                {{"design_model_penalty.csv", report::DesignModelPenaltyTable(a.design_models)}},
+                out);
   const char* comparison_files[] = {"comparison.csv", "comparison_pairs.csv",
                                     "comparison_timeseries.csv"};
   if (!a.comparison.applies()) {
@@ -139,6 +190,95 @@ std::string ComparisonHtml(const ControllerComparison& c) {
   return h;
 }
 
+// One section of the report on the plant apart from the design model, rendered to report.md
+// and index.html alike: a heading, a paragraph, then a table or lines of text.
+struct Section {
+  std::string heading;
+  std::string text;
+  std::optional<Table> table;
+  std::vector<std::string> lines;
+};
+
+// The sections of docs/report.md, "True loop", that apply to the store (none for a store whose
+// plant is its design model and whose variants do not differ by design model).
+std::vector<Section> TrueLoopSections(const Analyses& a) {
+  std::vector<Section> out;
+  if (a.has_true_loop) {
+    out.push_back(
+        {"True loop beside the believed one",
+         "The believed loop is the design model's frozen-time closed loop Ā_i − B̄_iK̄_i, "
+         "what ARS-LQR certifies (the envelopes above); the true loop is the applied gain "
+         "K̄_i on the plant's servo-augmented Jacobians at the same frozen time "
+         "(docs/plant.md). Per group over its runs (runs.csv): the largest closed-loop "
+         "abscissa and the least certificate margin −Λ − abscissa of each loop, the runs whose "
+         "certificate holds (margin > 0), and the run of least true margin. "
+         "true_vs_believed.csv has every number; true_envelopes.csv, true_groups.csv and "
+         "true_hulls.csv, true_hull_summary.csv, true_clouds.csv, true_alpha_shapes.csv are "
+         "the envelopes and eigenvalue clouds of the true loop, laid out as the believed "
+         "ones.",
+         report::TrueBesideBelievedTable(a.true_beside_believed),
+         {}});
+  }
+  if (a.design_models.applies()) {
+    Section s{"Design model against the exact one",
+              "Each variant that differs from others only by its design model "
+              "([controller.design_model]: the same flight, plant and runs, named "
+              "<scenario>.<label>) against the one of them whose design model is exact (ice = "
+              "\"exact\", κ factor 1, no delay): runs paired by (initial condition, κ, N). "
+              "Over the pairs where both runs are ok: J/J_exact, and max|h − h_ref| minus the "
+              "exact run's, median (nearest rank) and max; then the pairs where only the exact "
+              "run, only this one or neither is ok. design_model_penalty.csv has every number.",
+              std::nullopt,
+              {}};
+    if (!a.design_models.rows.empty()) {
+      s.table = report::DesignModelPenaltyTable(a.design_models);
+    }
+    for (const std::string& stem : a.design_models.stems_without_exact) {
+      s.lines.push_back(stem + ": no variant with the exact design model (ice = \"exact\", "
+                        "κ factor 1, no delay), so no paired penalty.");
+    }
+    out.push_back(std::move(s));
+  }
+  if (a.has_true_loop) {
+    Section s{"Believed certificate holds, true one fails",
+              "Every group (variant, κ, N) where the believed certificate holds for all its "
+              "runs (min_certificate_margin > 0) but the true one fails for some run "
+              "(min_true_certificate_margin ≤ 0), with its worst run: the one of least true "
+              "margin (believed_holds_true_fails.csv).",
+              report::BelievedHoldsTrueFailsTable(a.true_beside_believed),
+              {}};
+    if (s.table->empty()) {
+      s.table.reset();
+      s.lines.push_back(
+          "None: in every group whose believed certificate holds for all runs, the true one "
+          "holds too.");
+    }
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+std::string SectionsMarkdown(const std::vector<Section>& sections) {
+  std::string md;
+  for (const Section& s : sections) {
+    md += "\n## " + s.heading + "\n\n" + s.text + "\n";
+    if (s.table) md += "\n" + s.table->Markdown();
+    if (!s.lines.empty()) md += "\n";
+    for (const std::string& line : s.lines) md += (s.lines.size() > 1 ? "- " : "") + line + "\n";
+  }
+  return md;
+}
+
+std::string SectionsHtml(const std::vector<Section>& sections) {
+  std::string h;
+  for (const Section& s : sections) {
+    h += "<h2>" + HtmlEscape(s.heading) + "</h2>\n<p>" + HtmlEscape(s.text) + "</p>\n";
+    if (s.table) h += s.table->Html();
+    for (const std::string& line : s.lines) h += "<p>" + HtmlEscape(line) + "</p>\n";
+  }
+  return h;
+}
+
 std::string MarkdownReport(const fs::path& results, const ReportOutcome& outcome,
                            const Analyses& a, double step_tolerance) {
   std::ostringstream md;
@@ -174,6 +314,7 @@ std::string MarkdownReport(const fs::path& results, const ReportOutcome& outcome
         "deterministic compactor summary with rank error below n·⌈log2(n/512)⌉/512 "
         "(docs/report.md). Figures: figures/*.svg and *.pdf, and index.html.\n";
   if (a.comparison.applies()) md << ComparisonMarkdown(a.comparison);
+  md << SectionsMarkdown(TrueLoopSections(a));
   return md.str();
 }
 
@@ -232,12 +373,19 @@ std::string HtmlPage(const fs::path& results, const fs::path& out, const ReportO
        "largest closed-loop abscissa over all runs and times, and the worst certificate margin "
        "−Λ − abscissa (positive: every eigenvalue lies left of −Λ).</p>\n"
     << report::GroupsTable(a.envelopes).Html() << ComparisonHtml(a.comparison)
-    << "<h2>Figures</h2>\n" << HtmlFigures(out, outcome.figures_note);
+    << SectionsHtml(TrueLoopSections(a)) << "<h2>Figures</h2>\n"
+    << HtmlFigures(out, outcome.figures_note);
   h << "<h2>Tables</h2><p>Every table is beside this page as CSV: step_table.csv, "
        "recommendations.csv, envelopes.csv, groups.csv, hulls.csv, hull_summary.csv, "
        "clouds.csv, alpha_shapes.csv, ic_points.csv, stability_hulls.csv (and, with several "
-       "controllers, comparison.csv, comparison_pairs.csv, comparison_timeseries.csv).</p>\n"
-       "</body></html>\n";
+       "controllers, comparison.csv, comparison_pairs.csv, comparison_timeseries.csv).";
+  if (a.has_true_loop) {
+    h << " The true loop: true_vs_believed.csv, believed_holds_true_fails.csv, "
+         "true_envelopes.csv, true_groups.csv, true_hulls.csv, true_hull_summary.csv, "
+         "true_clouds.csv, true_alpha_shapes.csv.";
+  }
+  if (a.design_models.applies()) h << " The design models: design_model_penalty.csv.";
+  h << "</p>\n</body></html>\n";
   return h.str();
 }
 

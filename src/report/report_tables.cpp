@@ -293,4 +293,74 @@ Table PairTable(const ControllerComparison& c, const PairedDifference& p) {
   return t;
 }
 
+Table TrueBesideBelievedTable(const std::vector<TrueBesideBelieved>& groups) {
+  using S = Shown;
+  Table t(KeyColumns(false, {{"runs", "runs"},
+                          {"believed_max_cl_abscissa", "believed max abscissa (1/s)"},
+                          {"true_max_cl_abscissa", "true max abscissa (1/s)"},
+                          {"believed_min_certificate_margin", "believed min margin (1/s)"},
+                          {"true_min_certificate_margin", "true min margin (1/s)"},
+                          {"believed_held", "believed holds (runs)"},
+                          {"believed_failed", "", S::kCsvOnly},
+                          {"true_held", "true holds (runs)"},
+                          {"true_failed", "", S::kCsvOnly},
+                          {"true_worst_run", "least true margin: run (IC)"},
+                          {"true_worst_ic", "", S::kCsvOnly}}));
+  auto of_runs = [](int n, int runs) {
+    return Cell{std::to_string(n), std::to_string(n) + "/" + std::to_string(runs)};
+  };
+  for (const TrueBesideBelieved& g : groups) {
+    t.Add({Text(g.variant), Number(g.kappa, 4), Integer(g.steps), Integer(g.runs),
+           Number(g.believed_max_abscissa, 4), Number(g.true_max_abscissa, 4),
+           Number(g.believed_min_margin, 4), Number(g.true_min_margin, 4),
+           of_runs(g.believed_held, g.runs), Integer(g.believed_failed),
+           of_runs(g.true_held, g.runs), Integer(g.true_failed),
+           g.true_worst_run < 0 ? Cell{"", "—"}
+                                : Cell{std::to_string(g.true_worst_run),
+                                       std::to_string(g.true_worst_run) + " (" +
+                                           std::to_string(g.true_worst_ic) + ")"},
+           g.true_worst_run < 0 ? Empty() : Integer(g.true_worst_ic)});
+  }
+  return t;
+}
+
+Table BelievedHoldsTrueFailsTable(const std::vector<TrueBesideBelieved>& groups) {
+  Table t(KeyColumns(false, {{"runs", "runs"},
+                          {"true_failed", "true fails (runs)"},
+                          {"worst_run_id", "worst run"},
+                          {"worst_ic_index", "its IC"},
+                          {"worst_true_certificate_margin", "its true margin (1/s)"},
+                          {"believed_min_certificate_margin", "believed min margin (1/s)"}}));
+  for (const TrueBesideBelieved& g : groups) {
+    if (!g.BelievedHoldsTrueFails()) continue;
+    t.Add({Text(g.variant), Number(g.kappa, 4), Integer(g.steps), Integer(g.runs),
+           Integer(g.true_failed), Integer(g.true_worst_run), Integer(g.true_worst_ic),
+           Number(g.true_min_margin, 4), Number(g.believed_min_margin, 4)});
+  }
+  return t;
+}
+
+Table DesignModelPenaltyTable(const DesignModelComparison& c) {
+  Table t({{"variant", "variant"},
+           {"exact_variant", "against"},
+           {"design_model", "design model"},
+           {"kappa", "κ"},
+           {"pairs", "pairs both ok"},
+           {"J_ratio_median", "J/J_exact median"},
+           {"J_ratio_max", "J/J_exact max"},
+           {"h_err_excess_median_m", "Δ max|h − h_ref| median (m)"},
+           {"h_err_excess_max_m", "Δ max|h − h_ref| max (m)"},
+           {"exact_ok_variant_failed", "exact ok, this failed"},
+           {"variant_ok_exact_failed", "this ok, exact failed"},
+           {"both_failed", "both failed"}});
+  for (const DesignModelPenalty& p : c.rows) {
+    t.Add({Text(p.variant), Text(p.exact_variant), Text(p.design_model), Number(p.kappa, 4),
+           Integer(p.pairs), Number(p.cost_ratio_median, 4), Number(p.cost_ratio_max, 4),
+           Number(p.h_err_excess_median_m, 4), Number(p.h_err_excess_max_m, 4),
+           Integer(p.exact_ok_variant_failed), Integer(p.variant_ok_exact_failed),
+           Integer(p.both_failed)});
+  }
+  return t;
+}
+
 }  // namespace icestab::report

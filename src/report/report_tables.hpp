@@ -12,6 +12,7 @@
 #include "icestab/analysis/envelope.hpp"
 #include "icestab/analysis/step_table.hpp"
 #include "table.hpp"
+#include "true_loop.hpp"
 
 namespace icestab::report {
 
@@ -45,5 +46,15 @@ ComparisonTables MakeComparisonTables(const ControllerComparison& c,
 /// The displayed table of one paired difference: per metric the two medians, the difference
 /// median [p05, p95] and the share of pairs where the reference is better.
 Table PairTable(const ControllerComparison& c, const PairedDifference& p);
+
+/// true_vs_believed.csv and its displayed table: per group the believed and the true
+/// certificate (max abscissa, min margin, runs held and failed, the run of least true margin).
+Table TrueBesideBelievedTable(const std::vector<TrueBesideBelieved>& groups);
+/// believed_holds_true_fails.csv and its displayed table: the groups of `groups` whose
+/// believed certificate holds for every run while the true one fails for some, with the
+/// worst run.
+Table BelievedHoldsTrueFailsTable(const std::vector<TrueBesideBelieved>& groups);
+/// design_model_penalty.csv and its displayed table: each design model against the exact one.
+Table DesignModelPenaltyTable(const DesignModelComparison& c);
 
 }  // namespace icestab::report

@@ -8,3 +8,12 @@ set_tests_properties(Report.HtmlOpensInHeadlessChromium PROPERTIES
                      TIMEOUT 300
                      SKIP_RETURN_CODE 77
                      LABELS "report;browser")
+
+# The report's true-loop sections (docs/report.md, "True loop") against an independent
+# computation from runs.csv in numpy (tests/report/check_true_loop_report.py), on the small
+# design-model campaigns of tests/report/data/; a second report of the store byte-identical; a
+# store whose plant is its design model without the new sections.
+add_test(NAME Report.TrueLoopSectionsAgreeWithRunsCsv
+         COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/true_loop_report_test.sh" "$<TARGET_FILE:icestab>"
+         WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
+set_tests_properties(Report.TrueLoopSectionsAgreeWithRunsCsv PROPERTIES TIMEOUT 300 LABELS "report")
