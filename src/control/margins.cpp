@@ -207,10 +207,11 @@ bool DesignFits(const LoopDesign& d, int n_out, int n_plant, int n_in_min, int n
          d.K.allFinite() && d.Abar.allFinite();
 }
 
-// Eq. 56: δ̇ = −K̄[C x; ẋ], C the top-right block of Ā (the tracked outputs h, u).
-void FullController(const LoopDesign& d, ServoController* c) {
+// Eq. 56: δ̇ = −K̄[C x; ẋ (; ȧ)], C the top-right block of Ā (the tracked outputs h, u); a
+// design that models n_act actuators also reads their rates ȧ (columns 10…).
+void FullController(const LoopDesign& d, int n_act, ServoController* c) {
   c->Ac.setZero(2, 2);
-  c->Bc.setZero(2, 2 * kNumStates);
+  c->Bc.setZero(2, 2 * kNumStates + n_act);
   for (int i = 0; i < 2; ++i) {
     for (int k = 0; k < kNumStates; ++k) {
       double s = 0.0;
@@ -218,6 +219,7 @@ void FullController(const LoopDesign& d, ServoController* c) {
       c->Bc(i, k) = -s;
       c->Bc(i, kNumStates + k) = -d.K(i, 2 + k);
     }
+    for (int a = 0; a < n_act; ++a) c->Bc(i, 2 * kNumStates + a) = -d.K(i, 2 + kNumStates + a);
   }
   c->Cc.setIdentity(2, 2);
 }
@@ -269,12 +271,23 @@ MarginStatus ArsLqrLoop(ServoStructure structure, std::span<const LoopDesign> de
                         const StateMatrix& A, const InputMatrix& B, XdotSignal xdot,
                         LoopTransfer* out, const std::array<double, kNumControls>& actuator_tau) {
   if (!A.allFinite() || !B.allFinite()) return MarginStatus::kBadInput;
+  int n_act = 0;
+  for (double tau : actuator_tau) {
+    if (!std::isfinite(tau) || tau < 0.0) return MarginStatus::kBadInput;
+    n_act += tau > 0.0;
+  }
   ServoController c;
+  // A full-structure design that models the plant's actuators has their positions as plant
+  // states (ArsLqrOptions::actuator_tau_s) and reads their rates.
+  int n_modeled = 0;
   if (structure == ServoStructure::kFull) {
-    if (designs.size() != 1 || !DesignFits(designs[0], 2, kNumStates, 2, 2)) {
+    if (designs.size() != 1) return MarginStatus::kBadInput;
+    n_modeled = designs[0].n_plant - kNumStates;
+    if ((n_modeled != 0 && n_modeled != n_act) ||
+        !DesignFits(designs[0], 2, kNumStates + n_modeled, 2, 2)) {
       return MarginStatus::kBadInput;
     }
-    FullController(designs[0], &c);
+    FullController(designs[0], n_modeled, &c);
   } else {
     if (designs.size() != 3 || !DesignFits(designs[kLoopVelocity], 1, 1, 1, 1) ||
         !DesignFits(designs[kLoopOuter], 1, 2, 1, 2) ||
@@ -286,17 +299,13 @@ MarginStatus ArsLqrLoop(ServoStructure structure, std::span<const LoopDesign> de
   if (xdot == XdotSignal::kModel) UseModelXdot(A, B, &c);
   // The plant: the aircraft, and a lag state a_j per input with an actuator (ȧ_j = (u_j −
   // a_j)/τ_j; the aircraft sees a_j). The loop is broken at the plant inputs, the commands.
-  int n_act = 0;
-  for (double tau : actuator_tau) {
-    if (!std::isfinite(tau) || tau < 0.0) return MarginStatus::kBadInput;
-    n_act += tau > 0.0;
-  }
   const int n = kNumStates + n_act;
+  const int p = 2 * kNumStates + n_modeled;
   MarginMatrix Ap = MarginMatrix::Zero(n, n);
   MarginInputMatrix Bp = MarginInputMatrix::Zero(n, kNumControls);
-  // The controller reads y = [x; ẋ]: ẋ = A x + B_lagged a + B_direct u.
-  ControllerMatrix Cp = ControllerMatrix::Zero(2 * kNumStates, n);
-  ControllerMatrix Dp = ControllerMatrix::Zero(2 * kNumStates, kNumControls);
+  // The controller reads y = [x; ẋ (; ȧ)]: ẋ = A x + B_lagged a + B_direct u.
+  ControllerMatrix Cp = ControllerMatrix::Zero(p, n);
+  ControllerMatrix Dp = ControllerMatrix::Zero(p, kNumControls);
   Ap.topLeftCorner(kNumStates, kNumStates) = A;
   Cp.topLeftCorner(kNumStates, kNumStates).setIdentity();
   Cp.block(kNumStates, 0, kNumStates, kNumStates) = A;
@@ -306,13 +315,17 @@ MarginStatus ArsLqrLoop(ServoStructure structure, std::span<const LoopDesign> de
       Ap(a, a) = -1.0 / actuator_tau[j];
       Bp(a, j) = 1.0 / actuator_tau[j];
       Cp.block(kNumStates, a, kNumStates, 1) = B.col(j);
+      if (n_modeled > 0) {  // ȧ_j read by the controller
+        Cp(kNumStates + a, a) = -1.0 / actuator_tau[j];
+        Dp(kNumStates + a, j) = 1.0 / actuator_tau[j];
+      }
       ++a;
     } else {
       Bp.block(0, j, kNumStates, 1) = B.col(j);
       Dp.block(kNumStates, j, kNumStates, 1) = B.col(j);
     }
   }
-  c.Dc.setZero(2, 2 * kNumStates);
+  c.Dc.setZero(2, p);
   return ComposeLoop(Ap, Bp, Cp, Dp, c.Ac, c.Bc, c.Cc, c.Dc, out);
 }
 

@@ -95,6 +95,26 @@ TEST(FlightMargins, WithActuatorLagsAreTheFlownLoopsAndSmaller) {
   EXPECT_LT(lagged.loop.summary.min_pm_deg, ideal.loop.summary.min_pm_deg);
 }
 
+TEST(FlightMargins, OfADesignThatModelsTheActuatorsAreItsLqrLoops) {
+  FlightSpec f = Climb();
+  f.plant.actuators.elevator.tau_s = 0.05;
+  f.plant.actuators.throttle.tau_s = 1.0;
+  std::get<ArsLqrSpec>(f.controller).design_model.actuators = true;
+  ExpectRecordedMarginsAreTheLqrLoops(f);
+  // Its loop is the 9-state LQR loop of the plant: the LQR guarantee holds again at Λ = 0,
+  // where the design that ignores a 50 ms elevator lag keeps far less phase.
+  auto& a = std::get<ArsLqrSpec>(f.controller);
+  a.options.lambda.mode = LambdaMode::kFixed;
+  a.options.lambda.value = 0.0;
+  const FlightResult modeled = Fly(f);
+  ASSERT_EQ(modeled.status, FlightStatus::kOk) << modeled.message;
+  EXPECT_GE(modeled.loop.summary.min_pm_deg, 60.0 - 1e-6);
+  EXPECT_LE(modeled.loop.summary.max_gm_low_db, -6.0 + 1e-6);
+  a.design_model.actuators = false;
+  const FlightResult ignored = Fly(f);
+  EXPECT_LT(ignored.loop.summary.min_pm_deg, 45.0);
+}
+
 TEST(FlightMargins, LqrGuaranteeHoldsPerChannelWithLambdaZeroOnTheDesignModel) {
   // Full-state LQR with diagonal R: PM ≥ 60° and a lower gain margin of at least −6 dB per
   // channel, upper gain margin infinite (Lavretsky & Wise, Robust and Adaptive Control, §2.6).

@@ -149,8 +149,9 @@ enum class XdotSignal {
 /// @param designs one (kFull) or three (kSequential) LoopDesign, as ArsLqrController::design.
 /// @param A, B the plant linearization at this frozen time (the design model, or another).
 /// @param actuator_tau the plant's actuator lags on [δe, δt] (s; 0: none): each adds a lag
-///   state to the plant, and the loop is broken at the actuator commands. Designs that model
-///   the actuators themselves (ArsLqrOptions::actuator_tau_s) do not fit (kBadInput).
+///   state to the plant, and the loop is broken at the actuator commands. A full-structure
+///   design that models them (ArsLqrOptions::actuator_tau_s, the same lags) reads their rates
+///   too; a sequential one that models them does not fit (kBadInput).
 /// @returns kOk, or kBadInput (design sizes do not fit the structure, non-finite entries).
 /// No allocation.
 MarginStatus ArsLqrLoop(ServoStructure structure, std::span<const LoopDesign> designs,
