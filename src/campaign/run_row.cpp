@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "icestab/campaign/run_row.hpp"
 
+#include <algorithm>
 #include <array>
 #include <limits>
 #include <stdexcept>
@@ -82,23 +83,50 @@ struct CellWriter {
   }
 };
 
+// Columns added after the first stores were written (issues 13 and 14): a store written before
+// them lacks them and still reads — its plant was the design model (the true values are the
+// believed ones, the dispersion the identity) and it computed no margins (NaN).
+bool IsLaterColumn(std::string_view name) {
+  return name.starts_with("true_") || name == "max_true_cl_abscissa" ||
+         name == "min_true_certificate_margin" || name.starts_with("min_pm") ||
+         name.starts_with("min_delay") || name.starts_with("min_disk") ||
+         name == "max_gm_low_db";
+}
+
+constexpr std::size_t kAbsent = static_cast<std::size_t>(-1);
+
 // Reads one record's cells into a row, the columns located once by name.
 class CellReader {
  public:
   explicit CellReader(const CsvTable& t) : table_(t) {
     RunRow probe;
     VisitColumns(probe, [this](const char* name, auto&&...) {
-      columns_.push_back(table_.Column(name));
+      const auto& h = table_.header();
+      const bool present = std::find(h.begin(), h.end(), name) != h.end();
+      columns_.push_back(present || !IsLaterColumn(name) ? table_.Column(name) : kAbsent);
     });
+    const auto& h = table_.header();
+    old_store_ = std::find(h.begin(), h.end(), "max_true_cl_abscissa") == h.end();
   }
   RunRow Read(std::size_t record) {
     RunRow r;
     record_ = record;
     next_ = 0;
     VisitColumns(r, *this);
+    if (old_store_) {
+      r.max_true_cl_abscissa = r.max_cl_abscissa;
+      r.min_true_certificate_margin = r.min_certificate_margin;
+    }
     return r;
   }
-  void operator()(const char*, double& v) { v = CsvNumber(table_, record_, columns_[next_++]); }
+  void operator()(const char* name, double& v) {
+    const std::size_t c = columns_[next_++];
+    if (c == kAbsent) {
+      if (!std::string_view(name).starts_with("true_")) v = std::numeric_limits<double>::quiet_NaN();
+      return;  // a drawn dispersion value keeps the identity
+    }
+    v = CsvNumber(table_, record_, c);
+  }
   void operator()(const char*, std::int64_t& v) {
     v = CsvInteger(table_, record_, columns_[next_++]);
   }
@@ -118,8 +146,9 @@ class CellReader {
 
  private:
   const CsvTable& table_;
-  std::vector<std::size_t> columns_;  // file column of each VisitColumns column
+  std::vector<std::size_t> columns_;  // file column of each VisitColumns column (or kAbsent)
   std::size_t record_ = 0, next_ = 0;
+  bool old_store_ = false;
 };
 
 }  // namespace

@@ -471,6 +471,34 @@ TEST(RunsCsv, MissingColumnIsAnErrorNamingIt) {
   }
 }
 
+TEST(RunsCsv, AStoreWrittenBeforeThePlantAndMarginColumnsStillReads) {
+  // runs.csv as written before issues 13 and 14: no true_*, no margin columns.
+  const CsvTable full(RunsCsvHeader() + FormatRunRow(DistinctRow()), "full");
+  std::string header, row;
+  for (std::size_t j = 0; j < full.header().size(); ++j) {
+    const std::string& name = full.header()[j];
+    if (name.rfind("true_", 0) == 0 || name.find("_true_") != std::string::npos ||
+        name.rfind("min_pm", 0) == 0 || name.rfind("min_delay", 0) == 0 ||
+        name.rfind("min_disk", 0) == 0 || name == "max_gm_low_db") {
+      continue;
+    }
+    header += (header.empty() ? "" : ",") + name;
+    row += (row.empty() ? "" : ",") + CsvCell(full.records()[0][j]);
+  }
+  EXPECT_EQ(header.rfind("max_coupled_abscissa"), header.size() - 20);  // the old last column
+  const std::vector<RunRow> rows = ReadRunRows(CsvTable(header + "\n" + row + "\n", "old"));
+  ASSERT_EQ(rows.size(), 1u);
+  const RunRow& r = rows[0];
+  const RunRow d = DistinctRow();
+  EXPECT_EQ(r.cost_J, d.cost_J);
+  // Its plant was the design model: the true values are the believed ones.
+  EXPECT_EQ(r.max_true_cl_abscissa, d.max_cl_abscissa);
+  EXPECT_EQ(r.min_true_certificate_margin, d.min_certificate_margin);
+  EXPECT_TRUE(r.dispersion.identity());
+  EXPECT_TRUE(std::isnan(r.min_pm_deg));
+  EXPECT_TRUE(std::isnan(r.max_gm_low_db));
+}
+
 TEST(Manifest, CarriesWhatTheFigureScriptNeeds) {
   // The figure script labels the third initial-condition axis from the manifest (it reads no
   // TOML): "w_mps" when the campaign perturbs w, else "alpha_rad".
