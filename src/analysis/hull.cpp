@@ -2,6 +2,8 @@
 // The one translation unit that includes CGAL (slow to compile; -frounding-math stays here).
 #include "icestab/analysis/hull.hpp"
 
+#include <algorithm>
+
 #include <cmath>
 
 #include <CGAL/Alpha_shape_2.h>
@@ -59,16 +61,29 @@ AlphaShape ComputeAlphaShape(const std::vector<std::complex<double>>& points) {
   if (opt == shape.alpha_end()) return out;
   shape.set_alpha(*opt);
   out.alpha = *opt;
+  // CGAL iterates edges and faces in an order that depends on memory addresses: each edge is
+  // written from its lexicographically smaller end, the edges are sorted, and the face areas
+  // are summed in sorted order, so that the same points give the same bytes in every process.
+  auto less = [](std::complex<double> a, std::complex<double> b) {
+    return a.real() != b.real() ? a.real() < b.real() : a.imag() < b.imag();
+  };
   for (auto e = shape.alpha_shape_edges_begin(); e != shape.alpha_shape_edges_end(); ++e) {
     const auto seg = shape.segment(*e);
-    out.edges.emplace_back(std::complex<double>(seg.source().x(), seg.source().y()),
-                           std::complex<double>(seg.target().x(), seg.target().y()));
+    std::complex<double> a(seg.source().x(), seg.source().y());
+    std::complex<double> b(seg.target().x(), seg.target().y());
+    if (less(b, a)) std::swap(a, b);
+    out.edges.emplace_back(a, b);
   }
+  std::sort(out.edges.begin(), out.edges.end(), [&](const auto& p, const auto& q) {
+    return less(p.first, q.first) || (p.first == q.first && less(p.second, q.second));
+  });
+  std::vector<double> areas;
   for (auto f = shape.finite_faces_begin(); f != shape.finite_faces_end(); ++f) {
     if (shape.classify(f) != Shape::INTERIOR) continue;
-    const auto t = shape.triangle(f);
-    out.area += std::abs(t.area());
+    areas.push_back(std::abs(shape.triangle(f).area()));
   }
+  std::sort(areas.begin(), areas.end());
+  for (double a : areas) out.area += a;
   return out;
 }
 

@@ -50,5 +50,29 @@ TEST(ConvexHull, NonFinitePointsAreSkipped) {
   EXPECT_EQ(ConvexHull(pts).size(), 3u);
 }
 
+TEST(AlphaShape, TheSamePointsInAnyOrderGiveTheSameEdgesAndArea) {
+  // CGAL's iteration order depends on insertion and memory; the shape must not (the report's
+  // alpha_shapes.csv is compared byte for byte across processes).
+  std::mt19937 gen(7);
+  std::normal_distribution<double> n(0.0, 1.0);
+  std::vector<C> pts;
+  for (int i = 0; i < 300; ++i) pts.emplace_back(n(gen), 0.3 * n(gen));
+  const AlphaShape a = ComputeAlphaShape(pts);
+  ASSERT_FALSE(a.edges.empty());
+  for (int round = 0; round < 5; ++round) {
+    std::shuffle(pts.begin(), pts.end(), gen);
+    const AlphaShape b = ComputeAlphaShape(pts);
+    // α is a circumradius CGAL computes from a face's vertices in their stored order: the
+    // same to rounding, not to the bit, for another insertion order (the same input order
+    // gives the same bits).
+    EXPECT_NEAR(b.alpha, a.alpha, 1e-12 * a.alpha);
+    EXPECT_EQ(b.area, a.area);
+    EXPECT_EQ(b.edges, a.edges);
+  }
+  for (const auto& [p, q] : a.edges) {  // each edge from its lexicographically smaller end
+    EXPECT_TRUE(p.real() < q.real() || (p.real() == q.real() && p.imag() < q.imag()));
+  }
+}
+
 }  // namespace
 }  // namespace icestab
