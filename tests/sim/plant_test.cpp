@@ -13,6 +13,7 @@
 
 #include "icestab/model/plant.hpp"
 #include "icestab/sim/flight.hpp"
+#include "support/alloc_counter.hpp"
 #include "support/test_aircraft.hpp"
 
 namespace icestab {
@@ -337,6 +338,35 @@ TEST(Dispersions, DesignModelOfTheNominalAircraftStartsFromThePlantsTrim) {
   knows.aero = DesignAero::kPlant;
   const FlightResult k = Fly(WithDesign(f, knows));
   EXPECT_FALSE(k.loop.frozen.back().true_loop.computed);  // it knows the plant exactly
+}
+
+TEST(Plant, StepsAndRedesignsAllocateNothingWithEverythingOn) {
+  // The allocations of a whole flight with every plant effect, a wrong design model and the
+  // margins on do not depend on its length: the per-run setup allocates, steps and redesigns
+  // (plant Jacobians, true loops, margins) do not.
+  std::size_t counts[2];
+  for (int i = 0; i < 2; ++i) {
+    FlightSpec f = Climb(i == 0 ? 20.0 : 60.0);
+    DesignModelSpec dm;
+    dm.ice = DesignIce::kEstimated;
+    dm.kappa_factor = 0.5;
+    dm.delay_s = 10.0;
+    f = WithDesign(f, dm);
+    f.plant.dispersion.aero_factor[Aero::kCmalpha] = 1.1;
+    f.plant.actuators.elevator.tau_s = 0.05;
+    f.plant.actuators.throttle.tau_s = 1.0;
+    f.plant.sensors.sigma[kQ] = 1e-4;
+    f.plant.turbulence.enabled = true;
+    f.plant.turbulence.intensity = TurbulenceIntensity::kLight;
+    f.loop.margins = true;
+    f.loop.record_time_series = false;  // the buffers' sizes depend on the length
+    f.loop.record_frozen = false;
+    const testing::AllocationScope scope;
+    const FlightResult r = Fly(f);
+    counts[i] = scope.count();
+    ASSERT_EQ(r.status, FlightStatus::kOk) << r.message;
+  }
+  EXPECT_EQ(counts[0], counts[1]);
 }
 
 TEST(Plant, BadSpecsAreBadInput) {
