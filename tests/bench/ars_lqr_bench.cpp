@@ -239,6 +239,17 @@ void BM_Fly100sClimbAllOn(benchmark::State& state) {
   FlyClimb(state, spec);
 }
 BENCHMARK(BM_Fly100sClimbAllOn)->Unit(benchmark::kMillisecond);
+// The baseline with the margins of the loop as flown at every redesign (issue 14:
+// analysis.margins, which the paper's scenario files switch on).
+void BM_Fly100sClimbMargins(benchmark::State& state) {
+  static const FlightSpec spec = [] {
+    FlightSpec f = ClimbSpecWith(0);
+    f.loop.margins = true;
+    return f;
+  }();
+  FlyClimb(state, spec);
+}
+BENCHMARK(BM_Fly100sClimbMargins)->Unit(benchmark::kMillisecond);
 // One effect at a time (the Effect bit as the argument), to see where the time goes.
 void BM_Fly100sClimbEffect(benchmark::State& state) {
   const FlightSpec spec = ClimbSpecWith(static_cast<int>(state.range(0)));
