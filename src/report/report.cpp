@@ -44,6 +44,10 @@ struct Analyses {
   std::vector<GroupCloud> true_clouds;
   std::vector<report::TrueBesideBelieved> true_beside_believed;
   report::DesignModelComparison design_models;
+  /// The robustness margins (margins_summary.hpp): set only when some frozen record has a
+  /// margins section, so that other stores' reports stay as they were.
+  bool has_margins = false;
+  std::vector<report::GroupMargins> margins;
 };
 
 Analyses Analyse(const ResultsReader& store, const fs::path& results, double step_tolerance) {
@@ -66,6 +70,8 @@ Analyses Analyse(const ResultsReader& store, const fs::path& results, double ste
   a.stability = ComputeStabilityMap(a.lqr_runs);
   a.design_models = report::CompareDesignModels(
       store.runs(), ReadJsonFile(results / "manifest.json").value("variants", nlohmann::json()));
+  a.has_margins = report::HasMargins(store, a.lqr_runs);
+  if (a.has_margins) a.margins = report::SummarizeMargins(store, a.lqr_runs);
   a.has_true_loop = report::HasTrueLoop(a.lqr_runs);
   if (!a.has_true_loop) return a;
   const ResultsReader true_store = store.TrueLoop();
@@ -126,6 +132,7 @@ void WriteTables(const Analyses& a, const std::vector<RunRow>& runs, const fs::p
   WriteOrRemove(a.design_models.applies(),
                 {{"design_model_penalty.csv", report::DesignModelPenaltyTable(a.design_models)}},
                 out);
+  WriteOrRemove(a.has_margins, {{"margins.csv", report::MarginsTable(a.margins)}}, out);
   const char* comparison_files[] = {"comparison.csv", "comparison_pairs.csv",
                                     "comparison_timeseries.csv"};
   if (!a.comparison.applies()) {
@@ -190,8 +197,8 @@ std::string ComparisonHtml(const ControllerComparison& c) {
   return h;
 }
 
-// One section of the report on the plant apart from the design model, rendered to report.md
-// and index.html alike: a heading, a paragraph, then a table or lines of text.
+// One section of the report (the true loop's, the margins'), rendered to report.md and
+// index.html alike: a heading, a paragraph, then a table or lines of text.
 struct Section {
   std::string heading;
   std::string text;
@@ -258,6 +265,25 @@ std::vector<Section> TrueLoopSections(const Analyses& a) {
   return out;
 }
 
+// docs/report.md, "Robustness margins": present when some frozen record has margins.
+std::vector<Section> MarginsSections(const Analyses& a) {
+  if (!a.has_margins) return {};
+  return {{"Robustness margins",
+           "The margins of the loop as flown at each frozen-time ARS-LQR design "
+           "([analysis] margins = true; docs/margins.md), per group over its designs (one per "
+           "run and frozen time whose margins were computed): the least phase margin and delay "
+           "margin of each channel (δe, δt; loop at a time, the other loop closed), the least "
+           "simultaneous disk margin α with its gain and phase margin, the lower gain margin "
+           "closest to 0 dB over both channels; the share of designs meeting the paper's claim "
+           "(gain margin ≤ −6 dB and ≥ 6 dB and phase margin ≥ 60° on both channels), "
+           "MIL-F-9490D's 6 dB / 45°, and a delay margin above 0.05 s on both channels (half "
+           "the 0.1 s step: a zero-order hold at the simulation step acts as a delay of about "
+           "half a step); the worst design, of least phase margin over both channels, with "
+           "its least delay margin. margins.csv has every number.",
+           report::MarginsTable(a.margins),
+           {}}};
+}
+
 std::string SectionsMarkdown(const std::vector<Section>& sections) {
   std::string md;
   for (const Section& s : sections) {
@@ -315,6 +341,7 @@ std::string MarkdownReport(const fs::path& results, const ReportOutcome& outcome
         "(docs/report.md). Figures: figures/*.svg and *.pdf, and index.html.\n";
   if (a.comparison.applies()) md << ComparisonMarkdown(a.comparison);
   md << SectionsMarkdown(TrueLoopSections(a));
+  md << SectionsMarkdown(MarginsSections(a));
   return md.str();
 }
 
@@ -373,7 +400,7 @@ std::string HtmlPage(const fs::path& results, const fs::path& out, const ReportO
        "largest closed-loop abscissa over all runs and times, and the worst certificate margin "
        "−Λ − abscissa (positive: every eigenvalue lies left of −Λ).</p>\n"
     << report::GroupsTable(a.envelopes).Html() << ComparisonHtml(a.comparison)
-    << SectionsHtml(TrueLoopSections(a)) << "<h2>Figures</h2>\n"
+    << SectionsHtml(TrueLoopSections(a)) << SectionsHtml(MarginsSections(a)) << "<h2>Figures</h2>\n"
     << HtmlFigures(out, outcome.figures_note);
   h << "<h2>Tables</h2><p>Every table is beside this page as CSV: step_table.csv, "
        "recommendations.csv, envelopes.csv, groups.csv, hulls.csv, hull_summary.csv, "
@@ -385,6 +412,7 @@ std::string HtmlPage(const fs::path& results, const fs::path& out, const ReportO
          "true_clouds.csv, true_alpha_shapes.csv.";
   }
   if (a.design_models.applies()) h << " The design models: design_model_penalty.csv.";
+  if (a.has_margins) h << " The robustness margins: margins.csv.";
   h << "</p>\n</body></html>\n";
   return h.str();
 }

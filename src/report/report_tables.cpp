@@ -363,4 +363,47 @@ Table DesignModelPenaltyTable(const DesignModelComparison& c) {
   return t;
 }
 
+Table MarginsTable(const std::vector<GroupMargins>& groups) {
+  using S = Shown;
+  Table t(KeyColumns(false, {{"designs", "designs"},
+                          {"designs_failed", "", S::kCsvOnly},
+                          {"min_pm_deg_e", "min PM δe (°)"},
+                          {"min_pm_deg_t", "min PM δt (°)"},
+                          {"min_delay_margin_s_e", "min delay margin δe (s)"},
+                          {"min_delay_margin_s_t", "min delay margin δt (s)"},
+                          {"min_disk_alpha", "min disk α"},
+                          {"min_disk_alpha_gm_db", "its disk GM (dB)"},
+                          {"min_disk_alpha_pm_deg", "its disk PM (°)"},
+                          {"max_gm_low_db", "max lower GM (dB)"},
+                          {"meets_6db_60deg", "", S::kCsvOnly},
+                          {"share_6db_60deg", "6 dB / 60° (paper)"},
+                          {"meets_6db_45deg", "", S::kCsvOnly},
+                          {"share_6db_45deg", "6 dB / 45° (MIL-F-9490D)"},
+                          {"delay_above_hold", "", S::kCsvOnly},
+                          {"share_delay_above_hold", "delay margin > 0.05 s"},
+                          {"worst_run_id", "worst design: run @ t (s)"},
+                          {"worst_t_s", "", S::kCsvOnly},
+                          {"worst_pm_deg", "its PM (°)"},
+                          {"worst_delay_margin_s", "its delay margin (s)"}}));
+  for (const GroupMargins& g : groups) {
+    auto share = [&](int n) {
+      return g.designs > 0 ? Percent(static_cast<double>(n) / g.designs, 3) : Cell{"", "—"};
+    };
+    const bool worst = g.worst_run >= 0;
+    t.Add({Text(g.variant), Number(g.kappa, 4), Integer(g.steps), Integer(g.designs),
+           Integer(g.designs_failed), Number(g.min_pm_deg_e, 4), Number(g.min_pm_deg_t, 4),
+           Number(g.min_delay_margin_s_e, 4), Number(g.min_delay_margin_s_t, 4),
+           Number(g.min_disk_alpha, 4), Number(g.its_disk_gm_db, 4),
+           Number(g.its_disk_pm_deg, 4), Number(g.max_gm_low_db, 4), Integer(g.meets_paper),
+           share(g.meets_paper), Integer(g.meets_mil), share(g.meets_mil),
+           Integer(g.delay_above_hold), share(g.delay_above_hold),
+           worst ? Cell{std::to_string(g.worst_run),
+                        std::to_string(g.worst_run) + " @ " + Fixed(g.worst_t, 5)}
+                 : Cell{"", "—"},
+           worst ? Exact(g.worst_t) : Empty(), Number(g.worst_pm_deg, 4),
+           Number(g.worst_delay_margin_s, 4)});
+  }
+  return t;
+}
+
 }  // namespace icestab::report

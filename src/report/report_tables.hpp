@@ -11,6 +11,7 @@
 #include "icestab/analysis/comparison.hpp"
 #include "icestab/analysis/envelope.hpp"
 #include "icestab/analysis/step_table.hpp"
+#include "margins_summary.hpp"
 #include "table.hpp"
 #include "true_loop.hpp"
 
@@ -56,5 +57,11 @@ Table TrueBesideBelievedTable(const std::vector<TrueBesideBelieved>& groups);
 Table BelievedHoldsTrueFailsTable(const std::vector<TrueBesideBelieved>& groups);
 /// design_model_penalty.csv and its displayed table: each design model against the exact one.
 Table DesignModelPenaltyTable(const DesignModelComparison& c);
+
+/// margins.csv and its displayed table: per group the designs with margins, the least PM and
+/// delay margin of each channel, the least simultaneous disk α with its dB and degrees, the
+/// lower gain margin closest to 0 dB, the shares of designs meeting 6 dB / 60° (the paper),
+/// 6 dB / 45° (MIL-F-9490D) and a delay margin above half the hold, and the worst design.
+Table MarginsTable(const std::vector<GroupMargins>& groups);
 
 }  // namespace icestab::report

@@ -17,3 +17,12 @@ add_test(NAME Report.TrueLoopSectionsAgreeWithRunsCsv
          COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/true_loop_report_test.sh" "$<TARGET_FILE:icestab>"
          WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
 set_tests_properties(Report.TrueLoopSectionsAgreeWithRunsCsv PROPERTIES TIMEOUT 300 LABELS "report")
+
+# The report's robustness margins (docs/report.md, "Robustness margins") against an
+# independent computation from frozen.bin in numpy (tests/report/check_margins_report.py), on
+# tests/report/data/margins_small.toml; a store without margins (campaigns/smoke.toml) without
+# the section.
+add_test(NAME Report.MarginsSectionAgreesWithFrozenBin
+         COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/margins_report_test.sh" "$<TARGET_FILE:icestab>"
+         WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
+set_tests_properties(Report.MarginsSectionAgreesWithFrozenBin PROPERTIES TIMEOUT 120 LABELS "report")
