@@ -61,12 +61,8 @@ AnNdiDiagnostic Diagnose(const detail::PlantRuntime& plant, const Aircraft& beli
 AnNdiResult SimulateAnNdi(const Aircraft& ac, const IcingModel& icing, const FullState& x0,
                           const ControlVector& u0, const AnNdiOptions& copt,
                           const ClosedLoopOptions& o, int substeps) {
-  PlantInstance plant;
-  plant.aircraft = &ac;
-  plant.icing = &icing;
-  plant.trim_altitude_m = x0[kH];
-  plant.trim_airspeed_mps = Airspeed(x0.head<kNumStates>());
-  return SimulateAnNdi(ac, plant, x0, u0, copt, o, substeps);
+  return SimulateAnNdi(ac, MakePlant(ac, icing, x0.head<kNumStates>()), x0, u0, copt, o,
+                       substeps);
 }
 
 AnNdiResult SimulateAnNdi(const Aircraft& ac, const PlantInstance& plant_instance,

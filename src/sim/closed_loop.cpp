@@ -386,14 +386,21 @@ class ArsLqrRun {
 
 }  // namespace
 
-ClosedLoopResult SimulateArsLqr(const Aircraft& ac, const IcingModel& icing, const FullState& x0,
-                                const ControlVector& u0, ArsLqrController* controller,
-                                const ClosedLoopOptions& o) {
+PlantInstance MakePlant(const Aircraft& ac, const IcingModel& icing, const StateVector& trim,
+                        const PlantSpec& spec) {
   PlantInstance plant;
   plant.aircraft = &ac;
   plant.icing = &icing;
-  plant.trim_altitude_m = x0[kH];
-  plant.trim_airspeed_mps = Airspeed(x0.head<kNumStates>());
+  plant.spec = spec;
+  plant.trim_altitude_m = trim[kH];
+  plant.trim_airspeed_mps = Airspeed(trim);
+  return plant;
+}
+
+ClosedLoopResult SimulateArsLqr(const Aircraft& ac, const IcingModel& icing, const FullState& x0,
+                                const ControlVector& u0, ArsLqrController* controller,
+                                const ClosedLoopOptions& o) {
+  const PlantInstance plant = MakePlant(ac, icing, x0.head<kNumStates>());
   const DesignModel design(ac, icing.schedule(), DesignModelSpec{});
   return SimulateArsLqr(plant, design, x0, u0, controller, o);
 }

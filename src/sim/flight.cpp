@@ -130,12 +130,7 @@ FlightResult Fly(const FlightSpec& spec) {
     return end_early(FlightStatus::kBadInput, "plant: dispersed icing: " + p);
   }
   const IcingModel icing(ac, schedule);
-  PlantInstance plant;
-  plant.aircraft = &ac;
-  plant.icing = &icing;
-  plant.spec = spec.plant;
-  plant.trim_altitude_m = out.trim.x[kH];
-  plant.trim_airspeed_mps = Airspeed(out.trim.x);
+  const PlantInstance plant = MakePlant(ac, icing, out.trim.x, spec.plant);
   FullState x0;
   x0.head<kNumStates>() =
       spec.initial ? PerturbedState(out.trim.x, spec.initial->delta, spec.initial->third_is_w)

@@ -63,15 +63,11 @@ class PlantRuntime {
   }
 
   /// What the controller is fed: the state and its derivative with this step's errors.
-  bool has_sensor_errors() const { return sensors_; }
   StateVector MeasuredState(const StateVector& x) const { return sensors_ ? x + state_error_ : x; }
   StateVector MeasuredRate(const StateVector& f) const { return sensors_ ? f + rate_error_ : f; }
 
-  bool has_turbulence() const { return turbulence_ != nullptr; }
   const Gust& gust() const { return gust_; }
-  const Aircraft& aircraft() const { return ac_; }
   const IcingModel& icing() const { return icing_; }
-  const PlantSpec& spec() const { return spec_; }
 
  private:
   void DrawStep() {

@@ -50,6 +50,29 @@ struct Gust {
   double w_mps = 0.0;  ///< w_g: along body z; positive = air moving down (downdraft)
 };
 
+/// The aircraft's velocity relative to the air, and the α and V the aerodynamics see.
+template <typename T>
+struct AirRelativeVelocity {
+  T u_mps;         ///< u − u_g
+  T w_mps;         ///< w − w_g
+  T airspeed_mps;  ///< V_a = √((u − u_g)² + (w − w_g)²)
+  T alpha_rad;     ///< α_a = atan2(w − w_g, u − u_g)
+};
+
+/// How a gust enters the longitudinal aerodynamics: with u, w the body velocities relative to
+/// the ground (the states), the forces and moment of LongitudinalDerivative are to be evaluated
+/// with V and α of the air-relative velocity (u − u_g, w − w_g) — in q̄ = ½ρV_a², in α of the
+/// coefficients and in q̂ = q·c̄/(2V_a) — while the kinematics (ḣ, ẋ, the q·u and q·w terms)
+/// keep the ground-relative u, w. Templated on the scalar like the dynamics (AD-safe atan2).
+/// @pre (u − u_g, w − w_g) ≠ 0. No allocation.
+template <typename T>
+AirRelativeVelocity<T> AirRelative(const T& u_mps, const T& w_mps, const Gust& gust) {
+  using std::sqrt;
+  const T ua = u_mps - gust.u_mps;
+  const T wa = w_mps - gust.w_mps;
+  return {ua, wa, sqrt(ua * ua + wa * wa), detail::Atan2(wa, ua)};
+}
+
 /// ẋ = f(x, u; C) for the coefficients C in force (clean, or iced at time t: IcingModel::At):
 ///   V = √(u² + w²), α = atan2(w, u), q̄S = ½ρ(h)V²S, q̂ = q·c̄/(2V)
 ///   X = q̄S·CX + δt·n·T_max,  Z = q̄S·CZ,  M = q̄S·c̄·Cm        (Eqs. 15–17, body axes)
@@ -79,11 +102,10 @@ Eigen::Matrix<T, kNumStates, 1> LongitudinalDerivative(const Aircraft& ac,
   const T& de = u[kElevator];
   const T& dt = u[kThrottle];
 
-  const T ua = ub - gust.u_mps;  // air-relative velocity
-  const T wa = w - gust.w_mps;
-  const T v2 = ua * ua + wa * wa;
-  const T v = sqrt(v2);
-  const T alpha = detail::Atan2(wa, ua);
+  const AirRelativeVelocity<T> air = AirRelative(ub, w, gust);
+  const T v2 = air.u_mps * air.u_mps + air.w_mps * air.w_mps;
+  const T& v = air.airspeed_mps;
+  const T& alpha = air.alpha_rad;
   const T qbar_s = (0.5 * ac.wing_area_m2) * IsaDensity(h) * v2;
   const T qhat = (0.5 * ac.mean_chord_m) * q / v;
 

@@ -102,27 +102,7 @@ class DrydenTurbulence {
   std::int64_t step_ = 0;
 };
 
-/// The aircraft's velocity relative to the air, and the α and V the aerodynamics see.
-template <typename T>
-struct AirRelativeVelocity {
-  T u_mps;         ///< u − u_g
-  T w_mps;         ///< w − w_g
-  T airspeed_mps;  ///< V_a = √((u − u_g)² + (w − w_g)²)
-  T alpha_rad;     ///< α_a = atan2(w − w_g, u − u_g)
-};
-
-/// How a gust enters the longitudinal aerodynamics: with u, w the body velocities relative to
-/// the ground (the states), the forces and moment of LongitudinalDerivative are to be evaluated
-/// with V and α of the air-relative velocity (u − u_g, w − w_g) — in q̄ = ½ρV_a², in α of the
-/// coefficients and in q̂ = q·c̄/(2V_a) — while the kinematics (ḣ, ẋ, the q·u and q·w terms)
-/// keep the ground-relative u, w. Templated on the scalar like the dynamics (AD-safe atan2).
-/// @pre (u − u_g, w − w_g) ≠ 0. No allocation.
-template <typename T>
-AirRelativeVelocity<T> AirRelative(const T& u_mps, const T& w_mps, const Gust& gust) {
-  using std::sqrt;
-  const T ua = u_mps - gust.u_mps;
-  const T wa = w_mps - gust.w_mps;
-  return {ua, wa, sqrt(ua * ua + wa * wa), detail::Atan2(wa, ua)};
-}
+// AirRelativeVelocity and AirRelative (how a gust enters the aerodynamics) are in
+// model/dynamics.hpp, whose LongitudinalDerivative uses them.
 
 }  // namespace icestab

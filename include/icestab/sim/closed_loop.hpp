@@ -176,6 +176,11 @@ struct PlantInstance {
   double trim_airspeed_mps = 0.0;
 };
 
+/// The plant `ac` with `icing` (both outliving the flight), `spec`, trimmed at `trim` (the
+/// state whose altitude and airspeed set the turbulence scales).
+PlantInstance MakePlant(const Aircraft& ac, const IcingModel& icing, const StateVector& trim,
+                        const PlantSpec& spec = {});
+
 /// The loop with the plant apart from the controller's design model: every redesign linearizes
 /// `design` at the measured state, the commanded controls and t; the servo is fed the plant's
 /// measured state and state derivative; the aircraft integrated is `plant`'s, its actuators
