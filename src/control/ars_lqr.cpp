@@ -523,6 +523,14 @@ LoopVector ArsLqrController::AugmentedState(int loop, const ServoSignals& s) con
   return z;
 }
 
+void ArsLqrController::HoldGain(int loop, const LoopGainMatrix& K) {
+  LoopDesign& d = designs_[loop];
+  if (K.rows() != d.K.rows() || K.cols() != d.K.cols()) {
+    throw std::invalid_argument("HoldGain: the gain's shape is not the loop's");
+  }
+  d.K = K;
+}
+
 ServoRates ArsLqrController::Rate(const ServoSignals& s) const {
   ServoRates out;
   for (int l = 0; l < n_loops_; ++l) {

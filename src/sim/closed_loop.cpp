@@ -98,6 +98,9 @@ std::string ClosedLoopOptions::Validate() const {
   if (!(rk4_max_eig_step >= 0.0)) return "rk4_max_eig_step must be >= 0";
   if (max_substeps < 1) return "max_substeps must be >= 1";
   if (!(settle_h_m > 0.0) || !(settle_u_mps > 0.0)) return "settling bands must be > 0";
+  if (ltv) {
+    if (std::string p = ltv_options.Validate(); !p.empty()) return p;
+  }
   return {};
 }
 
@@ -121,6 +124,25 @@ class ArsLqrRun {
                          design.spec().ice == DesignIce::kExact && !plant.spec.actuators.any() &&
                          !plant.spec.turbulence.enabled) {
     for (int j = 0; j < kNumControls; ++j) tau_[j] = plant_.actuator_tau(j);
+    if (o.ltv) {
+      // The variational state (docs/ltv.md): [h, w, q, θ, u, δe, δt], then the sequential
+      // commands and the actuator positions where they exist.
+      constexpr int kBase[7] = {kH, kW, kQ, kTheta, kU, kDe, kDt};
+      for (int i : kBase) ltv_idx_[n_ltv_++] = i;
+      // The sequential commands that the outer loop drives (w_cmd only with outer_uses_w: an
+      // undriven state would only add an exact zero eigenvalue, a unit singular value).
+      if (controller->options().structure == ServoStructure::kSequential) {
+        if (controller->options().outer_uses_w) ltv_idx_[n_ltv_++] = kWcmd;
+        ltv_idx_[n_ltv_++] = kQcmd;
+      }
+      for (int j = 0; j < kNumControls; ++j) {
+        if (plant_.has_actuator(j)) ltv_idx_[n_ltv_++] = kEa + j;
+      }
+      ltv_ = std::make_unique<LtvAnalyzer>(n_ltv_, o.simulation.dt_s, o.simulation.steps(),
+                                           o.ltv_options);
+      for (LtvMatrix& m : stage_J_) m = LtvMatrix::Zero(n_ltv_, n_ltv_);
+      step_M_ = sub_M_ = ltv_work_ = ltv_K_ = jump_J_ = LtvMatrix::Identity(n_ltv_, n_ltv_);
+    }
     if (margins_) {
       sum_.min_pm_deg = sum_.min_delay_margin_s = sum_.min_disk_alpha = kInf;
       sum_.min_disk_gm_db = sum_.min_disk_pm_deg = kInf;
@@ -212,7 +234,14 @@ class ArsLqrRun {
     Linearize(design_.aircraft(), design_.At(t), x, design_.spec().actuators ? applied : cmd,
               &lin);
     const bool ok = ctl_.Redesign(lin.A, lin.B);
+    if (ok && o_.replay_gains != nullptr) HoldReplayedGains();
     ++sum_.n_redesigns;
+    if (ok && ltv_) {
+      ServoMap();
+      double trace = 0.0;
+      ClosedLoopJacobian(t, y_, &stage_J_[0], &trace);
+      ltv_->SetMetric(stage_J_[0]);
+    }
     // The plant at the true state and the controls the aircraft sees.
     bool same = plant_is_design_;
     Linearization plant_lin;
@@ -271,7 +300,11 @@ class ArsLqrRun {
     auto f = [&](double tau, const Y& yy) { return Derivative(tau, yy, nullptr); };
     if (o_.update == ControlUpdate::kDiscrete) Derivative(t, y_, &r0);
     const double h = dt / substeps_;
-    for (int j = 0; j < substeps_; ++j) Rk4Step(f, t + j * h, h, &y_);
+    if (ltv_) {
+      AdvanceVariational(t, h, f);
+    } else {
+      for (int j = 0; j < substeps_; ++j) Rk4Step(f, t + j * h, h, &y_);
+    }
     if (o_.update == ControlUpdate::kDiscrete) {
       y_[kDe] += dt * r0.control_rate[0];
       y_[kDt] += dt * r0.control_rate[1];
@@ -299,7 +332,164 @@ class ArsLqrRun {
   FullState state() const { return y_.head<kNumStates + 1>(); }
   bool finite() const { return y_.allFinite(); }
 
+ // The time-varying analysis after the last step (docs/ltv.md).
+  void FinishLtv() {
+    if (!ltv_) return;
+    sum_.ltv = ltv_->Finish();
+    result_.ltv_windows = ltv_->windows();
+    result_.ltv_transition = ltv_->phi();
+    result_.ltv_log_scale = ltv_->log_scale();
+  }
+
  private:
+  // The K̄ of the replayed flight's records of this redesign (ClosedLoopOptions::replay_gains).
+  void HoldReplayedGains() {
+    const std::vector<FrozenRecord>& r = *o_.replay_gains;
+    const std::size_t first = static_cast<std::size_t>(sum_.n_redesigns) * ctl_.loops();
+    if (first + ctl_.loops() > r.size()) return;  // the replayed flight ended: keep the designs
+    for (int l = 0; l < ctl_.loops(); ++l) ctl_.HoldGain(l, r[first + l].design.K);
+  }
+
+  // The servo law's exact linear map (it is affine in its signals): columns for x (5), ẋ (5),
+  // the actuator rates (2), w_cmd and q_cmd; rows μ_e, μ_t, ẇ_cmd, q̇_cmd.
+  void ServoMap() {
+    auto column = [&](const ServoSignals& s, int c) {
+      const ServoRates r = ctl_.Rate(s);
+      servo_(0, c) = r.control_rate[0];
+      servo_(1, c) = r.control_rate[1];
+      servo_(2, c) = r.w_cmd_rate;
+      servo_(3, c) = r.q_cmd_rate;
+    };
+    ServoSignals zero;
+    zero.x.setZero();
+    zero.xdot.setZero();
+    for (int i = 0; i < kNumStates; ++i) {
+      ServoSignals s = zero;
+      s.x[i] = 1.0;
+      column(s, i);
+      s = zero;
+      s.xdot[i] = 1.0;
+      column(s, kNumStates + i);
+    }
+    for (int j = 0; j < kNumControls; ++j) {
+      ServoSignals s = zero;
+      s.actuator_rate[j] = 1.0;
+      column(s, 2 * kNumStates + j);
+    }
+    ServoSignals s = zero;
+    s.w_cmd = 1.0;
+    column(s, 2 * kNumStates + 2);
+    s = zero;
+    s.q_cmd = 1.0;
+    column(s, 2 * kNumStates + 3);
+  }
+
+  // The Jacobian of the closed-loop field at (tau, yy) with the gains in force, on the
+  // variational states (exact: the plant's AD Jacobians and the servo's linear map); a control
+  // at or beyond a limit is frozen (zero row, and the aircraft does not see its variation).
+  // `held_rates`: the rows of δe, δt as the rate of the servo law even with the discrete update
+  // (whose field holds them still; its jump after the step has these rows).
+  void ClosedLoopJacobian(double tau, const Y& yy, LtvMatrix* J, double* trace,
+                          bool held_rates = false) const {
+    using Row = Eigen::Matrix<double, 1, kNy>;
+    const ControlVector cmd = Clamp(yy, lim_);
+    const ControlVector u = Applied(yy, cmd);
+    Linearization lin;
+    plant_.Linearize(tau, yy.head<kNumStates>(), u, &lin);
+    Eigen::Matrix<double, kNumControls, kNy> dcmd = Eigen::Matrix<double, kNumControls, kNy>::Zero();
+    Eigen::Matrix<double, kNumControls, kNy> du = Eigen::Matrix<double, kNumControls, kNy>::Zero();
+    bool free[kNumControls];
+    for (int j = 0; j < kNumControls; ++j) {
+      const double v = yy[kDe + j];
+      free[j] = v > lim_.lo[j] && v < lim_.hi[j];
+      if (free[j]) dcmd(j, kDe + j) = 1.0;
+      if (plant_.has_actuator(j)) {
+        du(j, kEa + j) = 1.0;
+      } else {
+        du.row(j) = dcmd.row(j);
+      }
+    }
+    Eigen::Matrix<double, kNumStates, kNy> F;
+    F.setZero();
+    F.leftCols<kNumStates>() = lin.A;
+    F.noalias() += lin.B * du;
+    Eigen::Matrix<double, kNumControls, kNy> act = Eigen::Matrix<double, kNumControls, kNy>::Zero();
+    for (int j = 0; j < kNumControls; ++j) {
+      if (!plant_.has_actuator(j)) continue;
+      const ActuatorChannel& c = plant_.actuator(j);
+      const double raw = (cmd[j] - yy[kEa + j]) / c.tau_s;
+      if (std::abs(raw) < c.rate_limit) {
+        act.row(j) = dcmd.row(j) / c.tau_s;
+        act(j, kEa + j) -= 1.0 / c.tau_s;
+      }
+    }
+    Eigen::Matrix<double, 4, kNy> R;
+    R.setZero();
+    R.leftCols<kNumStates>() = servo_.leftCols<kNumStates>();
+    R.noalias() += servo_.middleCols<kNumStates>(kNumStates) * F;
+    R.noalias() += servo_.middleCols<kNumControls>(2 * kNumStates) * act;
+    R.col(kWcmd) += servo_.col(2 * kNumStates + 2);
+    R.col(kQcmd) += servo_.col(2 * kNumStates + 3);
+    auto row = [&](int i) -> Row {
+      if (i < kNumStates) return F.row(i);
+      if (i == kDe || i == kDt) {
+        const int j = i - kDe;
+        if ((o_.update == ControlUpdate::kDiscrete && !held_rates) || !free[j]) return Row::Zero();
+        return R.row(j);
+      }
+      if (i == kWcmd) return R.row(2);
+      if (i == kQcmd) return R.row(3);
+      return act.row(i - kEa);
+    };
+    double tr = 0.0;
+    for (int a = 0; a < n_ltv_; ++a) {
+      const Row r = row(ltv_idx_[a]);
+      for (int b = 0; b < n_ltv_; ++b) (*J)(a, b) = r[ltv_idx_[b]];
+      tr += (*J)(a, a);
+    }
+    *trace = tr;
+  }
+
+  // The substeps of a step with the variational equation: the derivative of each RK4 sub-step
+  // map, M = I + h/6·(K1 + 2K2 + 2K3 + K4) with K1 = J1, K2 = J2(I + h/2·K1),
+  // K3 = J3(I + h/2·K2), K4 = J4(I + h·K3) at the stages' own points (the same bits of y).
+  template <typename Field>
+  void AdvanceVariational(double t, double h, Field& f) {
+    step_M_.setIdentity();
+    double trace_integral = 0.0;
+    double tr[4];
+    if (o_.update == ControlUpdate::kDiscrete) {
+      // The held rate μ(t_k, y_k) is applied after the sub-steps (δu += dt·μ): its derivative
+      // at y_k enters M below.
+      ClosedLoopJacobian(t, y_, &jump_J_, &tr[0], true);
+    }
+    for (int j = 0; j < substeps_; ++j) {
+      Rk4Step(f, t + j * h, h, &y_, [&](int i, double tau, const Y& yy) {
+        ClosedLoopJacobian(tau, yy, &stage_J_[i], &tr[i]);
+      });
+      trace_integral += h / 6.0 * (tr[0] + 2.0 * tr[1] + 2.0 * tr[2] + tr[3]);
+      // sub_M_ accumulates h/6·(K1 + 2K2 + 2K3 + K4); ltv_K_ is the current K_i.
+      ltv_K_ = stage_J_[0];
+      sub_M_ = ltv_K_;
+      for (int i = 1; i < 4; ++i) {
+        const double c = i == 3 ? h : 0.5 * h;
+        ltv_work_ = stage_J_[i];
+        ltv_work_.noalias() += c * (stage_J_[i] * ltv_K_);
+        ltv_K_ = ltv_work_;
+        sub_M_ += (i == 3 ? 1.0 : 2.0) * ltv_K_;
+      }
+      sub_M_ *= h / 6.0;
+      sub_M_.diagonal().array() += 1.0;
+      ltv_work_.noalias() = sub_M_ * step_M_;
+      step_M_ = ltv_work_;
+    }
+    if (o_.update == ControlUpdate::kDiscrete) {
+      // Rows 5, 6 of the variational state are δe, δt.
+      step_M_.middleRows(5, 2) += o_.simulation.dt_s * jump_J_.middleRows(5, 2);
+    }
+    ltv_->Step(step_M_, trace_integral);
+  }
+
   // The margins of the loop as flown at this frozen time (the plant's Jacobians `plant`), and
   // the run's worst margins.
   const LoopMargins& Margins(const Linearization& plant) {
@@ -381,6 +571,15 @@ class ArsLqrRun {
   std::array<double, kNumControls> tau_{};  // actuator lags (0: none)
   std::array<TrueLoop, kMaxLoops> true_;    // the current design's true loops
   LoopMargins unbuilt_;                      // the record of a loop the analysis cannot take
+  // The time-varying analysis (ClosedLoopOptions::ltv): its states (indices into Y), the
+  // servo's linear map, the stage Jacobians and step transition.
+  std::unique_ptr<LtvAnalyzer> ltv_;
+  std::array<int, kMaxLtvStates> ltv_idx_{};
+  int n_ltv_ = 0;
+  Eigen::Matrix<double, 4, 2 * kNumStates + 4> servo_ =
+      Eigen::Matrix<double, 4, 2 * kNumStates + 4>::Zero();
+  std::array<LtvMatrix, 4> stage_J_;
+  LtvMatrix jump_J_, step_M_, sub_M_, ltv_work_, ltv_K_;
   static constexpr double kInf = std::numeric_limits<double>::infinity();
 };
 
@@ -449,6 +648,7 @@ ClosedLoopResult SimulateArsLqr(const PlantInstance& plant, const DesignModel& d
   };
   loop.Finish(loop.Run(before, [&](double t) { run.Advance(t); }, [&] { return run.state(); },
                        on_envelope_stop, [&](double t_next) { return run.After(t_next); }));
+  run.FinishLtv();
   if (sum.n_redesigns == 0 || !std::isfinite(sum.lambda_min)) {
     sum.lambda_min = sum.lambda_max = 0.0;
   }

@@ -54,6 +54,7 @@ class PlantRuntime {
 
   bool has_actuators() const { return spec_.actuators.any(); }
   bool has_actuator(int j) const { return spec_.actuators.channel(j).present(); }
+  const ActuatorChannel& actuator(int j) const { return spec_.actuators.channel(j); }
   double actuator_tau(int j) const { return spec_.actuators.channel(j).tau_s; }
   /// The rate of actuator j at position `pos` commanded to `cmd` (0 without an actuator).
   double ActuatorRate(int j, double cmd, double pos) const {

@@ -218,6 +218,10 @@ class ArsLqrController {
                         const std::array<double, kNumControls>& tau, TrueLoop* out);
   /// The believed loop as the true one (when the plant is the design model at that time).
   void BelievedAsTrue(int loop, TrueLoop* out) const;
+  /// Applies the gain K (of the same loop's shape) from now on instead of the design's own
+  /// (ClosedLoopOptions::replay_gains): it replaces the design's K̄ (the record, the true loop
+  /// and the next warm start see it). No allocation.
+  void HoldGain(int loop, const LoopGainMatrix& K);
 
   int loops() const { return n_loops_; }
   const LoopDesign& design(int loop) const { return designs_[loop]; }

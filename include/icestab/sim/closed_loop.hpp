@@ -20,6 +20,7 @@
 #include "icestab/model/icing.hpp"
 #include "icestab/model/plant.hpp"
 #include "icestab/sim/metrics.hpp"
+#include "icestab/sim/ltv.hpp"
 #include "icestab/sim/open_loop.hpp"
 
 namespace icestab {
@@ -30,6 +31,8 @@ enum class ControlUpdate {
   kDiscrete,    ///< held over a step, then u += dt·μ(t_k) — unstable with the paper's weights
 };
 std::string_view ToString(ControlUpdate u);
+
+struct FrozenRecord;
 
 struct ClosedLoopOptions {
   SimulationOptions simulation;
@@ -61,6 +64,16 @@ struct ClosedLoopOptions {
   /// docs/margins.md): broken at the plant inputs, the whole implemented controller around the
   /// plant's linearization at that time (with its actuators). Off by default.
   bool margins = false;
+  /// The time-varying closed loop along the run (`analysis.ltv`, docs/ltv.md): the transition
+  /// matrix of the variational system integrated with the flight's own RK4 stages, its growth
+  /// over the run and over windows, and a certificate. Off by default.
+  bool ltv = false;
+  LtvOptions ltv_options;
+  /// Hold the gains of another flight instead of the new designs' (the k-th redesign applies
+  /// the K̄ of `replay_gains`' records of redesign k; the records of this flight keep their own
+  /// designs). For sensitivity studies with the gain schedule fixed, e.g. the variational
+  /// test of docs/ltv.md. Null: the designs' own gains.
+  const std::vector<FrozenRecord>* replay_gains = nullptr;
   bool record_time_series = true;
   bool record_frozen = true;
   std::string Validate() const;
@@ -148,12 +161,19 @@ struct ClosedLoopSummary {
   // AN-NDI only (zero for ARS-LQR): observer errors and RBF weights (docs/controller.md).
   std::array<double, 3> max_observer_error{};  ///< max |x − x_a| of the u̇, ẇ, q̇ channels
   double max_weight_norm = 0.0;                ///< max over time and channels of ‖Ŵ_i‖
+  /// With ClosedLoopOptions::ltv: the time-varying closed loop (docs/ltv.md); not computed else.
+  LtvSummary ltv;
 };
 
 struct ClosedLoopResult {
   ClosedLoopSummary summary;
   std::vector<ClosedLoopSample> samples;
   std::vector<FrozenRecord> frozen;
+  /// With ClosedLoopOptions::ltv: the windows' growth, and Φ(t_end, 0) =
+  /// ltv_transition·e^{ltv_log_scale} in the state order of docs/ltv.md.
+  std::vector<LtvWindow> ltv_windows;
+  LtvMatrix ltv_transition;
+  double ltv_log_scale = 0.0;
 };
 
 /// Runs the closed loop from x0 with initial controls u0 (normally the trim).

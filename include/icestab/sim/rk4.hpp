@@ -18,4 +18,23 @@ void Rk4Step(F&& f, double t, double h, Vector* y) {
   *y += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
 }
 
+/// The same step (the same arithmetic, so the same bits), calling stage(i, t_i, y_i) with each
+/// stage's time and state, i = 0 … 3, before f is evaluated there: the points where the
+/// variational equation's RK4 step takes its Jacobians (docs/ltv.md).
+template <typename Vector, typename F, typename Stage>
+void Rk4Step(F&& f, double t, double h, Vector* y, Stage&& stage) {
+  stage(0, t, *y);
+  const Vector k1 = f(t, *y);
+  const Vector y2(*y + (0.5 * h) * k1);
+  stage(1, t + 0.5 * h, y2);
+  const Vector k2 = f(t + 0.5 * h, y2);
+  const Vector y3(*y + (0.5 * h) * k2);
+  stage(2, t + 0.5 * h, y3);
+  const Vector k3 = f(t + 0.5 * h, y3);
+  const Vector y4(*y + h * k3);
+  stage(3, t + h, y4);
+  const Vector k4 = f(t + h, y4);
+  *y += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+}
+
 }  // namespace icestab
