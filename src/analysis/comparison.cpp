@@ -50,6 +50,15 @@ const std::vector<ComparisonMetric>& ComparedMetrics() {
   return k;
 }
 
+const std::vector<ComparisonMetric>& MarginMetrics() {
+  static const std::vector<ComparisonMetric> k = {
+      {"min_pm_deg", "deg", [](const RunRow& r) { return r.min_pm_deg; }},
+      {"min_delay_margin_s", "s", [](const RunRow& r) { return r.min_delay_margin_s; }},
+      {"min_disk_alpha", "–", [](const RunRow& r) { return r.min_disk_alpha; }},
+  };
+  return k;
+}
+
 namespace {
 
 // The closed-loop variants of a store in first-appearance (run id) order, with their
@@ -112,14 +121,16 @@ std::map<std::string, std::string> References(const ComparedRuns& c) {
   return reference_of;
 }
 
-// Each metric's spread over the ok runs of variant v at κ (NaN: all κ), and the failures.
-VariantSummary Summarize(const ComparedRuns& c, const std::string& v, double k) {
+// Each metric's spread over the ok runs of variant v at κ (NaN: all κ), and the failures;
+// with `margins`, each margin's spread over the ok runs that have margins.
+VariantSummary Summarize(const ComparedRuns& c, const std::string& v, double k, bool margins) {
   const auto& metrics = ComparedMetrics();
+  const auto& margin_metrics = MarginMetrics();
   VariantSummary s;
   s.variant = v;
   s.controller = c.controller_of.at(v);
   s.kappa = k;
-  std::vector<std::vector<double>> values(metrics.size());
+  std::vector<std::vector<double>> values(metrics.size()), margin_values(margin_metrics.size());
   for (const auto& [key, r] : c.by_key) {
     if (!ComparedRuns::InGroup(key, v, k)) continue;
     ++s.runs;
@@ -128,8 +139,17 @@ VariantSummary Summarize(const ComparedRuns& c, const std::string& v, double k) 
       continue;
     }
     for (std::size_t m = 0; m < metrics.size(); ++m) values[m].push_back(metrics[m].get(*r));
+    if (!margins || std::isnan(r->min_pm_deg)) continue;
+    ++s.margin_runs;
+    for (std::size_t m = 0; m < margin_metrics.size(); ++m) {
+      const double x = margin_metrics[m].get(*r);
+      if (!std::isnan(x)) margin_values[m].push_back(x);
+    }
   }
   for (auto& vals : values) s.metrics.push_back(Spread(std::move(vals)));
+  if (margins) {
+    for (auto& vals : margin_values) s.margins.push_back(Spread(std::move(vals)));
+  }
   return s;
 }
 
@@ -180,8 +200,10 @@ ControllerComparison CompareControllers(const std::vector<RunRow>& runs) {
   for (const auto& [v, ref] : reference_of) {
     if (ref != out.reference) out.reference = "per variant";
   }
+  // Ok runs only: a trim_failed or bad_input row leaves its numbers at 0, not NaN.
+  for (const auto& [key, r] : c.by_key) out.has_margins |= Ok(*r) && !std::isnan(r->min_pm_deg);
   for (const std::string& v : c.variants) {
-    for (double k : c.KappaGroups(v)) out.summaries.push_back(Summarize(c, v, k));
+    for (double k : c.KappaGroups(v)) out.summaries.push_back(Summarize(c, v, k, out.has_margins));
   }
   for (const std::string& v : c.variants) {
     const auto ref = reference_of.find(v);

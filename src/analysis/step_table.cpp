@@ -20,6 +20,15 @@ double Quantile(const std::vector<double>& sorted, double q) {
   return sorted[std::min(k, sorted.size()) - 1];
 }
 
+// Folds v into the running minimum `*m`, NaN skipped (NaN until a value comes).
+void FoldMin(double v, double* m) {
+  if (!std::isnan(v) && (std::isnan(*m) || v < *m)) *m = v;
+}
+
+// A run that flew a design: trim_failed and bad_input rows leave their numbers at 0
+// (docs/results-format.md), which are no margins.
+bool FlewADesign(const RunRow& r) { return r.status != "trim_failed" && r.status != "bad_input"; }
+
 double Mean(const std::vector<double>& v) {
   if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
   double s = 0.0;
@@ -79,6 +88,8 @@ StepTable ComputeStepTable(const std::vector<RunRow>& runs,
       std::vector<double> j, to3, tobest, settle;
       int stable = 0;
       row.worst_margin = std::numeric_limits<double>::infinity();
+      row.worst_pm_deg = row.worst_delay_margin_s = row.worst_disk_alpha =
+          std::numeric_limits<double>::quiet_NaN();
       double wall = 0.0;
       int timed = 0;
       for (const auto& [ic, r] : by_ic) {
@@ -96,6 +107,11 @@ StepTable ComputeStepTable(const std::vector<RunRow>& runs,
         row.worst_u_err_mps = std::max(row.worst_u_err_mps, r->max_abs_u_err_mps);
         row.worst_h_err_m = std::max(row.worst_h_err_m, r->max_abs_h_err_m);
         settle.push_back(r->settling_time_s);
+        if (FlewADesign(*r)) {
+          FoldMin(r->min_pm_deg, &row.worst_pm_deg);
+          FoldMin(r->min_delay_margin_s, &row.worst_delay_margin_s);
+          FoldMin(r->min_disk_alpha, &row.worst_disk_alpha);
+        }
         row.redesigns_per_run += r->n_redesigns;
         if (const auto w = wall_s.find(r->run_id); w != wall_s.end()) {
           wall += w->second;

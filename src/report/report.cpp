@@ -18,6 +18,7 @@
 #include "report_tables.hpp"
 #include "table.hpp"
 #include "true_loop.hpp"
+#include "worst_design.hpp"
 
 namespace icestab {
 namespace {
@@ -48,6 +49,8 @@ struct Analyses {
   /// margins section, so that other stores' reports stay as they were.
   bool has_margins = false;
   std::vector<report::GroupMargins> margins;
+  std::vector<GroupMarginEnvelope> margin_envelopes;
+  std::vector<report::WorstDesign> worst_designs;  ///< re-flown (worst_design.hpp)
 };
 
 Analyses Analyse(const ResultsReader& store, const fs::path& results, double step_tolerance) {
@@ -71,7 +74,11 @@ Analyses Analyse(const ResultsReader& store, const fs::path& results, double ste
   a.design_models = report::CompareDesignModels(
       store.runs(), ReadJsonFile(results / "manifest.json").value("variants", nlohmann::json()));
   a.has_margins = report::HasMargins(store, a.lqr_runs);
-  if (a.has_margins) a.margins = report::SummarizeMargins(store, a.lqr_runs);
+  if (a.has_margins) {
+    a.margins = report::SummarizeMargins(store, a.lqr_runs);
+    a.margin_envelopes = ComputeMarginEnvelopes(store);
+    a.worst_designs = report::ReflyWorstDesigns(store, results, a.margins);
+  }
   a.has_true_loop = report::HasTrueLoop(a.lqr_runs);
   if (!a.has_true_loop) return a;
   const ResultsReader true_store = store.TrueLoop();
@@ -125,14 +132,20 @@ void WriteTables(const Analyses& a, const std::vector<RunRow>& runs, const fs::p
       {"stability_hulls.csv", report::StabilityHullsTable(a.stability)},
       {"envelopes.csv", report::EnvelopesTable(a.envelopes)},
       {"groups.csv", report::GroupsTable(a.envelopes)},
-      {"step_table.csv", report::StepTableModel(a.steps)},
+      {"step_table.csv", report::StepTableModel(a.steps, a.has_margins)},
       {"recommendations.csv", report::RecommendationsTable(a.steps)}};
   for (const auto& [name, table] : tables) WriteFileAtomic(out / name, table.Csv());
   WriteOrRemove(a.has_true_loop, TrueLoopTables(a), out);
   WriteOrRemove(a.design_models.applies(),
                 {{"design_model_penalty.csv", report::DesignModelPenaltyTable(a.design_models)}},
                 out);
-  WriteOrRemove(a.has_margins, {{"margins.csv", report::MarginsTable(a.margins)}}, out);
+  WriteOrRemove(a.has_margins,
+                {{"margins.csv", report::MarginsTable(a.margins)},
+                 {"margin_envelopes.csv", report::MarginEnvelopesTable(a.margin_envelopes)},
+                 {"worst_designs.csv", report::WorstDesignsTable(a.worst_designs)},
+                 {"worst_design_response.csv", report::WorstDesignResponseTable(a.worst_designs)},
+                 {"worst_design_loops.csv", report::WorstDesignLoopsTable(a.worst_designs)}},
+                out);
   const char* comparison_files[] = {"comparison.csv", "comparison_pairs.csv",
                                     "comparison_timeseries.csv"};
   if (!a.comparison.applies()) {
@@ -168,6 +181,12 @@ std::string ComparisonMarkdown(const ControllerComparison& c) {
       "∫δė² dt, ∫δṫ² dt, sign changes of q, total variation of δe and δt, max |α − α_trim|, "
       "max |h − h_ref|, max |u − u_ref|. comparison.csv and comparison_pairs.csv have every "
       "number.\n";
+  if (c.has_margins) {
+    md += "\nRobustness margins (the store has them, docs/margins.md): each run's worst phase "
+          "margin, delay margin and simultaneous disk α over its frozen-time designs, as "
+          "median [5th, 95th percentile] over each side's ok runs; \"—\" for a variant without "
+          "them (AN-NDI has no frozen-time linear design), so there is no paired difference.\n";
+  }
   for (const PairedDifference& p : c.pairs) {
     md += "\n### " + p.variant + " vs " + p.reference + ", κ = " + KappaLabel(p.kappa) + "\n\n" +
           PairCounts(p, p.variant) + "\n\n" + report::PairTable(c, p).Markdown();
@@ -268,7 +287,7 @@ std::vector<Section> TrueLoopSections(const Analyses& a) {
 // docs/report.md, "Robustness margins": present when some frozen record has margins.
 std::vector<Section> MarginsSections(const Analyses& a) {
   if (!a.has_margins) return {};
-  return {{"Robustness margins",
+  std::vector<Section> out = {{"Robustness margins",
            "The margins of the loop as flown at each frozen-time ARS-LQR design "
            "([analysis] margins = true; docs/margins.md), per group over its designs (one per "
            "run and frozen time whose margins were computed): the least phase margin and delay "
@@ -282,6 +301,32 @@ std::vector<Section> MarginsSections(const Analyses& a) {
            "its least delay margin. margins.csv has every number.",
            report::MarginsTable(a.margins),
            {}}};
+  out.push_back(
+      {"Margin envelopes over frozen time",
+       "Per group and frozen time, across its runs' designs with margins: the min, 5th "
+       "percentile, median, 95th percentile and max of the phase margin and the delay margin "
+       "of each channel and of the simultaneous disk margin α (margin_envelopes.csv; quantiles "
+       "as for the stability envelopes). Below, per group, the least 5th percentile of each "
+       "over the run, with its time.",
+       report::MarginEnvelopeSummaryTable(a.margin_envelopes),
+       {}});
+  Section worst{"Worst design per group",
+                "The design of least phase margin of each group (the worst design above), "
+                "re-flown: frozen.bin keeps each design's margins, not its matrices, so its run "
+                "is flown again from the store's campaign.toml with icestab's own API, that "
+                "frozen time's design is checked to reproduce the stored margins, and its loop "
+                "broken at the plant inputs, K̄_p(sI − Ā_p)⁻¹B̄_p, is evaluated channel by "
+                "channel with the other loop closed (worst_design_response.csv; its "
+                "realization in worst_design_loops.csv). The stored margins of the design, and "
+                "whether its response is drawn.",
+                report::WorstDesignsTable(a.worst_designs),
+                {}};
+  if (worst.table->empty()) {
+    worst.table.reset();
+    worst.lines.push_back("No group has a design with margins.");
+  }
+  out.push_back(std::move(worst));
+  return out;
 }
 
 std::string SectionsMarkdown(const std::vector<Section>& sections) {
@@ -320,7 +365,7 @@ std::string MarkdownReport(const fs::path& results, const ReportOutcome& outcome
   md << "\n\n## Relinearization step (paper Table 9 generalised)\n\n"
      << "J over initial conditions; J/J(3) and J/J(best) are means of per-initial-condition "
         "ratios (paired). The paper's column is its Table 9 normalized to N = 3.\n\n"
-     << report::StepTableModel(a.steps).Markdown();
+     << report::StepTableModel(a.steps, a.has_margins).Markdown();
   md << "\nRecommendations (largest N within " << Fixed(100 * step_tolerance, 3)
      << "% of the best cost with every run stable):\n\n";
   for (const StepRecommendation& r : a.steps.recommendations) {
@@ -390,7 +435,7 @@ std::string HtmlPage(const fs::path& results, const fs::path& out, const ReportO
   for (const auto& [k, v] : a.statuses) h << " " << HtmlEscape(k) << " " << v << ";";
   h << "</p>\n<h2>Beside the paper</h2>\n<p>Relinearization step N (paper Table 9: J normalized "
        "to N = 3; icestab: mean over initial conditions of J(N)/J(3), paired).</p>\n"
-    << report::StepTableModel(a.steps).Html() << "<ul>";
+    << report::StepTableModel(a.steps, a.has_margins).Html() << "<ul>";
   for (const StepRecommendation& r : a.steps.recommendations) {
     h << "<li>" << HtmlEscape(r.variant) << ", κ = " << Fixed(r.kappa, 4) << ": "
       << HtmlEscape(r.reason) << "</li>";
@@ -412,7 +457,10 @@ std::string HtmlPage(const fs::path& results, const fs::path& out, const ReportO
          "true_clouds.csv, true_alpha_shapes.csv.";
   }
   if (a.design_models.applies()) h << " The design models: design_model_penalty.csv.";
-  if (a.has_margins) h << " The robustness margins: margins.csv.";
+  if (a.has_margins) {
+    h << " The robustness margins: margins.csv, margin_envelopes.csv, worst_designs.csv, "
+         "worst_design_response.csv, worst_design_loops.csv.";
+  }
   h << "</p>\n</body></html>\n";
   return h.str();
 }

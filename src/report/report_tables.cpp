@@ -2,11 +2,14 @@
 #include "report_tables.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <complex>
 #include <cstdio>
 #include <initializer_list>
 #include <limits>
 #include <map>
+#include <numbers>
 #include <set>
 #include <string>
 
@@ -46,29 +49,43 @@ double MaxAbscissa(const GroupEnvelope& g) {
 
 }  // namespace
 
-Table StepTableModel(const StepTable& steps) {
+Table StepTableModel(const StepTable& steps, bool with_margins) {
   using S = Shown;
-  Table t(KeyColumns(false, {{"runs", "runs"},
-                          {"J_mean", "J mean"},
-                          {"J_median", "J median"},
-                          {"J_p95", "J p95"},
-                          {"J_over_N3", "J/J(3)"},
-                          {"paper_J_over_N3", "paper J/J(3)"},
-                          {"J_over_best", "J/J(best)"},
-                          {"stable_fraction", "stable"},
-                          {"worst_margin", "worst margin"},
-                          {"worst_h_err_m", "", S::kCsvOnly},
-                          {"worst_u_err_mps", "", S::kCsvOnly},
-                          {"mean_settling_s", "", S::kCsvOnly},
-                          {"redesigns_per_run", "", S::kCsvOnly},
-                          {"wall_ms_per_run", "ms/run"}}));
+  std::vector<Column> columns = KeyColumns(false, {{"runs", "runs"},
+                                                   {"J_mean", "J mean"},
+                                                   {"J_median", "J median"},
+                                                   {"J_p95", "J p95"},
+                                                   {"J_over_N3", "J/J(3)"},
+                                                   {"paper_J_over_N3", "paper J/J(3)"},
+                                                   {"J_over_best", "J/J(best)"},
+                                                   {"stable_fraction", "stable"},
+                                                   {"worst_margin", "worst margin"},
+                                                   {"worst_h_err_m", "", S::kCsvOnly},
+                                                   {"worst_u_err_mps", "", S::kCsvOnly},
+                                                   {"mean_settling_s", "", S::kCsvOnly},
+                                                   {"redesigns_per_run", "", S::kCsvOnly},
+                                                   {"wall_ms_per_run", "ms/run"}});
+  if (with_margins) {
+    columns.push_back({"worst_pm_deg", "worst PM (°)"});
+    columns.push_back({"worst_delay_margin_s", "worst delay margin (s)"});
+    columns.push_back({"worst_disk_alpha", "worst disk α"});
+  }
+  Table t(std::move(columns));
   for (const StepRow& r : steps.rows) {
-    t.Add({Text(r.variant), Number(r.kappa, 4), Integer(r.steps), Integer(r.runs),
-           Number(r.j_mean, 6), Number(r.j_median, 6), Number(r.j_p95, 6),
-           Number(r.j_over_n3, 5), Optional(r.paper_over_n3, 5), Number(r.j_over_best, 5),
-           Percent(r.stable_fraction, 4), Number(r.worst_margin, 3), Exact(r.worst_h_err_m),
-           Exact(r.worst_u_err_mps), Exact(r.mean_settling_s), Exact(r.redesigns_per_run),
-           Number(r.wall_ms_per_run, 3)});
+    std::vector<Cell> row = {Text(r.variant), Number(r.kappa, 4), Integer(r.steps),
+                             Integer(r.runs), Number(r.j_mean, 6), Number(r.j_median, 6),
+                             Number(r.j_p95, 6), Number(r.j_over_n3, 5),
+                             Optional(r.paper_over_n3, 5), Number(r.j_over_best, 5),
+                             Percent(r.stable_fraction, 4), Number(r.worst_margin, 3),
+                             Exact(r.worst_h_err_m), Exact(r.worst_u_err_mps),
+                             Exact(r.mean_settling_s), Exact(r.redesigns_per_run),
+                             Number(r.wall_ms_per_run, 3)};
+    if (with_margins) {
+      row.push_back(Number(r.worst_pm_deg, 4));
+      row.push_back(Number(r.worst_delay_margin_s, 4));
+      row.push_back(Number(r.worst_disk_alpha, 4));
+    }
+    t.Add(std::move(row));
   }
   return t;
 }
@@ -230,6 +247,15 @@ ComparisonTables MakeComparisonTables(const ControllerComparison& c,
                      Exact(s.metrics[m].p05), Exact(s.metrics[m].median),
                      Exact(s.metrics[m].p95)});
     }
+    // The margins (a store with margins; the variants that have them: ARS-LQR's).
+    if (s.margin_runs == 0) continue;
+    const auto& margin_metrics = MarginMetrics();
+    for (std::size_t m = 0; m < margin_metrics.size(); ++m) {
+      t.summary.Add({Text(s.variant), Word(s.controller), Word(KappaLabel(s.kappa)),
+                     Integer(s.runs), Integer(s.failures), Word(margin_metrics[m].name),
+                     Exact(s.margins[m].p05), Exact(s.margins[m].median),
+                     Exact(s.margins[m].p95)});
+    }
   }
   for (const PairedDifference& p : c.pairs) {
     for (std::size_t m = 0; m < metrics.size(); ++m) {
@@ -289,6 +315,31 @@ Table PairTable(const ControllerComparison& c, const PairedDifference& p) {
            Word(Fixed(diff.median, 3) + " [" + Fixed(diff.p05, 3) + ", " + Fixed(diff.p95, 3) +
                 "]"),
            Percent(p.reference_better[m], 3)});
+  }
+  if (!c.has_margins) return t;
+  // The margins: each side's median [p05, p95] over its ok runs with margins ("—" for a
+  // variant without them: AN-NDI has no frozen-time linear design), never a paired
+  // difference (no compared controller has margins beside ARS-LQR's).
+  const auto& margin_metrics = MarginMetrics();
+  auto summary_of = [&c, &p](const std::string& variant) -> const VariantSummary* {
+    for (const VariantSummary& s : c.summaries) {
+      if (s.variant == variant &&
+          (s.kappa == p.kappa || (std::isnan(s.kappa) && std::isnan(p.kappa)))) {
+        return s.margin_runs > 0 ? &s : nullptr;
+      }
+    }
+    return nullptr;
+  };
+  const VariantSummary* ref = summary_of(p.reference);
+  const VariantSummary* var = summary_of(p.variant);
+  auto spread = [](const VariantSummary* s, std::size_t m) {
+    if (s == nullptr) return Cell{"", "—"};
+    const MetricSpread& r = s->margins[m];
+    return Word(Fixed(r.median, 4) + " [" + Fixed(r.p05, 4) + ", " + Fixed(r.p95, 4) + "]");
+  };
+  for (std::size_t m = 0; m < margin_metrics.size(); ++m) {
+    t.Add({Word(margin_metrics[m].name), Word(margin_metrics[m].unit), spread(ref, m),
+           spread(var, m), Cell{"", "—"}, Cell{"", "—"}});
   }
   return t;
 }
@@ -402,6 +453,180 @@ Table MarginsTable(const std::vector<GroupMargins>& groups) {
                  : Cell{"", "—"},
            worst ? Exact(g.worst_t) : Empty(), Number(g.worst_pm_deg, 4),
            Number(g.worst_delay_margin_s, 4)});
+  }
+  return t;
+}
+
+namespace {
+
+// The margin envelopes' quantities: CSV prefix, display name, and the spread of a row.
+struct MarginQuantity {
+  const char* prefix;
+  const char* heading;
+  const Spread& (*of)(const MarginEnvelopeRow&);
+};
+const Spread& PmE(const MarginEnvelopeRow& r) { return r.pm_deg_e; }
+const Spread& PmT(const MarginEnvelopeRow& r) { return r.pm_deg_t; }
+const Spread& DelayE(const MarginEnvelopeRow& r) { return r.delay_margin_s_e; }
+const Spread& DelayT(const MarginEnvelopeRow& r) { return r.delay_margin_s_t; }
+const Spread& Alpha(const MarginEnvelopeRow& r) { return r.disk_alpha; }
+constexpr MarginQuantity kMarginQuantities[] = {
+    {"pm_deg_e", "PM δe (°)", PmE},
+    {"pm_deg_t", "PM δt (°)", PmT},
+    {"delay_margin_s_e", "delay margin δe (s)", DelayE},
+    {"delay_margin_s_t", "delay margin δt (s)", DelayT},
+    {"disk_alpha", "disk α", Alpha},
+};
+
+// The balanced disk margin α's exclusion region of the Nyquist plane (Seiler, Packard &
+// Gahinet 2020, skew 0): L·f = −1 for a gain-phase f in the disk through (2 − α)/(2 + α) and
+// (2 + α)/(2 − α) puts L in the disk through −(2 + α)/(2 − α) and −(2 − α)/(2 + α) on the
+// real axis: centre −(4 + α²)/(4 − α²), radius 4α/(4 − α²). NaN for α ≥ 2 (a half-plane or
+// more) and for a NaN α.
+std::pair<double, double> DiskRegion(double alpha) {
+  if (!(alpha >= 0.0 && alpha < 2.0)) {
+    return {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN()};
+  }
+  const double d = 4.0 - alpha * alpha;
+  return {-(4.0 + alpha * alpha) / d, 4.0 * alpha / d};
+}
+
+}  // namespace
+
+Table MarginEnvelopesTable(const std::vector<GroupMarginEnvelope>& envelopes) {
+  std::vector<std::string> names = {"variant", "kappa", "steps", "t"};
+  for (const MarginQuantity& q : kMarginQuantities) {
+    for (const char* stat : {"min", "p05", "median", "p95", "max"}) {
+      names.push_back(std::string(q.prefix) + "_" + stat);
+    }
+  }
+  for (const char* n : {"designs", "failed", "exact"}) names.push_back(n);
+  Table t = Table::CsvOnly(names);
+  for (const GroupMarginEnvelope& g : envelopes) {
+    for (const MarginEnvelopeRow& r : g.rows) {
+      std::vector<Cell> row = {Text(g.variant), Number(g.kappa, 4), Integer(g.steps),
+                               Exact(r.t)};
+      bool exact = true;
+      for (const MarginQuantity& q : kMarginQuantities) {
+        AddSpread(q.of(r), &row);
+        exact = exact && q.of(r).exact;
+      }
+      row.push_back(Integer(r.designs));
+      row.push_back(Integer(r.failed));
+      row.push_back(Integer(exact ? 1 : 0));
+      t.Add(std::move(row));
+    }
+  }
+  return t;
+}
+
+Table MarginEnvelopeSummaryTable(const std::vector<GroupMarginEnvelope>& envelopes) {
+  const Shown d = Shown::kDisplayOnly;
+  std::vector<Column> columns = {{"", "variant", d}, {"", "κ", d}, {"", "N", d},
+                                 {"", "frozen times", d}};
+  for (const MarginQuantity& q : kMarginQuantities) {
+    columns.push_back({"", std::string("least p05 ") + q.heading + " (t s)", d});
+  }
+  Table t(std::move(columns));
+  for (const GroupMarginEnvelope& g : envelopes) {
+    std::vector<Cell> row = {Text(g.variant), Number(g.kappa, 4), Integer(g.steps),
+                             Integer(static_cast<std::int64_t>(g.rows.size()))};
+    for (const MarginQuantity& q : kMarginQuantities) {
+      const MarginEnvelopeRow* least = nullptr;
+      for (const MarginEnvelopeRow& r : g.rows) {
+        const double v = q.of(r).p05;
+        if (!std::isnan(v) && (least == nullptr || v < q.of(*least).p05)) least = &r;
+      }
+      row.push_back(least == nullptr ? Cell{"", "—"}
+                                     : Word(Fixed(q.of(*least).p05, 4) + " (" +
+                                            Fixed(least->t, 5) + ")"));
+    }
+    t.Add(std::move(row));
+  }
+  return t;
+}
+
+Table WorstDesignsTable(const std::vector<WorstDesign>& designs) {
+  using S = Shown;
+  std::vector<Column> columns = KeyColumns(false, {{"run_id", "worst design: run @ t (s)"},
+                                                   {"t_s", "", S::kCsvOnly},
+                                                   {"drawn", "frequency response"},
+                                                   {"reason", "", S::kCsvOnly}});
+  // The stored margins: all in the CSV, the main ones displayed.
+  const std::set<std::string> displayed = {"pm_deg_e", "wc_e", "delay_margin_s_e",
+                                           "pm_deg_t", "wc_t", "disk_alpha"};
+  const std::map<std::string, std::string> headings = {
+      {"pm_deg_e", "PM δe (°)"},      {"wc_e", "ωc δe (rad/s)"},
+      {"delay_margin_s_e", "delay margin δe (s)"}, {"pm_deg_t", "PM δt (°)"},
+      {"wc_t", "ωc δt (rad/s)"},      {"disk_alpha", "disk α"}};
+  LoopMargins probe;
+  std::vector<std::string> margin_names;
+  VisitRecordedMargins(probe, [&](const char* name, double) { margin_names.push_back(name); });
+  for (const std::string& n : margin_names) {
+    if (displayed.count(n)) {
+      columns.push_back({n, headings.at(n)});
+    } else {
+      columns.push_back({n, "", S::kCsvOnly});
+    }
+  }
+  for (const char* n : {"disk_w_e", "disk_w_t", "disk_w", "disk_center_e", "disk_radius_e",
+                        "disk_center_t", "disk_radius_t", "disk_center", "disk_radius"}) {
+    columns.push_back({n, "", S::kCsvOnly});
+  }
+  Table t(std::move(columns));
+  for (const WorstDesign& w : designs) {
+    std::vector<Cell> row = {Text(w.variant), Number(w.kappa, 4), Integer(w.steps),
+                             Cell{std::to_string(w.run_id),
+                                  std::to_string(w.run_id) + " @ " + Fixed(w.t, 5)},
+                             Exact(w.t),
+                             Cell{w.drawn ? "1" : "0",
+                                  w.drawn ? "drawn" : "not drawn: " + w.reason},
+                             Text(w.reason)};
+    for (double v : w.stored) row.push_back(Number(v, 4));
+    for (double v : w.disk_w) row.push_back(Exact(v));
+    // Channel e, channel t, simultaneous (VisitRecordedMargins indices 10, 11, 12).
+    for (int k : {10, 11, 12}) {
+      const auto [centre, radius] = DiskRegion(w.stored[k]);
+      row.push_back(Exact(centre));
+      row.push_back(Exact(radius));
+    }
+    t.Add(std::move(row));
+  }
+  return t;
+}
+
+Table WorstDesignResponseTable(const std::vector<WorstDesign>& designs) {
+  Table t = Table::CsvOnly({"variant", "kappa", "steps", "run_id", "t_s", "channel", "w_rad_s",
+                            "re", "im", "mag_db", "phase_deg"});
+  for (const WorstDesign& w : designs) {
+    for (int ch = 0; ch < 2; ++ch) {
+      for (const ResponsePoint& p : w.response) {
+        const std::complex<double> l = p.channel[ch];
+        t.Add({Text(w.variant), Exact(w.kappa), Integer(w.steps), Integer(w.run_id), Exact(w.t),
+               Word(ch == 0 ? "e" : "t"), Exact(p.w_rad_s), Exact(l.real()), Exact(l.imag()),
+               Exact(20.0 * std::log10(std::abs(l))),
+               Exact(std::arg(l) * 180.0 / std::numbers::pi)});
+      }
+    }
+  }
+  return t;
+}
+
+Table WorstDesignLoopsTable(const std::vector<WorstDesign>& designs) {
+  Table t = Table::CsvOnly({"variant", "kappa", "steps", "run_id", "t_s", "matrix", "row", "col",
+                            "value"});
+  for (const WorstDesign& w : designs) {
+    if (!w.drawn) continue;
+    const std::pair<const char*, const Eigen::MatrixXd*> matrices[] = {
+        {"A", &w.A}, {"B", &w.B}, {"C", &w.C}, {"D", &w.D}};
+    for (const auto& [name, m] : matrices) {
+      for (Eigen::Index i = 0; i < m->rows(); ++i) {
+        for (Eigen::Index j = 0; j < m->cols(); ++j) {
+          t.Add({Text(w.variant), Exact(w.kappa), Integer(w.steps), Integer(w.run_id),
+                 Exact(w.t), Word(name), Integer(i), Integer(j), Exact((*m)(i, j))});
+        }
+      }
+    }
   }
   return t;
 }

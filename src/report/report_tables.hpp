@@ -10,15 +10,18 @@
 #include "icestab/analysis/clouds.hpp"
 #include "icestab/analysis/comparison.hpp"
 #include "icestab/analysis/envelope.hpp"
+#include "icestab/analysis/margin_envelope.hpp"
 #include "icestab/analysis/step_table.hpp"
 #include "margins_summary.hpp"
 #include "table.hpp"
 #include "true_loop.hpp"
+#include "worst_design.hpp"
 
 namespace icestab::report {
 
-/// step_table.csv and the displayed step table (paper Table 9 generalised).
-Table StepTableModel(const StepTable& steps);
+/// step_table.csv and the displayed step table (paper Table 9 generalised); with
+/// `with_margins` (the store has margins) also the worst PM, delay margin and disk α per row.
+Table StepTableModel(const StepTable& steps, bool with_margins);
 /// recommendations.csv.
 Table RecommendationsTable(const StepTable& steps);
 /// groups.csv and the displayed envelope summary (one row per group).
@@ -63,5 +66,20 @@ Table DesignModelPenaltyTable(const DesignModelComparison& c);
 /// lower gain margin closest to 0 dB, the shares of designs meeting 6 dB / 60° (the paper),
 /// 6 dB / 45° (MIL-F-9490D) and a delay margin above half the hold, and the worst design.
 Table MarginsTable(const std::vector<GroupMargins>& groups);
+/// margin_envelopes.csv: per group and frozen time the five-number spreads of the PM and
+/// delay margin of each channel and of the simultaneous disk α, the designs and failures.
+Table MarginEnvelopesTable(const std::vector<GroupMarginEnvelope>& envelopes);
+/// The displayed summary of the margin envelopes: per group the least 5th percentile over
+/// frozen time of each quantity, with its time.
+Table MarginEnvelopeSummaryTable(const std::vector<GroupMarginEnvelope>& envelopes);
+
+/// worst_designs.csv and its displayed table: each group's worst design, whether its
+/// frequency response is drawn (else why not), its stored margins and the disk-margin
+/// exclusion regions of the Nyquist plane.
+Table WorstDesignsTable(const std::vector<WorstDesign>& designs);
+/// worst_design_response.csv: the channel loops L_e(jω), L_t(jω) of each drawn design.
+Table WorstDesignResponseTable(const std::vector<WorstDesign>& designs);
+/// worst_design_loops.csv: the realization (A, B, C, D) of each drawn design's loop.
+Table WorstDesignLoopsTable(const std::vector<WorstDesign>& designs);
 
 }  // namespace icestab::report

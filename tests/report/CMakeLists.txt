@@ -18,11 +18,13 @@ add_test(NAME Report.TrueLoopSectionsAgreeWithRunsCsv
          WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
 set_tests_properties(Report.TrueLoopSectionsAgreeWithRunsCsv PROPERTIES TIMEOUT 300 LABELS "report")
 
-# The report's robustness margins (docs/report.md, "Robustness margins") against an
-# independent computation from frozen.bin in numpy (tests/report/check_margins_report.py), on
-# tests/report/data/margins_small.toml; a store without margins (campaigns/smoke.toml) without
-# the section.
+# The report's robustness margins (docs/report.md, "Robustness margins": margins.csv, the
+# margin envelopes, the re-flown worst designs' frequency responses, the step table's and the
+# controller comparison's margins) against independent computations from frozen.bin and
+# runs.csv in numpy (tests/report/check_margins_report.py, check_margin_envelopes_report.py),
+# on tests/report/data/margins_small.toml and margins_comparison.toml; a store without margins
+# (campaigns/smoke.toml) without any of it.
 add_test(NAME Report.MarginsSectionAgreesWithFrozenBin
          COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/margins_report_test.sh" "$<TARGET_FILE:icestab>"
          WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
-set_tests_properties(Report.MarginsSectionAgreesWithFrozenBin PROPERTIES TIMEOUT 120 LABELS "report")
+set_tests_properties(Report.MarginsSectionAgreesWithFrozenBin PROPERTIES TIMEOUT 300 LABELS "report")

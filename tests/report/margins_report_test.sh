@@ -3,8 +3,13 @@
 # (docs/report.md) in a folder of its own:
 #   1. tests/report/data/margins_small.toml (the Fig. 11 climb with margins on): margins.csv
 #      and report.md's table agree with an independent computation from frozen.bin, frozen.idx
-#      and runs.csv (tests/report/check_margins_report.py, numpy); index.html has the section.
-#   2. campaigns/smoke.toml (margins off): no margins.csv and no such section.
+#      and runs.csv (tests/report/check_margins_report.py, numpy); so do margin_envelopes.csv,
+#      the step table's margins, worst_designs.csv and the re-flown worst designs' frequency
+#      responses (tests/report/check_margin_envelopes_report.py); index.html has the sections;
+#      a second report of the store is byte-identical (the re-flights are deterministic).
+#   2. tests/report/data/margins_comparison.toml (ARS-LQR with margins against AN-NDI): the
+#      same, and the comparison's margin rows.
+#   3. campaigns/smoke.toml (margins off): none of the margins files, sections or columns.
 #
 #   tests/report/margins_report_test.sh /path/to/icestab      (from the source root)
 set -euo pipefail
@@ -24,13 +29,34 @@ run() {  # CAMPAIGN OUT: the runs and their report, without figures (not what is
 # 1. Margins on.
 run tests/report/data/margins_small.toml "$tmp/small"
 "$python" tests/report/check_margins_report.py "$tmp/small" "$tmp/small/report"
-grep -q "<h2>Robustness margins</h2>" "$tmp/small/report/index.html" || {
-  echo "FAIL: index.html has no Robustness margins section" >&2; exit 1; }
+"$python" tests/report/check_margin_envelopes_report.py "$tmp/small" "$tmp/small/report"
+for h in "Robustness margins" "Margin envelopes over frozen time" "Worst design per group"; do
+  grep -q "<h2>$h</h2>" "$tmp/small/report/index.html" || {
+    echo "FAIL: index.html has no $h section" >&2; exit 1; }
+done
+ICESTAB_PYTHON=/bin/false "$icestab" report "$tmp/small" --out "$tmp/small_again" >/dev/null 2>&1
+for f in "$tmp/small/report"/*.csv "$tmp/small/report/report.md"; do
+  cmp -s "$f" "$tmp/small_again/$(basename "$f")" || {
+    echo "FAIL: a second report differs in $(basename "$f")" >&2; exit 1; }
+done
+echo "margins_small: a second report is byte-identical"
 
-# 2. Margins off: the report is as it was before the section.
+# 2. Margins in the controller comparison.
+run tests/report/data/margins_comparison.toml "$tmp/cmp"
+"$python" tests/report/check_margins_report.py "$tmp/cmp" "$tmp/cmp/report"
+"$python" tests/report/check_margin_envelopes_report.py "$tmp/cmp" "$tmp/cmp/report"
+
+# 3. Margins off: the report is as it was before the sections.
 run campaigns/smoke.toml "$tmp/smoke"
-if [[ -e "$tmp/smoke/report/margins.csv" ]]; then echo "FAIL: smoke report has margins.csv" >&2; exit 1; fi
-if grep -q "Robustness margins" "$tmp/smoke/report/report.md" "$tmp/smoke/report/index.html"; then
-  echo "FAIL: smoke report has the Robustness margins section" >&2; exit 1
+for f in margins.csv margin_envelopes.csv worst_designs.csv worst_design_response.csv \
+         worst_design_loops.csv; do
+  if [[ -e "$tmp/smoke/report/$f" ]]; then echo "FAIL: smoke report has $f" >&2; exit 1; fi
+done
+if grep -q "Robustness margins\|Margin envelopes\|Worst design\|worst PM" \
+    "$tmp/smoke/report/report.md" "$tmp/smoke/report/index.html"; then
+  echo "FAIL: smoke report has a margins section or column" >&2; exit 1
 fi
-echo "smoke (margins off): no margins section or table"
+if head -1 "$tmp/smoke/report/step_table.csv" | grep -q worst_pm_deg; then
+  echo "FAIL: smoke step_table.csv has margins columns" >&2; exit 1
+fi
+echo "smoke (margins off): no margins section, table or column"

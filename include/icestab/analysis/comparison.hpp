@@ -22,6 +22,12 @@ struct ComparisonMetric {
 };
 const std::vector<ComparisonMetric>& ComparedMetrics();
 
+/// The robustness margins shown beside them when the store has margins (`analysis.margins`,
+/// docs/margins.md): each run's worst phase margin, delay margin and simultaneous disk α
+/// (runs.csv `min_pm_deg`, `min_delay_margin_s`, `min_disk_alpha`). ARS-LQR only: AN-NDI has
+/// no frozen-time linear design, so they are summarized per variant and never paired.
+const std::vector<ComparisonMetric>& MarginMetrics();
+
 /// Nearest-rank quantiles of the ok runs of a variant at one κ (κ NaN: all κ together).
 struct MetricSpread {
   double p05 = 0.0, median = 0.0, p95 = 0.0;
@@ -34,6 +40,10 @@ struct VariantSummary {
   int runs = 0;
   int failures = 0;  ///< status other than ok
   std::vector<MetricSpread> metrics;  ///< one per ComparedMetrics(), over the ok runs
+  /// One per MarginMetrics(), over the ok runs with margins (NaN skipped); empty unless
+  /// ControllerComparison::has_margins.
+  std::vector<MetricSpread> margins;
+  int margin_runs = 0;  ///< ok runs with margins (a finite or infinite min_pm_deg)
 };
 
 /// Paired differences (variant − reference) over the pairs where both runs are ok.
@@ -54,6 +64,8 @@ struct ControllerComparison {
   std::string reference;
   std::vector<VariantSummary> summaries;
   std::vector<PairedDifference> pairs;
+  /// Some compared run has margins (a non-NaN min_pm_deg): the summaries carry `margins`.
+  bool has_margins = false;
   bool applies() const { return !pairs.empty(); }
 };
 

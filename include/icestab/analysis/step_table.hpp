@@ -4,7 +4,8 @@
 /// variant, κ and N, the cost J over initial conditions (mean, median, 95th percentile), J
 /// normalized to N = 3 and to the best N paired by initial condition, the paper's Table 9
 /// normalized to N = 3 beside it, the stable fraction, the worst certificate margin and
-/// tracking error, redesigns and compute time per run; and the recommended N.
+/// tracking error, redesigns and compute time per run; with margins recorded
+/// (`analysis.margins`), the worst phase, delay and disk margins; and the recommended N.
 
 #include <map>
 #include <optional>
@@ -36,6 +37,13 @@ struct StepRow {
   double mean_settling_s = 0.0;
   double redesigns_per_run = 0.0;
   double wall_ms_per_run = 0.0;  ///< from timings.csv; NaN when absent
+  /// The worst margins over the runs (runs.csv `min_pm_deg`, `min_delay_margin_s`,
+  /// `min_disk_alpha`: each run's worst over its designs and both channels, docs/margins.md),
+  /// NaN skipped, over the runs that flew a design (status neither trim_failed nor bad_input,
+  /// whose numbers are 0); NaN when no run has margins (margins off).
+  double worst_pm_deg = 0.0;
+  double worst_delay_margin_s = 0.0;
+  double worst_disk_alpha = 0.0;
 };
 
 struct StepRecommendation {
