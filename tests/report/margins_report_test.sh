@@ -9,7 +9,10 @@
 #      a second report of the store is byte-identical (the re-flights are deterministic).
 #   2. tests/report/data/margins_comparison.toml (ARS-LQR with margins against AN-NDI): the
 #      same, and the comparison's margin rows.
-#   3. campaigns/smoke.toml (margins off): none of the margins files, sections or columns.
+#   3. Worst designs not drawn, with their reason: a sequential-structure store
+#      (tests/report/data/margins_sequential.toml), a changed campaign.toml, one whose aircraft
+#      cannot be found from the working directory.
+#   4. campaigns/smoke.toml (margins off): none of the margins files, sections or columns.
 #
 #   tests/report/margins_report_test.sh /path/to/icestab      (from the source root)
 set -euo pipefail
@@ -46,7 +49,36 @@ run tests/report/data/margins_comparison.toml "$tmp/cmp"
 "$python" tests/report/check_margins_report.py "$tmp/cmp" "$tmp/cmp/report"
 "$python" tests/report/check_margin_envelopes_report.py "$tmp/cmp" "$tmp/cmp/report"
 
-# 3. Margins off: the report is as it was before the sections.
+# 3. Worst designs that are not drawn, each with its reason (and the rest of the report intact):
+#    a sequential structure; a campaign.toml that is not the store's; one that cannot be loaded
+#    (the aircraft path resolves neither from the working directory nor from the store).
+not_drawn() {  # REPORT_DIR WHAT: every worst design is listed, none drawn, the reason says WHAT
+  "$python" - "$1/worst_designs.csv" "$1/worst_design_response.csv" "$2" <<'PY'
+import csv, sys
+rows = list(csv.DictReader(open(sys.argv[1], newline="", encoding="utf-8")))
+response = list(csv.DictReader(open(sys.argv[2], newline="", encoding="utf-8")))
+bad = [r for r in rows if r["drawn"] != "0" or sys.argv[3] not in r["reason"]]
+if not rows or bad or response:
+    sys.exit(f"FAIL: {sys.argv[1]}: expected every worst design not drawn because of "
+             f"'{sys.argv[3]}', got {[(r['drawn'], r['reason']) for r in rows]} and "
+             f"{len(response)} response rows")
+print(f"{len(rows)} worst designs listed, not drawn: {rows[0]['reason'][:90]}")
+PY
+}
+run tests/report/data/margins_sequential.toml "$tmp/seq"
+"$python" tests/report/check_margins_report.py "$tmp/seq" "$tmp/seq/report"
+not_drawn "$tmp/seq/report" "the sequential structure's loop is not drawn"
+cp -r "$tmp/small" "$tmp/changed"
+echo "# changed after the run" >>"$tmp/changed/campaign.toml"
+ICESTAB_PYTHON=/bin/false "$icestab" report "$tmp/changed" >/dev/null 2>&1
+"$python" tests/report/check_margins_report.py "$tmp/changed" "$tmp/changed/report" >/dev/null
+not_drawn "$tmp/changed/report" "campaign.toml is not the campaign of this store"
+mkdir "$tmp/elsewhere"
+mv "$tmp/small" "$tmp/elsewhere/small"
+(cd "$tmp/elsewhere" && ICESTAB_PYTHON=/bin/false "$icestab" report small >/dev/null 2>&1)
+not_drawn "$tmp/elsewhere/small/report" "campaign.toml could not be loaded to re-fly the run"
+
+# 4. Margins off: the report is as it was before the sections.
 run campaigns/smoke.toml "$tmp/smoke"
 for f in margins.csv margin_envelopes.csv worst_designs.csv worst_design_response.csv \
          worst_design_loops.csv; do
