@@ -364,26 +364,61 @@ bool MarginAnalyzer::Eigenvalues(int n) {
 }
 
 bool MarginAnalyzer::ClosedLoopSpectrum(const LoopTransfer& loop) {
-  // u = −(I + D)⁻¹ C x closes u = −L u: A_cl = A − B (I + D)⁻¹ C.
+  // u = r − (Cx + Du) ⇒ u = (I + D)⁻¹(r − Cx): the closed loop A_cl = A − B(I + D)⁻¹C and
+  // S = (A_cl, B(I + D)⁻¹, −(I + D)⁻¹C, (I + D)⁻¹), kept in the real Schur coordinates of
+  // A_cl (T = Z'A_cl Z quasi-triangular, B̃ = Z'B_S, C̃ = C_S Z): its eigenvalues are read off
+  // T, and S(jω) costs one quasi-triangular back substitution per frequency.
   const int n = static_cast<int>(loop.A.rows());
   const Eigen::Matrix2d inv = (Eigen::Matrix2d::Identity() + loop.D).inverse();
-  work_.resize(n, n);
-  work_.topLeftCorner(n, n) = loop.A;
+  Hessenberg& s = sensitivity_;
+  s.B.resize(n, 2);
+  s.C.resize(2, n);
   for (int i = 0; i < n; ++i) {
-    for (int j = 0; j < n; ++j) {
-      double s = 0.0;
-      for (int a = 0; a < 2; ++a) {
-        for (int b = 0; b < 2; ++b) s += loop.B(i, a) * inv(a, b) * loop.C(b, j);
-      }
-      work_(i, j) -= s;
+    for (int a = 0; a < 2; ++a) {
+      s.B(i, a) = loop.B(i, 0) * inv(0, a) + loop.B(i, 1) * inv(1, a);
+      s.C(a, i) = -(inv(a, 0) * loop.C(0, i) + inv(a, 1) * loop.C(1, i));
     }
   }
-  if (!Eigenvalues(n)) return false;
-  closed_eig_ = eig_;
+  s.D = inv;
+  // A − B(I + D)⁻¹C = A − B_S·C with B_S = B(I + D)⁻¹ and C = loop.C.
+  schur_T_.resize(n, n);
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < n; ++i) {
+      schur_T_(i, j) = loop.A(i, j) - (s.B(i, 0) * loop.C(0, j) + s.B(i, 1) * loop.C(1, j));
+    }
+  }
+  closed_eig_.resize(n);
+  s.H.resize(n, n);
+  if (n == 0) {
+    result_.closed_loop_abscissa = -kInf;
+    result_.closed_loop_stable = true;
+    return true;
+  }
+  // Z only for the disk margins (the loop-at-a-time margins need the spectrum alone).
+  const bool want_z = options_.disk_margins;
+  if (!RealSchurInPlace(schur_T_, schur_Z_, want_z)) return false;
+  QuasiTriangularEigenvalues(schur_T_, closed_eig_);
   double abscissa = -kInf;
-  for (int i = 0; i < n; ++i) abscissa = std::max(abscissa, eig_[i].real());
+  for (int i = 0; i < n; ++i) abscissa = std::max(abscissa, closed_eig_[i].real());
   result_.closed_loop_abscissa = abscissa;
   result_.closed_loop_stable = abscissa < 0.0;
+  if (!want_z) return true;
+  s.H = schur_T_.topLeftCorner(n, n);
+  sensitivity_scale_ = MaxAbs(s.H);
+  const SchurMatrix& Z = schur_Z_;
+  for (int a = 0; a < 2; ++a) {  // B̃ = Z'B_S, C̃ = C_S Z (into the rows/columns of rhs_)
+    for (int i = 0; i < n; ++i) {
+      double b = 0.0, c = 0.0;
+      for (int k = 0; k < n; ++k) {
+        b += Z(k, i) * s.B(k, a);
+        c += s.C(a, k) * Z(k, i);
+      }
+      next_row_[i] = b;
+      markov_row_[i] = c;
+    }
+    for (int i = 0; i < n; ++i) s.B(i, a) = next_row_[i];
+    for (int i = 0; i < n; ++i) s.C(a, i) = markov_row_[i];
+  }
   return true;
 }
 
@@ -512,49 +547,80 @@ MarginAnalyzer::DiskValues MarginAnalyzer::DiskValuesOf(const Eigen::Matrix2cd& 
 }
 
 bool MarginAnalyzer::EvaluateDisk(double w, DiskValues* v) {
-  // S(jω) from the closed-loop realization (sensitivity_), whose poles are off the axis: no
-  // cancellation near the open loop's poles, as (I + L)⁻¹ would have.
+  // S(jω) = D̃ + C̃ (jωI − T)⁻¹ B̃ from the closed loop's real Schur form (ClosedLoopSpectrum),
+  // whose poles are off the axis: no cancellation near the open loop's poles, as (I + L)⁻¹
+  // would have. Back substitution on the quasi-triangular jωI − T for both columns of B̃ at
+  // once, a 2×2 diagonal block (a complex pair of T) by Cramer's rule. T, B̃ and C̃ are real,
+  // so the solution is kept as real and imaginary parts (x[c][0] real, x[c][1] imaginary of
+  // column c): real-times-real products only, no library complex arithmetic.
   const int n = static_cast<int>(sensitivity_.H.rows());
-  Eigen::Matrix2cd S = sensitivity_.D.cast<Complex>();
-  if (n > 0) {
-    if (!FactorShifted(sensitivity_.H, w)) return false;
-    rhs_.resize(n, 2);
-    rhs_ = sensitivity_.B.cast<Complex>();
-    SolveShifted(0);
-    SolveShifted(1);
-    for (int i = 0; i < 2; ++i) {
-      for (int j = 0; j < 2; ++j) {
-        Complex s = 0.0;
-        for (int k = 0; k < n; ++k) s += sensitivity_.C(i, k) * rhs_(k, j);
-        S(i, j) += s;
+  const Hessenberg& s = sensitivity_;
+  const MarginMatrix& T = s.H;
+  const double scale = std::max(std::abs(w) + sensitivity_scale_, 1e-300);
+  const double tiny = 4.0 * n * kEps * scale;
+  double x[2][2][kMaxMarginOrder];  // [column][re, im][row]; rows > k are set when read
+  for (int k = n - 1; k >= 0;) {
+    const bool pair = k > 0 && T(k, k - 1) != 0.0;
+    const int top = pair ? k - 1 : k;
+    // r = B̃(rows) + T(rows, k+1:)·x, per column, real and imaginary parts
+    double r[2][2][2];  // [column][re, im][row of the block]
+    for (int q = 0; q <= k - top; ++q) {
+      const int row = top + q;
+      double r0 = s.B(row, 0), i0 = 0.0, r1 = s.B(row, 1), i1 = 0.0;
+      for (int j = k + 1; j < n; ++j) {
+        const double t = T(row, j);
+        r0 += t * x[0][0][j];
+        i0 += t * x[0][1][j];
+        r1 += t * x[1][0][j];
+        i1 += t * x[1][1][j];
       }
+      r[0][0][q] = r0, r[0][1][q] = i0, r[1][0][q] = r1, r[1][1][q] = i1;
+    }
+    if (!pair) {
+      // x = r / (jω − t) = r·(−t − jω) / (t² + ω²)
+      const double t = T(k, k);
+      if (std::abs(t) + std::abs(w) <= tiny) return false;
+      const double inv = 1.0 / (t * t + w * w);
+      for (int c = 0; c < 2; ++c) {
+        const double rr = r[c][0][0], ri = r[c][1][0];
+        x[c][0][k] = (-t * rr + w * ri) * inv;
+        x[c][1][k] = (-w * rr - t * ri) * inv;
+      }
+      --k;
+    } else {
+      // [[jω − a, −b], [−c, jω − e]]·x = r: x_top = (q·r_top + b·r_k)/det,
+      // x_k = (c·r_top + p·r_k)/det, p = jω − a, q = jω − e, det = p·q − b·c.
+      const double a = T(top, top), b = T(top, k), c = T(k, top), e = T(k, k);
+      const double det_re = a * e - w * w - b * c, det_im = -w * (a + e);
+      const double det2 = det_re * det_re + det_im * det_im;
+      if (std::sqrt(det2) <= tiny * scale) return false;
+      const double inv_re = det_re / det2, inv_im = -det_im / det2;  // 1/det
+      for (int col = 0; col < 2; ++col) {
+        const double tr = r[col][0][0], ti = r[col][1][0], kr = r[col][0][1], ki = r[col][1][1];
+        // q·r_top + b·r_k with q = −e + jω; c·r_top + p·r_k with p = −a + jω
+        const double ur = -e * tr - w * ti + b * kr, ui = -e * ti + w * tr + b * ki;
+        const double vr = c * tr - a * kr - w * ki, vi = c * ti - a * ki + w * kr;
+        x[col][0][top] = ur * inv_re - ui * inv_im;
+        x[col][1][top] = ur * inv_im + ui * inv_re;
+        x[col][0][k] = vr * inv_re - vi * inv_im;
+        x[col][1][k] = vr * inv_im + vi * inv_re;
+      }
+      k -= 2;
+    }
+  }
+  Eigen::Matrix2cd S;
+  for (int i = 0; i < 2; ++i) {
+    for (int c = 0; c < 2; ++c) {
+      double re = s.D(i, c), im = 0.0;
+      for (int k = 0; k < n; ++k) {
+        re += s.C(i, k) * x[c][0][k];
+        im += s.C(i, k) * x[c][1][k];
+      }
+      S(i, c) = Complex(re, im);
     }
   }
   *v = DiskValuesOf(S);
   return std::isfinite((*v)[0]);
-}
-
-void MarginAnalyzer::SensitivityRealization(const LoopTransfer& loop) {
-  // u = r − (Cx + Du) ⇒ u = (I + D)⁻¹(r − Cx): S = (A − B(I + D)⁻¹C, B(I + D)⁻¹,
-  // −(I + D)⁻¹C, (I + D)⁻¹), in Hessenberg coordinates.
-  const int n = static_cast<int>(loop.A.rows());
-  const Eigen::Matrix2d inv = (Eigen::Matrix2d::Identity() + loop.D).inverse();
-  Hessenberg& s = sensitivity_;
-  s.H = loop.A;
-  s.B.resize(n, 2);
-  s.C.resize(2, n);
-  for (int i = 0; i < n; ++i) {
-    for (int a = 0; a < 2; ++a) {
-      s.B(i, a) = loop.B(i, 0) * inv(0, a) + loop.B(i, 1) * inv(1, a);
-      s.C(a, i) = -(inv(a, 0) * loop.C(0, i) + inv(a, 1) * loop.C(1, i));
-    }
-  }
-  // A − B(I + D)⁻¹C = A + B_S·C with B_S = B(I + D)⁻¹ and C = loop.C.
-  for (int i = 0; i < n; ++i) {
-    for (int j = 0; j < n; ++j) s.H(i, j) -= s.B(i, 0) * loop.C(0, j) + s.B(i, 1) * loop.C(1, j);
-  }
-  s.D = inv;
-  ToHessenberg(&s);
 }
 
 MarginStatus MarginAnalyzer::ChannelLoop(const LoopTransfer& loop, int i, Hessenberg* out) const {
@@ -579,7 +645,7 @@ MarginStatus MarginAnalyzer::ChannelLoop(const LoopTransfer& loop, int i, Hessen
   return MarginStatus::kOk;
 }
 
-bool MarginAnalyzer::RefineCrossing(const Hessenberg& siso, bool phase, double* w) {
+bool MarginAnalyzer::RefineCrossing(const Hessenberg& siso, bool phase, double* w, Complex* value) {
   // Newton's method on ln|L(jω)| (gain crossover) or on the distance of arg L(jω) to the
   // nearest multiple of π (phase crossover); d/dω ln L = L'/L.
   const double w0 = *w;
@@ -591,6 +657,7 @@ bool MarginAnalyzer::RefineCrossing(const Hessenberg& siso, bool phase, double* 
     const double res = phase ? std::remainder(std::arg(r.value), kPi) : std::log(std::abs(r.value));
     if (std::abs(res) <= options_.crossing_tolerance) {
       *w = x;
+      *value = r.value;
       return std::abs(x - w0) <= 0.1 * w0;
     }
     const double slope = phase ? q.imag() : q.real();
@@ -604,21 +671,29 @@ bool MarginAnalyzer::RefineCrossing(const Hessenberg& siso, bool phase, double* 
 }
 
 namespace {
-// Inserts w into the sorted set crossings[0..n) unless a crossing within 1e-9 relative is
+// Inserts w into the set crossings[0..n) unless a crossing within 1e-9 relative is
 // already there. Returns the new count.
-int InsertCrossing(std::array<double, kMaxSchurOrder>& crossings, int n, double w) {
+// `values` holds L(jω) at each crossing.
+template <typename Values>
+int InsertCrossing(std::array<double, kMaxSchurOrder>& crossings, Values& values, int n, double w,
+                   std::complex<double> value) {
   for (int i = 0; i < n; ++i) {
     if (std::abs(crossings[i] - w) <= 1e-9 * w) return n;
   }
   if (n == static_cast<int>(crossings.size())) return n;
   crossings[n] = w;
+  values[n] = value;
   return n + 1;
 }
 }  // namespace
 
 bool MarginAnalyzer::GainCrossovers(const Hessenberg& siso, ChannelMargins* m) {
-  // |L(jω)| = 1 ⇔ jω is a zero of 1 − L(−s)L(s), i.e. an eigenvalue of
-  //   Z = [[H + g·d·bc, −g·bc], [g·bc, −H − g·d·bc]],  g = 1/(1 − d²)  (2N×2N).
+  // |L(jω)| = 1 ⇔ jω is a zero of 1 − L(−s)L(s), i.e. an eigenvalue of the Hamiltonian
+  //   M = [[F, g·bb'], [−g·c'c, −F']],  F = H + g·d·bc,  g = 1/(1 − d²)   (2N×2N).
+  // Its eigenvalues come in pairs ±λ. Van Loan's square-reduced method (1984): W = M² is
+  // skew-Hamiltonian, and the symplectic orthogonal PVL reduction (Paige & Van Loan 1981)
+  // gives U'WU = [[W11, ·], [0, W11']] with W11 N×N upper Hessenberg, whose eigenvalues are
+  // the λ², each once: one N×N eigenvalue problem instead of a 2N×2N one.
   const int n = static_cast<int>(siso.H.rows());
   const double d = siso.D(0, 0);
   m->pm_deg = kInf;
@@ -631,24 +706,53 @@ bool MarginAnalyzer::GainCrossovers(const Hessenberg& siso, ChannelMargins* m) {
     return false;
   }
   const double g = 1.0 / (1.0 - d * d);
-  work_.resize(2 * n, 2 * n);
+  MarginMatrix& F = square_;
+  F = siso.H;
+  double cb = 0.0, norm = 0.0;
   for (int r = 0; r < n; ++r) {
+    cb += siso.C(0, r) * siso.B(r, 0);
     for (int c = 0; c < n; ++c) {
-      const double bc = siso.B(r, 0) * siso.C(0, c);
-      work_(r, c) = siso.H(r, c) + g * d * bc;
-      work_(r, n + c) = -g * bc;
-      work_(n + r, c) = g * bc;
-      work_(n + r, n + c) = -siso.H(r, c) - g * d * bc;
+      F(r, c) += g * d * siso.B(r, 0) * siso.C(0, c);
+      norm = std::max({norm, std::abs(F(r, c)), std::abs(g * siso.B(r, 0) * siso.B(c, 0)),
+                       std::abs(g * siso.C(0, r) * siso.C(0, c))});
     }
   }
-  if (!Eigenvalues(2 * n)) return false;
-  AxisCrossings(siso, false, 2 * n);
+  // Fb = F·b (next_row_), cF = c·F (markov_row_).
+  for (int r = 0; r < n; ++r) {
+    double fb = 0.0, cf = 0.0;
+    for (int k = 0; k < n; ++k) {
+      fb += F(r, k) * siso.B(k, 0);
+      cf += siso.C(0, k) * F(k, r);
+    }
+    next_row_[r] = fb;
+    markov_row_[r] = cf;
+  }
+  // W = M²: W11 = F² − g²(cb)·bc, W12 = g[(Fb)b' − b(Fb)'], W21 = −g[c'(cF) − (cF)'c],
+  // W22 = W11'.
+  SchurMatrix& W = work_;
+  W.resize(2 * n, 2 * n);
+  for (int r = 0; r < n; ++r) {
+    for (int c = 0; c < n; ++c) {
+      double ff = 0.0;
+      for (int k = 0; k < n; ++k) ff += F(r, k) * F(k, c);
+      const double w11 = ff - g * g * cb * siso.B(r, 0) * siso.C(0, c);
+      W(r, c) = w11;
+      W(n + c, n + r) = w11;
+      W(r, n + c) = g * (next_row_[r] * siso.B(c, 0) - siso.B(r, 0) * next_row_[c]);
+      W(n + r, c) = -g * (siso.C(0, r) * markov_row_[c] - markov_row_[r] * siso.C(0, c));
+    }
+  }
+  PvlReduce(n);
+  schur_T_ = W.topLeftCorner(n, n);
+  eig_.resize(n);
+  if (!RealSchurInPlace(schur_T_, schur_Z_, false)) return false;
+  QuasiTriangularEigenvalues(schur_T_, eig_);
+  SquaredAxisCrossings(siso, false, n, norm);
   m->n_gain_crossovers = n_crossings_;
-  Response r;
   for (int k = 0; k < n_crossings_; ++k) {
     const double w = crossings_[k];
-    if (!EvaluateSiso(siso, w, &r)) continue;
-    const double pm = std::atan2(-r.value.imag(), -r.value.real());  // arg(−L) ∈ (−π, π]
+    const Complex l = crossing_values_[k];               // L(jω) where the refinement ended
+    const double pm = std::atan2(-l.imag(), -l.real());  // arg(−L) ∈ (−π, π]
     const double pm_deg = pm * 180.0 / kPi;
     if (std::abs(pm_deg) < std::abs(m->pm_deg)) {
       m->pm_deg = pm_deg;
@@ -657,6 +761,96 @@ bool MarginAnalyzer::GainCrossovers(const Hessenberg& siso, ChannelMargins* m) {
     m->delay_margin_s = std::min(m->delay_margin_s, (pm >= 0.0 ? pm : pm + 2.0 * kPi) / w);
   }
   return true;
+}
+
+void MarginAnalyzer::PvlReduce(int n) {
+  // work_ (2N×2N, skew-Hamiltonian up to rounding: W22 = W11', W12 and W21 skew) ← U'·work_·U
+  // with U symplectic orthogonal, column by column j = 0…N−2 (Paige & Van Loan 1981;
+  // Kressner 2005, §4.2): a reflector diag(P, P) zeroes W21(j+2:, j), a rotation in the plane
+  // (j+1, N+j+1) zeroes W21(j+1, j), a reflector diag(P, P) zeroes W11(j+2:, j). W21(0:j+1, j)
+  // is zero by skew symmetry, so W21 vanishes and W11 ends upper Hessenberg (the only block
+  // used afterwards; the rounding left in W21 is of the order of eps·‖W‖, a backward error).
+  // Each step maps W22 to the transpose of the new W11, so W22 is not updated by the
+  // reflectors; the rotation reads its row and column N+j+1 from W11'.
+  SchurMatrix& W = work_;
+  const int N = 2 * n;
+  double* const w = W.data();
+  const int ld = static_cast<int>(W.outerStride());
+  std::array<double, kMaxMarginOrder> v{};
+  std::array<double, kMaxSchurOrder> t1{}, t2{};
+  // W ← diag(P, P)·W·diag(P, P), P = I − τvv' on indices j+1…j+len of each half, W22 left
+  // out. Row operations skip columns < j, which are zero in those rows (W11 is Hessenberg and
+  // W21 zero there already); column operations run down contiguous columns.
+  auto reflect = [&](int j, int len, double tau) {
+    const int o1 = j + 1, o2 = n + j + 1;
+    for (int c = j; c < N; ++c) {  // rows: [W11 W12] and W21 ← P·(·)
+      double* top = w + c * ld + o1;
+      double s = 0.0;
+      for (int i = 0; i < len; ++i) s += v[i] * top[i];
+      s *= tau;
+      for (int i = 0; i < len; ++i) top[i] -= s * v[i];
+      if (c >= n) continue;
+      double* bottom = w + c * ld + o2;
+      s = 0.0;
+      for (int i = 0; i < len; ++i) s += v[i] * bottom[i];
+      s *= tau;
+      for (int i = 0; i < len; ++i) bottom[i] -= s * v[i];
+    }
+    for (int r = 0; r < N; ++r) t1[r] = 0.0;  // columns: [W11; W21] and W12 ← (·)·P
+    for (int r = 0; r < n; ++r) t2[r] = 0.0;
+    for (int i = 0; i < len; ++i) {
+      const double* c1 = w + (o1 + i) * ld;
+      const double* c2 = w + (o2 + i) * ld;
+      for (int r = 0; r < N; ++r) t1[r] += v[i] * c1[r];
+      for (int r = 0; r < n; ++r) t2[r] += v[i] * c2[r];
+    }
+    for (int i = 0; i < len; ++i) {
+      double* c1 = w + (o1 + i) * ld;
+      double* c2 = w + (o2 + i) * ld;
+      const double f = tau * v[i];
+      for (int r = 0; r < N; ++r) c1[r] -= f * t1[r];
+      for (int r = 0; r < n; ++r) c2[r] -= f * t2[r];
+    }
+  };
+  for (int j = 0; j + 1 < n; ++j) {
+    const int len = n - j - 1;
+    if (len > 1) {
+      for (int i = 0; i < len; ++i) v[i] = W(n + j + 1 + i, j);
+      const double tau = MakeHouseholder(v.data(), len);
+      v[0] = 1.0;
+      if (tau != 0.0) reflect(j, len, tau);
+    }
+    const double a = W(j + 1, j), q = W(n + j + 1, j);
+    if (q != 0.0) {
+      const double rr = std::hypot(a, q), c = a / rr, s = q / rr;
+      const int p1 = j + 1, p2 = n + j + 1;
+      for (int k = 0; k < n; ++k) {  // row and column p2 of W22 = W11'
+        W(p2, n + k) = W(k, p1);
+        W(n + k, p2) = W(p1, k);
+      }
+      for (int k = 0; k < N; ++k) {
+        const double x = W(p1, k), y = W(p2, k);
+        W(p1, k) = c * x + s * y;
+        W(p2, k) = -s * x + c * y;
+      }
+      for (int k = 0; k < N; ++k) {
+        const double x = W(k, p1), y = W(k, p2);
+        W(k, p1) = c * x + s * y;
+        W(k, p2) = -s * x + c * y;
+      }
+    }
+    if (len > 1) {
+      for (int i = 0; i < len; ++i) v[i] = W(j + 1 + i, j);
+      const double tau = MakeHouseholder(v.data(), len);
+      const double beta = v[0];
+      v[0] = 1.0;
+      if (tau != 0.0) {
+        reflect(j, len, tau);
+        W(j + 1, j) = beta;
+        for (int i = 1; i < len; ++i) W(j + 1 + i, j) = 0.0;
+      }
+    }
+  }
 }
 
 void MarginAnalyzer::ConsiderGain(double k, double w, ChannelMargins* m) const {
@@ -674,50 +868,58 @@ void MarginAnalyzer::ConsiderGain(double k, double w, ChannelMargins* m) const {
 }
 
 int MarginAnalyzer::PhaseTestRelativeDegree(const Hessenberg& siso, double* markov) {
-  // Relative degree ρ of L(s) − L(−s) (realization in PhaseCrossovers): its Markov parameters
-  // are 2·cHᵏb for even k and 0 for odd k. Leaves t_k = cHᵏ in the rows of basis_ for
-  // k < ρ and t_ρ in markov_row_. Returns −1 when every Markov parameter vanishes.
+  // Relative degree ρ of E(p) = c(pI − P)⁻¹b, P = H² (square_): the first k with a Markov
+  // parameter c·Pᵏ·b ≠ 0 is ρ − 1. Leaves t_k = c·Pᵏ in the rows of basis_ for k < ρ and t_ρ
+  // in markov_row_. Returns −1 when every Markov parameter vanishes (E ≡ 0).
   const int n = static_cast<int>(siso.H.rows());
+  const MarginMatrix& P = square_;
   double nb = 0.0;
   for (int i = 0; i < n; ++i) nb += siso.B(i, 0) * siso.B(i, 0);
   nb = std::sqrt(nb);
-  markov_row_ = siso.C.row(0).head(n);
-  basis_.resize(2 * n + 1, n);
-  for (int k = 0; k <= 2 * n; ++k) {
+  markov_row_.head(n) = siso.C.row(0).head(n);
+  basis_.resize(n, n);
+  for (int k = 0; k < n; ++k) {
     basis_.row(k) = markov_row_.head(n);
-    double mk = 0.0;
-    for (int i = 0; i < n; ++i) mk += markov_row_[i] * siso.B(i, 0);
-    const bool nonzero = std::abs(mk) > options_.markov_tolerance * markov_row_.head(n).norm() * nb;
-    next_row_.setZero();
-    for (int j = 0; j < n; ++j) {
-      for (int i = 0; i < n; ++i) next_row_[j] += markov_row_[i] * siso.H(i, j);
+    double mk = 0.0, nt = 0.0;
+    for (int i = 0; i < n; ++i) {
+      mk += markov_row_[i] * siso.B(i, 0);
+      nt += markov_row_[i] * markov_row_[i];
     }
-    markov_row_ = next_row_;  // t_{k+1}
-    if (k % 2 == 0 && nonzero) {
-      *markov = 2.0 * mk;
+    const bool nonzero = std::abs(mk) > options_.markov_tolerance * std::sqrt(nt) * nb;
+    for (int j = 0; j < n; ++j) {
+      double s = 0.0;
+      for (int i = 0; i < n; ++i) s += markov_row_[i] * P(i, j);
+      next_row_[j] = s;
+    }
+    markov_row_.head(n) = next_row_.head(n);  // t_{k+1}
+    if (nonzero) {
+      *markov = mk;
       return k + 1;
     }
   }
   return -1;
 }
 
-void MarginAnalyzer::ZeroDynamicsBasis(int n, int rho) {
-  // Q (schur_Z_, 2N×2N) orthogonal with its last 2N − ρ columns spanning
-  // ker W, W (ρ×2N) of rows [t_k, (−1)ᵏ t_k] = c_H A_H^k: Householder QR of W'.
-  const int N = 2 * n;
-  SchurMatrix& wt = work_;
-  wt.resize(N, rho);
-  for (int k = 0; k < rho; ++k) {
-    for (int i = 0; i < n; ++i) {
-      wt(i, k) = basis_(k, i);
-      wt(n + i, k) = (k % 2 == 0 ? 1.0 : -1.0) * basis_(k, i);
-    }
+int MarginAnalyzer::ZeroDynamicsMatrix(const Hessenberg& siso, int rho, double markov) {
+  // work_ ← V'FV with F = P − b·(1/markov)·t_ρ and V (N×(N − ρ)) an orthonormal basis of
+  // ker W, W (ρ×N) of rows t_k = c·Pᵏ: the Householder QR W' = Q·R gives V = Q(:, ρ:N), and
+  // V'FV is the trailing block of Q'FQ, formed by applying the ρ reflectors to F from both
+  // sides (O(ρN²) instead of two products with Q).
+  const int n = static_cast<int>(siso.H.rows());
+  const int nz = n - rho;
+  SchurMatrix& f = schur_T_;
+  f.resize(n, n);
+  for (int c = 0; c < n; ++c) {
+    for (int r = 0; r < n; ++r) f(r, c) = square_(r, c) - siso.B(r, 0) / markov * markov_row_[c];
   }
-  SchurMatrix& q = schur_Z_;
-  q.setIdentity(N, N);
-  std::array<double, kMaxSchurOrder> v{};
+  SchurMatrix& wt = work_;
+  wt.resize(n, rho);
   for (int k = 0; k < rho; ++k) {
-    const int len = N - k;
+    for (int i = 0; i < n; ++i) wt(i, k) = basis_(k, i);
+  }
+  std::array<double, kMaxMarginOrder> v{}, t{};
+  for (int k = 0; k < rho; ++k) {
+    const int len = n - k;
     for (int i = 0; i < len; ++i) v[i] = wt(k + i, k);
     const double tau = MakeHouseholder(v.data(), len);
     v[0] = 1.0;
@@ -727,70 +929,42 @@ void MarginAnalyzer::ZeroDynamicsBasis(int n, int rho) {
       for (int i = 0; i < len; ++i) s += v[i] * wt(k + i, j);
       for (int i = 0; i < len; ++i) wt(k + i, j) -= tau * s * v[i];
     }
-    for (int r = 0; r < N; ++r) {  // Q ← Q P_k
+    for (int c = 0; c < n; ++c) {  // F ← P_k F
       double s = 0.0;
-      for (int i = 0; i < len; ++i) s += q(r, k + i) * v[i];
-      for (int i = 0; i < len; ++i) q(r, k + i) -= tau * s * v[i];
+      for (int i = 0; i < len; ++i) s += v[i] * f(k + i, c);
+      s *= tau;
+      for (int i = 0; i < len; ++i) f(k + i, c) -= s * v[i];
     }
-  }
-}
-
-int MarginAnalyzer::ZeroDynamicsMatrix(const Hessenberg& siso, int rho, double markov) {
-  // work_ ← V'FV, V = Q(:, ρ:2N), F = A_H − b_H·(1/markov)·[t_ρ, (−1)^ρ t_ρ].
-  const int n = static_cast<int>(siso.H.rows());
-  const int N = 2 * n, nz = N - rho;
-  ZeroDynamicsBasis(n, rho);
-  const SchurMatrix& q = schur_Z_;
-  const double sign_rho = rho % 2 == 0 ? 1.0 : -1.0;
-  SchurMatrix& f = schur_T_;
-  f.setZero(N, N);
-  for (int r = 0; r < n; ++r) {
-    for (int c = 0; c < n; ++c) {
-      f(r, c) = siso.H(r, c);
-      f(n + r, n + c) = -siso.H(r, c);
+    for (int r = 0; r < n; ++r) t[r] = 0.0;  // F ← F P_k
+    for (int i = 0; i < len; ++i) {
+      for (int r = 0; r < n; ++r) t[r] += f(r, k + i) * v[i];
     }
-  }
-  for (int r = 0; r < N; ++r) {
-    const double b = siso.B(r % n, 0) / markov;
-    for (int c = 0; c < n; ++c) {
-      f(r, c) -= b * markov_row_[c];
-      f(r, n + c) -= b * sign_rho * markov_row_[c];
-    }
-  }
-  SchurMatrix& fv = basis_;  // F·V (2N×nz); the t_k rows are no longer needed
-  fv.resize(N, nz);
-  for (int r = 0; r < N; ++r) {
-    for (int c = 0; c < nz; ++c) {
-      double s = 0.0;
-      for (int k = 0; k < N; ++k) s += f(r, k) * q(k, rho + c);
-      fv(r, c) = s;
+    for (int i = 0; i < len; ++i) {
+      for (int r = 0; r < n; ++r) f(r, k + i) -= tau * v[i] * t[r];
     }
   }
   work_.resize(nz, nz);
-  for (int r = 0; r < nz; ++r) {
-    for (int c = 0; c < nz; ++c) {
-      double s = 0.0;
-      for (int k = 0; k < N; ++k) s += q(k, rho + r) * fv(k, c);
-      work_(r, c) = s;
-    }
-  }
+  work_ = f.bottomRightCorner(nz, nz);
   return nz;
 }
 
-void MarginAnalyzer::AxisCrossings(const Hessenberg& siso, bool phase, int n) {
-  // The eigenvalues eig_[0..n) of a crossing test (in work_) near the positive imaginary
-  // axis, each refined; the converged ones, deduplicated, in crossings_[0..n_crossings_).
-  const double norm = MaxAbs(work_.topLeftCorner(n, n));
+void MarginAnalyzer::SquaredAxisCrossings(const Hessenberg& siso, bool phase, int n, double norm) {
+  // The eigenvalues μ = λ² (eig_[0..n)) of a squared crossing test whose unsquared matrix has
+  // max |entry| `norm`: λ = j·√(−μ) near the positive imaginary axis, each refined; the
+  // converged ones, deduplicated, in crossings_[0..n_crossings_). Squaring rounds μ to about
+  // eps·norm² absolutely, i.e. λ to eps·norm²/|λ|: that much more slack at low frequency.
+  constexpr double kSquaredRounding = 100.0;
   n_crossings_ = 0;
   for (int k = 0; k < n; ++k) {
-    const Complex lambda = eig_[k];
-    if (!(lambda.imag() > 0.0)) continue;
-    if (std::abs(lambda.real()) > options_.axis_tolerance * (std::abs(lambda) + 1e-10 * norm)) {
-      continue;
-    }
-    double w = lambda.imag();
-    if (RefineCrossing(siso, phase, &w)) {
-      n_crossings_ = InsertCrossing(crossings_, n_crossings_, w);
+    const Complex root = std::sqrt(-eig_[k]);  // Re ≥ 0: λ = j·root = −Im root + j·Re root
+    const double w = root.real(), x = root.imag();
+    if (!(w > 0.0)) continue;
+    const double slack = kSquaredRounding * kEps * norm * norm / std::abs(root);
+    if (std::abs(x) > options_.axis_tolerance * (std::abs(root) + 1e-10 * norm) + slack) continue;
+    double refined = w;
+    Complex value;
+    if (RefineCrossing(siso, phase, &refined, &value)) {
+      n_crossings_ = InsertCrossing(crossings_, crossing_values_, n_crossings_, refined, value);
     }
   }
 }
@@ -810,21 +984,33 @@ bool MarginAnalyzer::PhaseCrossovers(const Hessenberg& siso, ChannelMargins* m) 
     ConsiderGain(-1.0 / r.value.real(), 0.0, m);
     ++m->n_phase_crossovers;
   }
-  // L(jω) real ⇔ jω is a zero of L(s) − L(−s) = c(sI − H)⁻¹b + c(sI + H)⁻¹b: the system
-  // (A_H, b_H, c_H) = (diag(H, −H), [b; b], [c, c]) of order 2N. With relative degree ρ its
-  // zeros are the eigenvalues of F = A_H − b_H (c_H A_H^{ρ−1} b_H)⁻¹ c_H A_H^ρ on
-  // ker [c_H; …; c_H A_H^{ρ−1}], which F leaves invariant (the zero dynamics): no spurious
-  // zeros at the origin.
+  // (sI − H)⁻¹ = (sI + H)(s²I − H²)⁻¹, so L(jω) = O(−ω²) + jω·E(−ω²) with
+  // E(p) = c(pI − H²)⁻¹b and O(p) = cH(pI − H²)⁻¹b + d, both real for real p: L(jω) is real
+  // at ω > 0 exactly when p = −ω² is a zero of E. With relative degree ρ those zeros are the
+  // eigenvalues of the zero dynamics F = P − b(c·P^{ρ−1}·b)⁻¹c·P^ρ (P = H²) restricted to
+  // ker[c; c·P; …; c·P^{ρ−1}], which F leaves invariant: order N − ρ.
+  MarginMatrix& P = square_;
+  P.resize(n, n);
+  double norm = 0.0;
+  for (int c = 0; c < n; ++c) {
+    for (int rr = 0; rr < n; ++rr) {
+      double s = 0.0;
+      for (int k = 0; k < n; ++k) s += siso.H(rr, k) * siso.H(k, c);
+      P(rr, c) = s;
+      norm = std::max(norm, std::abs(siso.H(rr, c)));
+    }
+  }
   double markov = 0.0;
   const int rho = PhaseTestRelativeDegree(siso, &markov);
-  if (rho < 0) return true;  // L(s) − L(−s) ≡ 0: L is constant
+  if (rho < 0) return true;  // E ≡ 0: L(jω) real at every ω (L is constant on the axis)
   const int nz = ZeroDynamicsMatrix(siso, rho, markov);
   if (!Eigenvalues(nz)) return false;  // of work_; schur_T_ and schur_Z_ are free again
-  AxisCrossings(siso, true, nz);
+  SquaredAxisCrossings(siso, true, nz, norm);
   for (int k = 0; k < n_crossings_; ++k) {
-    if (!EvaluateSiso(siso, crossings_[k], &r) || !(r.value.real() < 0.0)) continue;
+    const Complex l = crossing_values_[k];
+    if (!(l.real() < 0.0)) continue;
     ++m->n_phase_crossovers;
-    ConsiderGain(1.0 / std::abs(r.value), crossings_[k], m);
+    ConsiderGain(1.0 / std::abs(l), crossings_[k], m);
   }
   return true;
 }
@@ -947,7 +1133,6 @@ const LoopMargins& MarginAnalyzer::Compute(const LoopTransfer& loop) {
   if (!ClosedLoopSpectrum(loop)) {
     return fail(MarginStatus::kEigenFailed, "closed-loop eigenvalues: QR iteration failed");
   }
-  SensitivityRealization(loop);
   for (int i = 0; i < 2; ++i) {
     ChannelMargins* m = i == 0 ? &result_.e : &result_.t;
     if (ChannelLoop(loop, i, &siso_) != MarginStatus::kOk) {

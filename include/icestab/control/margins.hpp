@@ -9,11 +9,14 @@
 /// u = −L·u (return difference I + L, sensitivity S = (I + L)⁻¹). `ComposeLoop` builds it from
 /// a plant and a state-space controller; `ArsLqrLoop` from the ARS-LQR designs of one frozen
 /// time and a plant linearization.
-/// Crossings are found exactly: gain crossovers as the imaginary-axis eigenvalues of a
-/// Hamiltonian, phase crossovers as the imaginary-axis zeros of L(s) − L(−s), each refined by
-/// Newton's method on the frequency response. Disk margins: the peak of max(|S_ii − ½|) and of
-/// μ(S − I/2) (closed form for two complex scalar blocks) over a frequency grid placed on the
-/// closed-loop poles, each local peak refined by Brent's method.
+/// Crossings are found exactly, by eigenvalue problems of the channel loop's order N in
+/// p = s²: gain crossovers from the squared Hamiltonian of 1 − L(−s)L(s) (Van Loan's
+/// square-reduced method), phase crossovers as the zeros of E(p) = c(pI − H²)⁻¹b, where
+/// L(jω) = O(−ω²) + jω·E(−ω²); each refined by Newton's method on the frequency response.
+/// Disk margins: the peak of max(|S_ii − ½|) and of μ(S − I/2) (closed form for two complex
+/// scalar blocks) over a frequency grid placed on the closed-loop poles, S(jω) by back
+/// substitution on the closed loop's real Schur form, each local peak refined by Brent's
+/// method.
 
 #include <Eigen/Core>
 #include <array>
@@ -227,15 +230,14 @@ class MarginAnalyzer {
   bool EvaluateSiso(const Hessenberg& sys, double w, Response* r);
   bool EvaluateDisk(double w, DiskValues* v);
   static DiskValues DiskValuesOf(const Eigen::Matrix2cd& S);
-  void SensitivityRealization(const LoopTransfer& loop);
   bool GainCrossovers(const Hessenberg& siso, ChannelMargins* m);
   bool PhaseCrossovers(const Hessenberg& siso, ChannelMargins* m);
   int PhaseTestRelativeDegree(const Hessenberg& siso, double* markov);
-  void ZeroDynamicsBasis(int n, int rho);
   int ZeroDynamicsMatrix(const Hessenberg& siso, int rho, double markov);
-  void AxisCrossings(const Hessenberg& siso, bool phase, int n);
+  void PvlReduce(int n);
+  void SquaredAxisCrossings(const Hessenberg& siso, bool phase, int n, double norm);
   void ConsiderGain(double k, double w, ChannelMargins* m) const;
-  bool RefineCrossing(const Hessenberg& siso, bool phase, double* w);
+  bool RefineCrossing(const Hessenberg& siso, bool phase, double* w, Complex* value);
   bool Eigenvalues(int n);
   int BuildDiskGrid();
   bool DiskMargins();
@@ -245,9 +247,10 @@ class MarginAnalyzer {
 
   MarginOptions options_;
   LoopMargins result_;
-  Hessenberg sensitivity_;  // S = (I + L)⁻¹ in Hessenberg coordinates
-  Hessenberg siso_;         // the current channel loop
-  ComplexMatrix lu_;        // factors of (jωI − H), Hessenberg LU
+  Hessenberg sensitivity_;          // S = (I + L)⁻¹ in the closed loop's real Schur coordinates
+  double sensitivity_scale_ = 0.0;  // max |T_ij| of sensitivity_.H
+  Hessenberg siso_;                 // the current channel loop
+  ComplexMatrix lu_;                // factors of (jωI − H), Hessenberg LU
   std::array<Complex, kMaxMarginOrder> lu_multiplier_{};
   std::array<bool, kMaxMarginOrder> lu_swapped_{};
   int lu_n_ = 0;
@@ -256,10 +259,12 @@ class MarginAnalyzer {
   SchurEigenvalues eig_;
   SchurEigenvalues closed_eig_;  // closed-loop eigenvalues (disk grid)
   SchurMatrix work_, basis_;     // crossing-test assembly
+  MarginMatrix square_;          // F (gain test) or P = H² (phase test)
   Eigen::Matrix<double, 1, kMaxMarginOrder> markov_row_, next_row_;  // c·Hᵏ
   std::array<double, kMaxMarginGrid> grid_{};
   std::array<DiskValues, kMaxMarginGrid> grid_values_{};
-  std::array<double, kMaxSchurOrder> crossings_{};  // refined crossings of one test
+  std::array<double, kMaxSchurOrder> crossings_{};         // refined crossings of one test
+  std::array<Complex, kMaxSchurOrder> crossing_values_{};  // L(jω) at each
   int n_crossings_ = 0;
 };
 
