@@ -53,6 +53,12 @@ FIGURES = [
     "envelope_true_abscissa",
     "envelope_true_margin",
     "eigen_clouds_true",
+    "margin_envelope_pm_e",
+    "margin_envelope_pm_t",
+    "margin_envelope_delay_e",
+    "margin_envelope_delay_t",
+    "margin_envelope_disk_alpha",
+    "worst_design_nyquist",
     "step_cost",
     "stability_map",
     "timeseries",
@@ -1134,6 +1140,75 @@ def an_ndi_adaptation_figure(w, results_dir):
 # ---------------------------------------------------------------------------------------------
 
 
+# ---------------------------------------------------------------------------------------------
+# Robustness margins (margin_envelopes.csv, worst_designs.csv, worst_design_response.csv)
+
+
+def margin_envelope_rows(rows):
+    """margin_envelopes.csv as envelope_figure reads it: `n` is the designs at that time, and a
+    +∞ margin (no gain crossover) is left out of the bands (it cannot be drawn)."""
+    if rows is None:
+        return None
+    out = []
+    for r in rows:
+        d = {k: (v if finite(num(v)) or k in ("variant",) else "") for k, v in r.items()}
+        d["n"] = r.get("designs", "")
+        out.append(d)
+    return out
+
+
+def worst_design_nyquist_figure(w, designs, response):
+    """Per group's worst design (drawn ones), the Nyquist plot of L_e(jω) and L_t(jω), each
+    channel's balanced disk-margin exclusion disk, and −1."""
+    if designs is None:
+        return  # no margins in this store: not this report's figure
+    drawn = [d for d in designs if d.get("drawn") == "1"]
+    if not drawn or not response:
+        w.skip("worst_design_nyquist", "no worst design drawn (worst_designs.csv: reason)")
+        return
+    drawn = drawn[:MAX_PANELS]
+    curves = {}
+    for r in response:
+        k = (r["variant"], num(r["kappa"]), int(num(r["steps"])), r["channel"])
+        curves.setdefault(k, []).append((num(r["re"]), num(r["im"])))
+    ncol = 3 if len(drawn) > 1 else 1
+    fig, axes = subplots(len(drawn), panel_w=3.4, panel_h=3.2, top_extra=0.45 if ncol == 3 else 0.95)
+    colors = {"e": "#1f77b4", "t": "#ff7f0e"}
+    variants = {d["variant"] for d in drawn}
+    for ax, d in zip(axes, drawn):
+        key = (d["variant"], num(d["kappa"]), int(num(d["steps"])))
+        for ch in ("e", "t"):
+            pts = curves.get(key + (ch,), [])
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], color=colors[ch], linewidth=1.0)
+            c, rad = num(d.get("disk_center_" + ch)), num(d.get("disk_radius_" + ch))
+            if finite(c) and finite(rad):
+                ax.add_patch(plt.Circle((c, 0.0), rad, color=colors[ch], alpha=0.15, linewidth=0))
+        ax.plot([-1.0], [0.0], marker="+", color="k", markersize=8)
+        ax.set_xlim(-3.0, 1.0)
+        ax.set_ylim(-2.0, 2.0)
+        ax.set_aspect("equal")
+        ax.axhline(0.0, color="0.6", linewidth=0.5)
+        ax.axvline(0.0, color="0.6", linewidth=0.5)
+        parts = [d["variant"]] if len(variants) > 1 else []
+        parts.append(f"κ = {fmt_num(num(d['kappa']))}, N = {d['steps']}")
+        ax.set_title(", ".join(parts) + f"\nrun {d['run_id']} @ t = {num(d['t_s']):.4g} s")
+        ax.set_xlabel("Re L(jω)")
+        ax.set_ylabel("Im L(jω)")
+    handles = [Line2D([], [], color=colors["e"], label="L_e (δe; δt closed)"),
+               Line2D([], [], color=colors["t"], label="L_t (δt; δe closed)"),
+               Patch(color="0.5", alpha=0.3, label="disk-margin exclusion disk")]
+    fig.legend(handles=handles, loc="upper center", ncol=ncol, frameon=False,
+               bbox_to_anchor=(0.5, 1.0))
+    caption = ("Nyquist plot of the worst design of each group (least phase margin over both "
+               "channels, re-flown from the store; worst_design_response.csv): each channel's "
+               "loop broken at its plant input with the other loop closed, and the exclusion "
+               "disk of its balanced disk margin α (worst_designs.csv), which the curve touches "
+               "at the disk-margin peak; + is the critical point −1. Zoomed to "
+               "[−3, 1] × [−2, 2].")
+    w.save(fig, "worst_design_nyquist", "Worst design per group: Nyquist plot and disk margins",
+           caption)
+
+
 def main(argv):
     if len(argv) > 1 and argv[1] in ("-h", "--help"):
         print(__doc__.strip())
@@ -1154,6 +1229,7 @@ def main(argv):
     env = rd("envelopes.csv")
     steps = rd("step_table.csv")
     true_env = rd("true_envelopes.csv")
+    menv = margin_envelope_rows(rd("margin_envelopes.csv"))
     w = Writer(report_dir)
     jobs = [
         ("envelope_abscissa", lambda: envelope_figure(
@@ -1178,6 +1254,25 @@ def main(argv):
         ("eigen_clouds_true", lambda: eigen_clouds_true_figure(
             w, rd("clouds.csv"), rd("hulls.csv"), rd("true_clouds.csv"), rd("true_hulls.csv"),
             steps, env)),
+        ("margin_envelope_pm_e", lambda: menv is None or envelope_figure(
+            w, menv, "margin_envelope_pm_e", "pm_deg_e", "Phase margin envelope, elevator",
+            "PM δe (deg)", "Phase margin of the δe loop (δt closed)", zero_line=False)),
+        ("margin_envelope_pm_t", lambda: menv is None or envelope_figure(
+            w, menv, "margin_envelope_pm_t", "pm_deg_t", "Phase margin envelope, throttle",
+            "PM δt (deg)", "Phase margin of the δt loop (δe closed)", zero_line=False)),
+        ("margin_envelope_delay_e", lambda: menv is None or envelope_figure(
+            w, menv, "margin_envelope_delay_e", "delay_margin_s_e",
+            "Delay margin envelope, elevator", "delay margin δe (s)",
+            "Delay margin of the δe loop (δt closed)", zero_line=False)),
+        ("margin_envelope_delay_t", lambda: menv is None or envelope_figure(
+            w, menv, "margin_envelope_delay_t", "delay_margin_s_t",
+            "Delay margin envelope, throttle", "delay margin δt (s)",
+            "Delay margin of the δt loop (δe closed)", zero_line=False)),
+        ("margin_envelope_disk_alpha", lambda: menv is None or envelope_figure(
+            w, menv, "margin_envelope_disk_alpha", "disk_alpha", "Disk margin envelope",
+            "disk α", "Simultaneous balanced disk margin α", zero_line=False)),
+        ("worst_design_nyquist", lambda: worst_design_nyquist_figure(
+            w, rd("worst_designs.csv"), rd("worst_design_response.csv"))),
         ("step_cost", lambda: step_cost_figure(w, steps)),
         ("stability_map", lambda: stability_map_figure(
             w, rd("ic_points.csv"), rd("stability_hulls.csv"), results_dir)),
