@@ -27,6 +27,13 @@ find_package(LAPACKE REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+# MPI execution of campaigns (mpirun -n P icestab run): compiled in when MPI is found.
+find_package(MPI COMPONENTS C QUIET)
+option(ICESTAB_MPI "Build the MPI execution of campaigns (needs MPI, e.g. Debian's OpenMPI)"
+       ${MPI_C_FOUND})
+if(ICESTAB_MPI)
+  find_package(MPI REQUIRED COMPONENTS C)
+endif()
 
 add_library(icestab_warnings INTERFACE)
 target_compile_options(icestab_warnings INTERFACE -Wall -Wextra -Wpedantic

@@ -64,24 +64,51 @@ JournalWriter::~JournalWriter() {
   if (fd_.ok()) ::fsync(fd_.get());
 }
 
-void JournalWriter::Append(const RunRow& row, double wall_s, std::string_view frozen_blob) {
+std::string EncodeJournalRecord(const RunRow& row, double wall_s, std::string_view frozen_blob) {
   std::string timing;
   AppendExact(wall_s, &timing);
   const std::string row_text = FormatRunRow(row);
-  buffer_.clear();
-  Put<std::uint32_t>(&buffer_, kJournalMagic);
-  Put<std::int64_t>(&buffer_, row.run_id);
-  Put<std::uint32_t>(&buffer_, static_cast<std::uint32_t>(row_text.size()));
-  Put<std::uint32_t>(&buffer_, static_cast<std::uint32_t>(timing.size()));
-  Put<std::uint32_t>(&buffer_, static_cast<std::uint32_t>(frozen_blob.size()));
-  const std::uint32_t header_crc = Crc32(buffer_.data(), buffer_.size());
+  std::string record;
+  record.reserve(kJournalHeader + row_text.size() + timing.size() + frozen_blob.size());
+  Put<std::uint32_t>(&record, kJournalMagic);
+  Put<std::int64_t>(&record, row.run_id);
+  Put<std::uint32_t>(&record, static_cast<std::uint32_t>(row_text.size()));
+  Put<std::uint32_t>(&record, static_cast<std::uint32_t>(timing.size()));
+  Put<std::uint32_t>(&record, static_cast<std::uint32_t>(frozen_blob.size()));
+  const std::uint32_t header_crc = Crc32(record.data(), record.size());
   std::string checked;
   checked.reserve(4 + row_text.size() + timing.size() + frozen_blob.size());
   Put<std::uint32_t>(&checked, header_crc);
   checked.append(row_text).append(timing).append(frozen_blob);
-  Put<std::uint32_t>(&buffer_, Crc32(checked.data(), checked.size()));
-  buffer_.append(checked, 4);
-  WriteAll(fd_.get(), buffer_.data(), buffer_.size(), path_);
+  Put<std::uint32_t>(&record, Crc32(checked.data(), checked.size()));
+  record.append(checked, 4);
+  return record;
+}
+
+bool CheckJournalRecord(std::string_view bytes, std::int64_t* run_id,
+                        std::size_t* record_bytes) {
+  if (bytes.size() < kJournalHeader) return false;
+  const char* b = bytes.data();
+  if (Get<std::uint32_t>(b) != kJournalMagic) return false;
+  const std::uint64_t n = static_cast<std::uint64_t>(Get<std::uint32_t>(b + 12)) +
+                          Get<std::uint32_t>(b + 16) + Get<std::uint32_t>(b + 20);
+  if (kJournalHeader + n > bytes.size()) return false;
+  std::string checked;
+  checked.reserve(4 + n);
+  Put<std::uint32_t>(&checked, Crc32(b, 24));
+  checked.append(b + kJournalHeader, n);
+  if (Crc32(checked.data(), checked.size()) != Get<std::uint32_t>(b + 24)) return false;
+  *run_id = Get<std::int64_t>(b + 4);
+  *record_bytes = kJournalHeader + n;
+  return true;
+}
+
+void JournalWriter::Append(const RunRow& row, double wall_s, std::string_view frozen_blob) {
+  AppendEncoded(EncodeJournalRecord(row, wall_s, frozen_blob));
+}
+
+void JournalWriter::AppendEncoded(std::string_view record) {
+  WriteAll(fd_.get(), record.data(), record.size(), path_);
 }
 
 void JournalWriter::Sync() {

@@ -18,6 +18,16 @@ std::string Str(std::string_view s) { return std::string(s); }
 
 }  // namespace
 
+std::int64_t ShardSpec::RunsOf(std::int64_t run_count) const {
+  if (!active()) return run_count;
+  const std::int64_t first = index - 1;
+  return run_count > first ? (run_count - 1 - first) / count + 1 : 0;
+}
+
+std::string ShardSpec::Name() const {
+  return std::to_string(index) + "/" + std::to_string(count);
+}
+
 std::string HashHex(std::uint64_t hash) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(hash));
@@ -109,7 +119,8 @@ Json VariantManifest(const CampaignVariant& v, std::int64_t first_run_id) {
 }
 
 void WriteManifest(const fs::path& dir, const Campaign& c, const StoreCounts& counts,
-                   const std::string& started_utc, const std::string& finished_utc) {
+                   const std::string& started_utc, const std::string& finished_utc,
+                   const ShardSpec& shard) {
   Json j;
   j["format"] = "icestab-results-1";
   j["campaign_name"] = c.name;
@@ -134,6 +145,15 @@ void WriteManifest(const fs::path& dir, const Campaign& c, const StoreCounts& co
       {"count", c.initial_conditions.count},
       {"third_dimension", c.initial_conditions.third_is_w ? "w_mps" : "alpha_rad"}};
   j["campaign_text"] = c.text;
+  // Last, so that the merged store's manifest is a shard's without it (icestab merge).
+  if (shard.active()) {
+    const std::int64_t shard_total = shard.RunsOf(counts.total);
+    j["shard"] = {{"index", shard.index},
+                  {"count", shard.count},
+                  {"runs_total", shard_total},
+                  {"runs_done", counts.done},
+                  {"complete", counts.done == shard_total}};
+  }
   WriteJsonFile(dir / "manifest.json", j);
 }
 
@@ -148,6 +168,10 @@ ManifestSummary ReadManifest(const fs::path& dir) {
     m.campaign_hash = std::stoull(j.at("campaign_fnv1a64").get<std::string>(), nullptr, 16);
     m.git_commit = j.at("git_commit").get<std::string>();
     m.started_utc = j.at("started_utc").get<std::string>();
+    if (j.contains("shard")) {
+      m.shard.index = j.at("shard").at("index").get<int>();
+      m.shard.count = j.at("shard").at("count").get<int>();
+    }
   } catch (const std::exception& e) {
     throw std::runtime_error(path.string() + ": not an icestab results manifest: " + e.what());
   }

@@ -9,8 +9,8 @@ namespace icestab {
 
 namespace fs = std::filesystem;
 
-StoreCounts FinalizeStore(const fs::path& dir, const Campaign& c, const std::string& started_utc,
-                          const std::string& finished_utc) {
+StoreCounts WriteCanonicalFiles(const fs::path& dir, std::string_view runs_header,
+                                const std::function<std::string(std::string_view)>& status_of) {
   JournalScan scan = ScanJournal(dir, false);
   const auto by_id = [](const JournalScan::Entry& a, const JournalScan::Entry& b) {
     return a.run_id < b.run_id;
@@ -26,11 +26,10 @@ StoreCounts FinalizeStore(const fs::path& dir, const Campaign& c, const std::str
   const PositionalFile journal(journal_path);
   AtomicFile runs(dir / "runs.csv"), timings(dir / "timings.csv"), frozen(dir / "frozen.bin"),
       index(dir / "frozen.idx");
-  runs.Write(RunsCsvHeader());
+  runs.Write(runs_header);
   timings.Write("run_id,wall_s\n");
   index.Write("run_id,offset,bytes\n");
   StoreCounts counts;
-  counts.total = c.run_count;
   std::uint64_t frozen_offset = 0;
   std::string payload;
   for (const JournalScan::Entry& e : scan.entries) {
@@ -48,14 +47,24 @@ StoreCounts FinalizeStore(const fs::path& dir, const Campaign& c, const std::str
       frozen.Write(std::string_view(payload.data() + e.row_len + e.timing_len, e.frozen_len));
       frozen_offset += e.frozen_len;
     }
-    ++counts.status_counts[ParseRunRow(row, journal_path.string()).status];
+    ++counts.status_counts[status_of(row)];
     ++counts.done;
   }
   runs.Commit();
   timings.Commit();
   frozen.Commit();
   index.Commit();
-  WriteManifest(dir, c, counts, started_utc, finished_utc);
+  return counts;
+}
+
+StoreCounts FinalizeStore(const fs::path& dir, const Campaign& c, const std::string& started_utc,
+                          const std::string& finished_utc, const ShardSpec& shard) {
+  const std::string source = (dir / "journal.bin").string();
+  StoreCounts counts = WriteCanonicalFiles(dir, RunsCsvHeader(), [&](std::string_view row) {
+    return ParseRunRow(row, source).status;
+  });
+  counts.total = c.run_count;
+  WriteManifest(dir, c, counts, started_utc, finished_utc, shard);
   return counts;
 }
 

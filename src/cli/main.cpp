@@ -11,9 +11,14 @@
 #include <numbers>
 #include <string>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <csignal>
+#include <cstdlib>
+#include <optional>
+#include <regex>
+#include <vector>
 
 #include <unistd.h>
 
@@ -21,6 +26,7 @@
 
 #include "icestab/campaign/campaign.hpp"
 #include "icestab/campaign/engine.hpp"
+#include "icestab/campaign/mpi_engine.hpp"
 #include "icestab/campaign/results_store.hpp"
 #include "icestab/campaign/run_execution.hpp"
 #include "icestab/report/report.hpp"
@@ -221,17 +227,45 @@ int RunReport(const std::string& results, std::string out, double tolerance) {
   return 0;
 }
 
-int RunCampaignCommand(const std::string& file, std::string out, int threads, bool resume,
-                       bool report) {
-  const icestab::Campaign c = icestab::LoadCampaign(file);
-  if (out.empty()) out = c.output.string();
+// What `icestab run` was given.
+struct RunArgs {
+  std::string file, out;
+  int threads = 0;
+  bool resume = false;
+  bool report = true;
+  icestab::ShardSpec shard;  // not active: the whole campaign
+};
+
+// "K/N" with integers 1 <= K <= N; InputError otherwise.
+icestab::ShardSpec ParseShard(const std::string& text) {
+  const std::regex re("([0-9]{1,9})/([0-9]{1,9})");
+  std::smatch m;
+  icestab::ShardSpec s;
+  if (std::regex_match(text, m, re)) {
+    s.index = std::stoi(m[1]);
+    s.count = std::stoi(m[2]);
+  }
+  if (s.count < 1 || s.index < 1 || s.index > s.count) {
+    icestab::InputProblem p;
+    p.file = "icestab run";
+    p.key = "--shard";
+    p.problem = "not a shard";
+    p.given = text;
+    p.allowed = "K/N with integers 1 <= K <= N (the K-th of N parts)";
+    throw icestab::InputError({p});
+  }
+  return s;
+}
+
+icestab::EngineOptions MakeEngineOptions(const RunArgs& a, const std::string& out) {
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   const bool tty = isatty(STDERR_FILENO) != 0;
   icestab::EngineOptions o;
   o.out = out;
-  o.threads = threads;
-  o.resume = resume;
+  o.threads = a.threads;
+  o.resume = a.resume;
+  o.shard = a.shard;
   o.stop = &g_stop;
   o.progress_interval_s = tty ? 0.25 : 5.0;
   o.progress = [tty](const icestab::CampaignProgress& p) {
@@ -240,10 +274,16 @@ int RunCampaignCommand(const std::string& file, std::string out, int threads, bo
                  Duration(p.eta_s).c_str(), static_cast<long long>(p.failed), tty ? "   " : "\n");
     std::fflush(stderr);
   };
-  const icestab::CampaignOutcome r = icestab::RunCampaign(c, o);
-  if (tty) std::fprintf(stderr, "\n");
-  std::printf("Campaign %s: %lld of %lld runs done (%lld this session, %s)%s\n", c.name.c_str(),
-              static_cast<long long>(r.done), static_cast<long long>(r.total),
+  return o;
+}
+
+// Prints the closing summary of a campaign run and writes its report; returns the exit code.
+int FinishRunCommand(const icestab::Campaign& c, const RunArgs& a, const std::string& out,
+                     const icestab::CampaignOutcome& r) {
+  if (isatty(STDERR_FILENO) != 0) std::fprintf(stderr, "\n");
+  const std::string part = r.shard.active() ? ", shard " + r.shard.Name() : "";
+  std::printf("Campaign %s%s: %lld of %lld runs done (%lld this session, %s)%s\n", c.name.c_str(),
+              part.c_str(), static_cast<long long>(r.done), static_cast<long long>(r.total),
               static_cast<long long>(r.run_this_session), Duration(r.wall_s).c_str(),
               r.complete ? "" : " - INCOMPLETE: continue with --resume");
   std::int64_t failed = 0;
@@ -253,10 +293,125 @@ int RunCampaignCommand(const std::string& file, std::string out, int threads, bo
   }
   std::printf("  %lld runs failed\n", static_cast<long long>(failed));
   if (r.torn_tail_repaired) std::printf("  (a torn final journal record was discarded and redone)\n");
+  if (r.ranks > 1) {
+    const double mb = static_cast<double>(r.ingested_bytes) / 1e6;
+    std::printf("  MPI: %d ranks; rank 0 journaled %lld runs of the other ranks (%.1f MB) in "
+                "%.3f s of its time: %.0f runs/s, %.1f MB/s\n",
+                r.ranks, static_cast<long long>(r.ingested_records), mb, r.ingest_busy_s,
+                r.ingest_busy_s > 0 ? static_cast<double>(r.ingested_records) / r.ingest_busy_s : 0.0,
+                r.ingest_busy_s > 0 ? mb / r.ingest_busy_s : 0.0);
+  }
+  std::printf("Results: %s/{manifest.json,runs.csv,timings.csv,frozen.bin,frozen.idx}\n",
+              out.c_str());
+  if (r.shard.active()) {
+    if (r.complete) {
+      std::printf("Shard %s done; with every shard done, `icestab merge DIR_1 ... DIR_%d --out "
+                  "DIR` makes the campaign's store and report\n",
+                  r.shard.Name().c_str(), r.shard.count);
+    }
+  } else if (a.report) {
+    PrintReport(icestab::WriteReport(out, fs::path(out) / "report"));
+  }
+  return r.complete ? 0 : 3;
+}
+
+int RunCampaignCommand(const RunArgs& a) {
+  const icestab::Campaign c = icestab::LoadCampaign(a.file);
+  const std::string out = a.out.empty() ? c.output.string() : a.out;
+  const icestab::CampaignOutcome r = icestab::RunCampaign(c, MakeEngineOptions(a, out));
+  return FinishRunCommand(c, a, out, r);
+}
+
+int RunMerge(const std::vector<std::string>& dirs, const std::string& out, bool report) {
+  const std::vector<fs::path> shards(dirs.begin(), dirs.end());
+  const icestab::MergeOutcome r = icestab::MergeShards(shards, out);
+  std::printf("Merged %d shards of campaign %s: %lld runs\n", r.shards, r.campaign_name.c_str(),
+              static_cast<long long>(r.total));
+  for (const auto& [status, count] : r.status_counts) {
+    std::printf("  %-16s %lld\n", status.c_str(), static_cast<long long>(count));
+  }
   std::printf("Results: %s/{manifest.json,runs.csv,timings.csv,frozen.bin,frozen.idx}\n",
               out.c_str());
   if (report) PrintReport(icestab::WriteReport(out, fs::path(out) / "report"));
-  return r.complete ? 0 : 3;
+  return 0;
+}
+
+// Runs `f` and turns what it throws into the exit codes (1 bad input, 2 not done), printing the
+// reason after `prefix`.
+template <typename F>
+int Guarded(const std::string& prefix, F&& f) {
+  try {
+    return f();
+  } catch (const icestab::InputError& e) {
+    std::cerr << prefix << "bad input:\n" << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const std::exception& e) {
+    std::cerr << prefix << e.what() << "\n";
+    return kExitFailed;
+  }
+}
+
+// `icestab run` started by an MPI launcher (mpirun -n P): the campaign over the ranks, one
+// store written by rank 0; every rank exits with rank 0's code.
+int RunCampaignUnderMpi(int* argc, char*** argv, const RunArgs& a) {
+#if ICESTAB_HAVE_MPI
+  icestab::MpiWorld world(argc, argv);
+  if (world.size() == 1) return Guarded("icestab: ", [&] { return RunCampaignCommand(a); });
+  const std::string prefix =
+      world.rank() == 0 ? "icestab: " : "icestab (rank " + std::to_string(world.rank()) + "): ";
+  // Every rank reads the campaign (and its aircraft files); a bad file is reported once, by
+  // rank 0, and a file only another rank cannot read by that rank.
+  std::optional<icestab::Campaign> c;
+  int load = 0;
+  std::string load_error;
+  try {
+    c = icestab::LoadCampaign(a.file);
+  } catch (const icestab::InputError& e) {
+    load = kExitBadInput;
+    load_error = std::string("bad input:\n") + e.what();
+  } catch (const std::exception& e) {
+    load = kExitFailed;
+    load_error = e.what();
+  }
+  const std::vector<int> loads = world.GatherCodes(load);
+  const int worst = *std::max_element(loads.begin(), loads.end());
+  if (worst != 0) {
+    if (load != 0 && (world.rank() == 0 || loads[0] == 0)) {
+      std::cerr << prefix << load_error << "\n";
+    }
+    return worst;
+  }
+  const std::string out = a.out.empty() ? c->output.string() : a.out;
+  const icestab::EngineOptions options = MakeEngineOptions(a, out);
+  if (world.rank() == 0) {
+    const int code = Guarded(prefix, [&] {
+      return FinishRunCommand(*c, a, out, icestab::RunCampaignMpi(*c, options, world));
+    });
+    world.SendExitCode(code);
+    return code;
+  }
+  icestab::EngineOptions quiet = options;
+  quiet.progress = nullptr;
+  Guarded(prefix, [&] {
+    icestab::RunCampaignMpi(*c, quiet, world);
+    return 0;
+  });
+  return world.ReceiveExitCode();
+#else
+  (void)argc;
+  (void)argv;
+  for (const char* name : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE"}) {
+    const char* size = std::getenv(name);
+    if (size != nullptr && std::atoi(size) > 1) {
+      std::cerr << "icestab: this icestab was built without MPI (CMake option ICESTAB_MPI off or "
+                   "MPI not found), but started by an MPI launcher with "
+                << size << " ranks: each would run the whole campaign into the same folder. Run "
+                   "one process, rebuild with MPI, or split the campaign with --shard K/N\n";
+      return kExitFailed;
+    }
+  }
+  return Guarded("icestab: ", [&] { return RunCampaignCommand(a); });
+#endif
 }
 
 }  // namespace
@@ -301,6 +456,18 @@ int main(int argc, char** argv) {
   run->add_flag("--resume", resume, "Continue an interrupted campaign in --out");
   bool no_report = false;
   run->add_flag("--no-report", no_report, "Do not write the report (DIR/report) at the end");
+  std::string shard;
+  run->add_option("--shard", shard,
+                  "Run only the K-th of N parts (K/N) into its own store, for `icestab merge`");
+
+  CLI::App* merge = app.add_subcommand(
+      "merge", "Merge the shard stores of one campaign (icestab run --shard K/N) into one store");
+  std::vector<std::string> merge_dirs;
+  std::string merge_out;
+  bool merge_no_report = false;
+  merge->add_option("SHARD_DIRS", merge_dirs, "The shards' results folders")->required();
+  merge->add_option("--out", merge_out, "The merged results folder")->required();
+  merge->add_flag("--no-report", merge_no_report, "Do not write the report (DIR/report)");
 
   CLI::App* report = app.add_subcommand("report", "Write the report of a results directory");
   std::string report_dir;
@@ -324,8 +491,17 @@ int main(int argc, char** argv) {
     if (trim->parsed()) return RunTrim(aircraft, altitude_m, airspeed_mps, json);
     if (simulate->parsed()) return RunSimulate(scenario_file, out_dir, dump_frozen);
     if (run->parsed()) {
-      return RunCampaignCommand(campaign_file, run_out, threads, resume, !no_report);
+      RunArgs a;
+      a.file = campaign_file;
+      a.out = run_out;
+      a.threads = threads;
+      a.resume = resume;
+      a.report = !no_report;
+      if (!shard.empty()) a.shard = ParseShard(shard);
+      if (icestab::StartedByMpiLauncher()) return RunCampaignUnderMpi(&argc, &argv, a);
+      return RunCampaignCommand(a);
     }
+    if (merge->parsed()) return RunMerge(merge_dirs, merge_out, !merge_no_report);
     if (report->parsed()) return RunReport(report_dir, report_out, tolerance);
     if (plan->parsed()) return RunPlan(plan_file, plan_threads);
   } catch (const icestab::InputError& e) {

@@ -16,3 +16,17 @@ add_test(NAME Outputs.DigestsUnchanged
   COMMAND /usr/bin/python3 tools/output_digests.py --icestab $<TARGET_FILE:icestab>
           --check tests/reference/output_digests.json
   WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
+
+# Shards and merge (issue 17): end to end through the icestab command, and the engine's
+# interrupted shard.
+icestab_add_test(NAME distributed_test SOURCES distributed_test.cpp LIBS icestab_campaign)
+target_compile_definitions(distributed_test PRIVATE ICESTAB_EXE="$<TARGET_FILE:icestab>")
+add_dependencies(distributed_test icestab)
+
+# mpirun -n P icestab run (issue 17), with the MPI build only.
+if(ICESTAB_MPI)
+  icestab_add_test(NAME mpi_test SOURCES mpi_test.cpp LIBS icestab_campaign)
+  target_compile_definitions(mpi_test PRIVATE ICESTAB_EXE="$<TARGET_FILE:icestab>"
+                             ICESTAB_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+  add_dependencies(mpi_test icestab)
+endif()

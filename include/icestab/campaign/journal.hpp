@@ -26,14 +26,24 @@ class JournalWriter {
   /// Appends one run: its runs.csv row, wall time (s) and frozen blob (frozen.bin format), as
   /// one write of one record. Throws FileError on I/O failure (disk full is said as such).
   void Append(const RunRow& row, double wall_s, std::string_view frozen_blob);
+  /// Appends one record made by EncodeJournalRecord (e.g. on another MPI rank), as one write.
+  /// @pre CheckJournalRecord accepted it. Throws FileError on I/O failure.
+  void AppendEncoded(std::string_view record);
   /// fsync. Throws FileError when it fails.
   void Sync();
 
  private:
   FileDescriptor fd_;
   std::filesystem::path path_;
-  std::string buffer_;
 };
+
+/// One journal record (header and payload) of a run, as JournalWriter::Append writes it.
+/// Thread-safe.
+std::string EncodeJournalRecord(const RunRow& row, double wall_s, std::string_view frozen_blob);
+
+/// Whether `bytes` begins with one whole, intact journal record (magic, lengths, CRC); if so
+/// sets *run_id and *record_bytes (header + payload). Thread-safe.
+bool CheckJournalRecord(std::string_view bytes, std::int64_t* run_id, std::size_t* record_bytes);
 
 /// What a journal holds: the valid records (in file order) and whether a torn tail was cut.
 struct JournalScan {

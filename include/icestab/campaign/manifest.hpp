@@ -15,6 +15,22 @@
 
 namespace icestab {
 
+/// A shard of a campaign (`icestab run --shard K/N`, docs/campaign-format.md): the runs whose
+/// id ≡ K − 1 (mod N), so that every shard gets a share of every (variant, κ, N) group.
+/// Default: not a shard (the whole campaign).
+struct ShardSpec {
+  int index = 0;  ///< K, 1 ≤ K ≤ N; 0 when not a shard
+  int count = 0;  ///< N ≥ 1; 0 when not a shard
+  bool active() const { return count > 0; }
+  /// Whether run `id` belongs to this shard (every run when not a shard).
+  bool Contains(std::int64_t id) const { return !active() || id % count == index - 1; }
+  /// How many of the ids 0 … run_count − 1 it holds.
+  std::int64_t RunsOf(std::int64_t run_count) const;
+  /// "K/N".
+  std::string Name() const;
+  bool operator==(const ShardSpec&) const = default;
+};
+
 /// Run-level counts for the manifest.
 struct StoreCounts {
   std::int64_t total = 0;
@@ -22,9 +38,13 @@ struct StoreCounts {
   std::map<std::string, std::int64_t> status_counts;
 };
 
-/// Writes DIR/manifest.json (atomically). Throws FileError when it cannot.
+/// Writes DIR/manifest.json (atomically). `counts` are over the store; a shard store's manifest
+/// also has, last, a "shard" object (index, count, runs_total and runs_done of the shard, and
+/// complete), and its top-level runs_total and complete remain the whole campaign's. Throws
+/// FileError when it cannot.
 void WriteManifest(const std::filesystem::path& dir, const Campaign& c, const StoreCounts& counts,
-                   const std::string& started_utc, const std::string& finished_utc);
+                   const std::string& started_utc, const std::string& finished_utc,
+                   const ShardSpec& shard = {});
 
 /// One entry of the manifest's "variants": the variant's name, controller, resolved flight and
 /// controller settings, its first run id, κ values and steps.
@@ -38,6 +58,7 @@ struct ManifestSummary {
   std::uint64_t campaign_hash = 0;  ///< campaign_fnv1a64
   std::string git_commit;           ///< of the icestab that made the runs
   std::string started_utc;
+  ShardSpec shard;                  ///< not active() unless the store is a shard
 };
 
 /// Reads DIR/manifest.json. Throws FileError when it cannot be read (missing() when there is

@@ -9,8 +9,13 @@
 /// The canonical files are rewritten from the journal, sorted by run id, through temporary
 /// files and rename, so they are identical whatever the thread count or interruptions.
 
+#include <cstdint>
 #include <filesystem>
+#include <functional>
+#include <map>
 #include <string>
+#include <string_view>
+#include <vector>
 
 #include "icestab/campaign/campaign.hpp"
 #include "icestab/campaign/frozen_format.hpp"
@@ -31,9 +36,40 @@ struct RunOutput {
 };
 
 /// Rewrites runs.csv, timings.csv, frozen.bin and frozen.idx from the journal (sorted by run
-/// id; a run journaled twice kept once) and the manifest, each atomically; returns the counts
-/// written to the manifest. Throws FileError on I/O failure.
+/// id; a run journaled twice kept once) and the manifest (with `shard` for a shard store),
+/// each atomically; returns the counts written to the manifest. Throws FileError on I/O
+/// failure.
 StoreCounts FinalizeStore(const std::filesystem::path& dir, const Campaign& c,
-                          const std::string& started_utc, const std::string& finished_utc);
+                          const std::string& started_utc, const std::string& finished_utc,
+                          const ShardSpec& shard = {});
+
+/// FinalizeStore's canonical files without the manifest: runs.csv (`runs_header`, its line end
+/// included, then the journaled rows as written), timings.csv, frozen.bin and frozen.idx from
+/// DIR/journal.bin, sorted by run id, a run journaled twice kept once. `status_of` gives a
+/// journaled row's status. Returns done and status_counts (total 0). Throws FileError.
+StoreCounts WriteCanonicalFiles(const std::filesystem::path& dir, std::string_view runs_header,
+                                const std::function<std::string(std::string_view)>& status_of);
+
+/// What `icestab merge` made (MergeShards).
+struct MergeOutcome {
+  std::int64_t total = 0;  ///< runs of the campaign (all in the merged store)
+  int shards = 0;
+  std::map<std::string, std::int64_t> status_counts;
+  std::string campaign_name;
+  std::filesystem::path out;
+};
+
+/// Merges the stores of `icestab run --shard K/N` (in any order) into `out`: the store one
+/// process would have written — runs.csv, frozen.bin, frozen.idx and manifest.json (less its
+/// times: started_utc is the earliest shard's, finished_utc the latest's) byte for byte, the
+/// journal with the records in run-id order, timings.csv, the time series and diagnostics.
+/// Records are copied as journaled, not re-encoded, so the merge does not depend on runs.csv's
+/// columns. Refuses (std::runtime_error naming the shard folder and what is wrong, nothing
+/// written to `out`): a folder that is not a shard store; shards of different campaigns or
+/// icestab versions or shard counts; a shard given twice; a missing shard; an incomplete shard
+/// (missing runs, a torn journal, runs not of the shard); and an `out` that already holds
+/// results. Throws FileError on I/O failure.
+MergeOutcome MergeShards(const std::vector<std::filesystem::path>& shards,
+                         const std::filesystem::path& out);
 
 }  // namespace icestab

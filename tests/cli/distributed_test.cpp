@@ -1,0 +1,238 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Campaigns beyond one process without MPI: `icestab run --shard K/N` and `icestab merge`
+// (issue 17). The merged store must be the single run's byte for byte (manifest less times);
+// merge must refuse what is not one whole campaign.
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "icestab/campaign/engine.hpp"
+#include "icestab/campaign/results_store.hpp"
+#include "support/temp_dir.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+const fs::path kSource(ICESTAB_SOURCE_DIR);
+const std::string kSmoke = (kSource / "campaigns/smoke.toml").string();
+
+struct Result {
+  int exit_code;
+  std::string out;  // stdout and stderr together
+};
+
+Result RunIcestab(const std::string& args) {
+  const std::string cmd = std::string(ICESTAB_EXE) + " " + args + " 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  std::string out;
+  char buf[4096];
+  while (std::size_t n = std::fread(buf, 1, sizeof buf, pipe)) out.append(buf, n);
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+std::string Slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// manifest.json with the values of started_utc and finished_utc blanked: "the same bytes less
+// times".
+std::string ManifestLessTimes(const fs::path& dir) {
+  static const std::regex times("\"(started_utc|finished_utc)\": \"[^\"]*\"");
+  return std::regex_replace(Slurp(dir / "manifest.json"), times, "\"$1\": \"\"");
+}
+
+fs::path Fresh(const std::string& name) {
+  const fs::path p = icestab::testing::TempDir() / name;
+  fs::remove_all(p);
+  return p;
+}
+
+// Runs `args` and expects exit code 0.
+void MustRun(const std::string& args) {
+  const Result r = RunIcestab(args);
+  ASSERT_EQ(r.exit_code, 0) << args << "\n" << r.out;
+}
+
+// The single run's store and the three shards of the smoke campaign.
+struct SmokeShards {
+  fs::path single, shard[3];
+};
+
+SmokeShards MakeSmokeShards() {
+  SmokeShards s;
+  s.single = Fresh("single");
+  MustRun("run " + kSmoke + " --threads 1 --no-report --out " + s.single.string());
+  for (int k = 0; k < 3; ++k) {
+    s.shard[k] = Fresh("shard" + std::to_string(k + 1));
+    MustRun("run " + kSmoke + " --threads 1 --shard " + std::to_string(k + 1) + "/3 --out " +
+            s.shard[k].string());
+  }
+  return s;
+}
+
+// Every file the issue names, and the time series.
+void ExpectSameStore(const fs::path& a, const fs::path& b) {
+  for (const char* f : {"runs.csv", "frozen.bin", "frozen.idx", "campaign.toml"}) {
+    EXPECT_EQ(Slurp(a / f), Slurp(b / f)) << f << " of " << a << " and " << b;
+  }
+  EXPECT_FALSE(Slurp(a / "frozen.bin").empty());
+  EXPECT_EQ(ManifestLessTimes(a), ManifestLessTimes(b));
+  std::vector<std::string> series_a, series_b;
+  for (const auto& e : fs::directory_iterator(a / "timeseries")) {
+    series_a.push_back(e.path().filename());
+  }
+  for (const auto& e : fs::directory_iterator(b / "timeseries")) {
+    series_b.push_back(e.path().filename());
+  }
+  std::sort(series_a.begin(), series_a.end());
+  std::sort(series_b.begin(), series_b.end());
+  EXPECT_EQ(series_a, series_b);
+  for (const std::string& f : series_a) {
+    EXPECT_EQ(Slurp(a / "timeseries" / f), Slurp(b / "timeseries" / f)) << f;
+  }
+}
+
+std::string Quoted(const fs::path& p) { return "'" + p.string() + "'"; }
+
+TEST(Shards, ThreeShardsMergedEqualTheSingleRun) {
+  const SmokeShards s = MakeSmokeShards();
+  // Each shard holds its runs (id mod 3) and says so; 16 runs: 6, 5, 5.
+  const int expected[3] = {6, 5, 5};
+  for (int k = 0; k < 3; ++k) {
+    const std::string runs = Slurp(s.shard[k] / "runs.csv");
+    EXPECT_EQ(std::count(runs.begin(), runs.end(), '\n'), expected[k] + 1) << k;
+    const std::string m = Slurp(s.shard[k] / "manifest.json");
+    EXPECT_NE(m.find("\"index\": " + std::to_string(k + 1)), std::string::npos) << m;
+    EXPECT_NE(m.find("\"complete\": true"), std::string::npos) << m;  // the shard's
+    EXPECT_FALSE(fs::exists(s.shard[k] / "report")) << "a shard writes no report";
+  }
+  const fs::path merged = Fresh("merged");
+  // Any order of the shards gives the same store.
+  const Result r = RunIcestab("merge " + Quoted(s.shard[2]) + " " + Quoted(s.shard[0]) + " " +
+                              Quoted(s.shard[1]) + " --out " + Quoted(merged));
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  ExpectSameStore(merged, s.single);
+  EXPECT_TRUE(fs::exists(merged / "report" / "report.md")) << "merge writes the report";
+  // The merged store resumes as a finished one: nothing to do, the same bytes.
+  MustRun("run " + kSmoke + " --resume --no-report --out " + Quoted(merged));
+  ExpectSameStore(merged, s.single);
+}
+
+TEST(Shards, InterruptedShardIsRefusedThenResumesAndMerges) {
+  const SmokeShards s = MakeSmokeShards();
+  // Shard 2/3 stopped after 2 of its 5 runs (the engine's test hook), as a killed array task.
+  const fs::path partial = Fresh("partial2");
+  icestab::EngineOptions o;
+  o.out = partial;
+  o.threads = 1;
+  o.shard = {2, 3};
+  o.stop_after = 2;
+  const icestab::CampaignOutcome stopped = icestab::RunCampaign(icestab::LoadCampaign(kSmoke), o);
+  ASSERT_FALSE(stopped.complete);
+  EXPECT_EQ(stopped.total, 5);
+  EXPECT_EQ(stopped.done, 2);
+  const fs::path merged = Fresh("merged_partial");
+  Result r = RunIcestab("merge " + Quoted(s.shard[0]) + " " + Quoted(partial) + " " +
+                        Quoted(s.shard[2]) + " --no-report --out " + Quoted(merged));
+  EXPECT_EQ(r.exit_code, 2) << r.out;
+  EXPECT_NE(r.out.find(partial.string() + " (shard 2/3) is incomplete: 2 of 5 runs"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("--shard 2/3 --out " + partial.string() + " --resume"), std::string::npos)
+      << r.out;
+  EXPECT_FALSE(fs::exists(merged / "manifest.json")) << "a refused merge wrote a store";
+  // Resumed as another shard or as the whole campaign: refused.
+  r = RunIcestab("run " + kSmoke + " --resume --shard 1/3 --out " + Quoted(partial));
+  EXPECT_EQ(r.exit_code, 2) << r.out;
+  EXPECT_NE(r.out.find("it holds shard 2/3, not shard 1/3"), std::string::npos) << r.out;
+  r = RunIcestab("run " + kSmoke + " --resume --out " + Quoted(partial));
+  EXPECT_EQ(r.exit_code, 2) << r.out;
+  EXPECT_NE(r.out.find("it holds shard 2/3, not the whole campaign"), std::string::npos) << r.out;
+  // Resumed as itself: 3 more runs, then the merge is the single run.
+  r = RunIcestab("run " + kSmoke + " --threads 1 --resume --shard 2/3 --out " + Quoted(partial));
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("5 of 5 runs done (3 this session"), std::string::npos) << r.out;
+  r = RunIcestab("merge " + Quoted(s.shard[0]) + " " + Quoted(partial) + " " +
+                 Quoted(s.shard[2]) + " --no-report --out " + Quoted(merged));
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  ExpectSameStore(merged, s.single);
+}
+
+TEST(Merge, RefusesAMissingShardADuplicateAndAWholeCampaign) {
+  const SmokeShards s = MakeSmokeShards();
+  const fs::path out = Fresh("refused");
+  Result r = RunIcestab("merge " + Quoted(s.shard[0]) + " " + Quoted(s.shard[2]) +
+                        " --no-report --out " + Quoted(out));
+  EXPECT_EQ(r.exit_code, 2) << r.out;
+  EXPECT_NE(r.out.find("shard 2/3 of campaign 'smoke' missing"), std::string::npos) << r.out;
+  // The same shard twice (a copy of its folder, as two array tasks with the same index).
+  const fs::path copy = Fresh("shard2_copy");
+  fs::copy(s.shard[1], copy, fs::copy_options::recursive);
+  r = RunIcestab("merge " + Quoted(s.shard[0]) + " " + Quoted(s.shard[1]) + " " + Quoted(copy) +
+                 " " + Quoted(s.shard[2]) + " --no-report --out " + Quoted(out));
+  EXPECT_EQ(r.exit_code, 2) << r.out;
+  EXPECT_NE(r.out.find(copy.string() + " is shard 2/3 again (so is " + s.shard[1].string()),
+            std::string::npos)
+      << r.out;
+  r = RunIcestab("merge " + Quoted(s.single) + " --no-report --out " + Quoted(out));
+  EXPECT_EQ(r.exit_code, 2) << r.out;
+  EXPECT_NE(r.out.find(s.single.string() + " holds a whole campaign"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(out / "manifest.json"));
+  // Into a folder that holds results: refused, the folder untouched.
+  const std::string before = Slurp(s.single / "runs.csv");
+  r = RunIcestab("merge " + Quoted(s.shard[0]) + " " + Quoted(s.shard[1]) + " " +
+                 Quoted(s.shard[2]) + " --no-report --out " + Quoted(s.single));
+  EXPECT_EQ(r.exit_code, 2) << r.out;
+  EXPECT_NE(r.out.find("already holds campaign results"), std::string::npos) << r.out;
+  EXPECT_EQ(Slurp(s.single / "runs.csv"), before);
+}
+
+TEST(Merge, RefusesAShardOfAnotherCampaign) {
+  const SmokeShards s = MakeSmokeShards();
+  // The smoke campaign with another seed: a different campaign of the same shape.
+  const fs::path other_file = icestab::testing::TempDir() / "other.toml";
+  std::string text = Slurp(kSmoke);
+  text.replace(text.find("seed = 7"), 8, "seed = 8");
+  text.replace(text.find("aircraft = \"campaigns/"), 22,
+               "aircraft = \"" + (kSource / "campaigns").string() + "/");
+  std::ofstream(other_file) << text;
+  const fs::path other = Fresh("other_shard2");
+  MustRun("run " + Quoted(other_file) + " --threads 1 --shard 2/3 --out " + Quoted(other));
+  const fs::path out = Fresh("refused_other");
+  const Result r = RunIcestab("merge " + Quoted(s.shard[0]) + " " + Quoted(other) + " " +
+                              Quoted(s.shard[2]) + " --no-report --out " + Quoted(out));
+  EXPECT_EQ(r.exit_code, 2) << r.out;
+  EXPECT_NE(r.out.find(other.string() + " is a shard of campaign 'smoke' (campaign_fnv1a64 "),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("like " + s.shard[0].string()), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(out / "manifest.json"));
+}
+
+TEST(Shards, BadShardFlagIsBadInputNamingTheFlag) {
+  for (const char* given : {"4/3", "0/3", "3", "a/b", "1/0", "2/3x"}) {
+    const fs::path dir = Fresh("bad_shard");
+    const Result r = RunIcestab("run " + kSmoke + " --shard " + given + " --out " + Quoted(dir));
+    EXPECT_EQ(r.exit_code, 1) << given << "\n" << r.out;
+    EXPECT_NE(r.out.find("key '--shard': not a shard; given: " + std::string(given) +
+                         "; allowed: K/N with integers 1 <= K <= N"),
+              std::string::npos)
+        << r.out;
+    EXPECT_FALSE(fs::exists(dir / "journal.bin")) << "a bad flag started the campaign";
+  }
+}
+
+}  // namespace
