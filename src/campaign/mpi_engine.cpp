@@ -38,8 +38,22 @@ using binary::Put;
 // sends nothing more. Exit (0 → r): i32 the job's exit code.
 enum Tag : int { kTagStart = 1, kTagRequest, kTagWork, kTagRecords, kTagDone, kTagExit };
 
-// A waiting rank sleeps this long between polls (MPI's blocking calls would spin on a core).
-constexpr auto kPollSleep = std::chrono::microseconds(200);
+// A waiting rank sleeps between polls (MPI's blocking calls would spin on a core): from
+// kPollMin, doubling while nothing arrives, up to kPollMax.
+constexpr auto kPollMin = std::chrono::microseconds(50);
+constexpr auto kPollMax = std::chrono::microseconds(2000);
+
+class Backoff {
+ public:
+  void Idle() {
+    std::this_thread::sleep_for(sleep_);
+    sleep_ = std::min(2 * sleep_, std::chrono::microseconds(kPollMax));
+  }
+  void Reset() { sleep_ = kPollMin; }
+
+ private:
+  std::chrono::microseconds sleep_ = kPollMin;
+};
 // Chunks of run ids: a share of what remains (guided), at most this many.
 constexpr std::int64_t kMaxChunk = 64;
 
@@ -67,7 +81,8 @@ bool TryRecv(int source, int tag, std::string* buf, int* from, int* got_tag) {
 // Waits (polling) for a message from `source` with `tag`.
 void PollRecv(int source, int tag, std::string* buf) {
   int from = 0, got = 0;
-  while (!TryRecv(source, tag, buf, &from, &got)) std::this_thread::sleep_for(kPollSleep);
+  Backoff backoff;
+  while (!TryRecv(source, tag, buf, &from, &got)) backoff.Idle();
 }
 
 std::string Int32Bytes(std::int32_t v) {
@@ -180,13 +195,15 @@ CampaignOutcome RunRank0(const Campaign& c, const EngineOptions& options, const 
   CampaignOutcome ingest;
   int active = world.size() - 1;
   std::string buf;
+  Backoff backoff;
   while (active > 0) {
     const auto t = Clock::now();
     int from = 0, tag = 0;
     if (!TryRecv(MPI_ANY_SOURCE, MPI_ANY_TAG, &buf, &from, &tag)) {
-      std::this_thread::sleep_for(kPollSleep);
+      backoff.Idle();
       continue;
     }
+    backoff.Reset();
     if (tag == kTagRequest) {
       const std::vector<std::int64_t> chunk = dispenser.TakeChunk();
       std::string reply;
@@ -330,6 +347,7 @@ CampaignOutcome RunWorker(const Campaign& c, const EngineOptions& options) {
   });
   bool requested = false, no_more = false;
   const std::size_t low_water = static_cast<std::size_t>(threads);
+  Backoff backoff;
   for (;;) {
     bool busy = false;
     if (stopping() && !no_more) {
@@ -359,7 +377,11 @@ CampaignOutcome RunWorker(const Campaign& c, const EngineOptions& options) {
       busy = true;
     }
     if (compute_done.load() && !requested) break;
-    if (!busy) std::this_thread::sleep_for(kPollSleep);
+    if (busy) {
+      backoff.Reset();
+    } else {
+      backoff.Idle();
+    }
   }
   compute.join();
   const std::string last = outbox.TakeBatch();
