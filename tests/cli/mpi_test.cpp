@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // `mpirun -n P icestab run` (issue 17): the store of P ranks × T threads is the one-thread
-// store byte for byte (manifest less times); a rank killed mid-run, then --resume, gives the
-// same bytes; a bad campaign file is reported once. Built only with MPI (ICESTAB_MPI).
+// store byte for byte (manifest less times); a rank killed mid-run, or the job interrupted,
+// then --resume, gives the same bytes; a bad campaign file is reported once. Built only with
+// MPI (ICESTAB_MPI).
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -195,6 +196,55 @@ TEST(Mpi, ARankKilledMidRunThenResumeGivesTheSameBytes) {
     ASSERT_EQ(r.exit_code, 0) << r.out;
     ExpectSameStore(dir, single);
   }
+}
+
+TEST(Mpi, CancelledJobStopsCleanlyAndResumesToTheSameBytes) {
+  // SIGTERM to every rank (a scheduler's cancel): runs in flight finish, rank 0 writes a partial
+  // store with no torn record, every rank exits with 3, and --resume (here one process)
+  // completes it.
+  const fs::path file = KillableCampaign();
+  const fs::path single = Fresh("sigint_single");
+  const Result r1 = Shell(Icestab() + " run " + file.string() + " --threads 2 --no-report --out " +
+                          single.string());
+  ASSERT_EQ(r1.exit_code, 0) << r1.out;
+  const fs::path dir = Fresh("sigint_mpi");
+  const pid_t job = fork();
+  ASSERT_GE(job, 0);
+  if (job == 0) {
+    const int log = ::open((dir.string() + ".log").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ::dup2(log, 1);
+    ::dup2(log, 2);
+    ::execl(ICESTAB_MPIEXEC, ICESTAB_MPIEXEC, "-n", "3", "--oversubscribe", ICESTAB_EXE, "run",
+            file.c_str(), "--threads", "1", "--no-report", "--out", dir.c_str(),
+            static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  std::size_t journaled = 0;
+  while (std::chrono::steady_clock::now() < deadline) {
+    journaled = icestab::ScanJournal(dir, false).entries.size();
+    if (journaled >= 20) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_GE(journaled, 20u) << Slurp(dir.string() + ".log");
+  // As a batch scheduler cancels a job: SIGTERM to every task.
+  for (int rank = 0; rank < 3; ++rank) {
+    const pid_t pid = FindRank(dir, rank);
+    ASSERT_GT(pid, 0) << "no rank " << rank;
+    ::kill(pid, SIGTERM);
+  }
+  int status = 0;
+  ::waitpid(job, &status, 0);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 3) << "every rank exits with 3";
+  const std::string log = Slurp(dir.string() + ".log");
+  ASSERT_NE(log.find("INCOMPLETE: continue with --resume"), std::string::npos)
+      << "rank 0 did not close the store as interrupted\n" << log;
+  EXPECT_FALSE(icestab::ScanJournal(dir, false).torn_tail) << "a clean stop left a torn record";
+  EXPECT_NE(Slurp(dir / "manifest.json").find("\"complete\": false"), std::string::npos);
+  const Result r = Shell(Icestab() + " run " + file.string() +
+                         " --threads 2 --resume --no-report --out " + dir.string());
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  ExpectSameStore(dir, single);
 }
 
 TEST(Mpi, BadCampaignFileIsReportedOnceWithExitCode1) {
