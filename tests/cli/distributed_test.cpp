@@ -222,6 +222,25 @@ TEST(Merge, RefusesAShardOfAnotherCampaign) {
   EXPECT_FALSE(fs::exists(out / "manifest.json"));
 }
 
+TEST(Merge, RefusesShardsOfAnotherIcestabVersion) {
+  const SmokeShards s = MakeSmokeShards();
+  // Shard 3/3 as another icestab would have written it: its manifest names another commit.
+  const fs::path other = Fresh("shard3_other_version");
+  fs::copy(s.shard[2], other, fs::copy_options::recursive);
+  std::string m = Slurp(other / "manifest.json");
+  const std::regex commit("\"git_commit\": \"[^\"]*\"");
+  ASSERT_TRUE(std::regex_search(m, commit)) << m;
+  m = std::regex_replace(m, commit, "\"git_commit\": \"0123456789ab\"");
+  std::ofstream(other / "manifest.json", std::ios::binary) << m;
+  const fs::path out = Fresh("refused_version");
+  const Result r = RunIcestab("merge " + Quoted(s.shard[0]) + " " + Quoted(s.shard[1]) + " " +
+                              Quoted(other) + " --no-report --out " + Quoted(out));
+  EXPECT_EQ(r.exit_code, 2) << r.out;
+  EXPECT_NE(r.out.find(other.string() + " was run by icestab 0123456789ab"), std::string::npos)
+      << r.out;
+  EXPECT_FALSE(fs::exists(out / "manifest.json"));
+}
+
 TEST(Shards, BadShardFlagIsBadInputNamingTheFlag) {
   for (const char* given : {"4/3", "0/3", "3", "a/b", "1/0", "2/3x"}) {
     const fs::path dir = Fresh("bad_shard");
