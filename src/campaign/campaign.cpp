@@ -548,6 +548,13 @@ std::vector<CampaignVariant> ReadVariant(TomlSection st, TomlSection root, const
   // none, so the switches do not apply to it: docs/margins.md).
   TomlSection analysis = st.Table("analysis").WithFallback(f.analysis);
   sc.loop.margins = analysis.Bool("margins", false) && kind == "ars_lqr";
+  // The time-varying closed loop along the run (docs/ltv.md): ARS-LQR's; the window keys are
+  // read (and checked) whatever the controller.
+  sc.loop.ltv = analysis.Bool("ltv", false) && kind == "ars_lqr";
+  sc.loop.ltv_options.window_s =
+      analysis.Number("ltv_window_s", NumberRule::Positive("s"), sc.loop.ltv_options.window_s);
+  sc.loop.ltv_options.window_stride_s = analysis.Number(
+      "ltv_window_stride_s", NumberRule::Positive("s"), sc.loop.ltv_options.window_stride_s);
   TomlSection plant = st.Table("plant").WithFallback(f.plant);
   sc.plant = detail::ReadPlant(plant);
   v.dispersions = detail::ReadDispersions(plant.Table("dispersions"));

@@ -42,6 +42,14 @@ void FillRow(const FlightSpec& flight, const FlightResult& r, RunRow* row) {
   row->min_disk_gm_db = m.min_disk_gm_db;
   row->min_disk_pm_deg = m.min_disk_pm_deg;
   row->max_gm_low_db = m.max_gm_low_db;
+  const LtvSummary& v = m.ltv;  // computed for ARS-LQR with analysis.ltv
+  row->ltv_growth_exponent = v.computed ? v.growth_exponent : kNaN;
+  row->ltv_mean_trace = v.computed ? v.mean_trace : kNaN;
+  row->ltv_max_window_growth = v.computed ? v.max_window_growth : kNaN;
+  row->ltv_max_window_t_s = v.computed ? v.max_window_t_s : kNaN;
+  row->ltv_certified = !v.computed ? "" : v.certified ? "true" : "false";
+  row->ltv_rate_bound = v.computed ? v.rate_bound : kNaN;
+  row->ltv_bound_constant = v.computed ? v.bound_constant : kNaN;
 }
 
 }  // namespace

@@ -57,6 +57,13 @@ void VisitColumns(Row& r, Visit&& visit) {
   visit("min_disk_gm_db", r.min_disk_gm_db);
   visit("min_disk_pm_deg", r.min_disk_pm_deg);
   visit("max_gm_low_db", r.max_gm_low_db);
+  visit("ltv_growth_exponent", r.ltv_growth_exponent);
+  visit("ltv_mean_trace", r.ltv_mean_trace);
+  visit("ltv_max_window_growth", r.ltv_max_window_growth);
+  visit("ltv_max_window_t_s", r.ltv_max_window_t_s);
+  visit("ltv_certified", r.ltv_certified, CsvQuoting::kWhenNeeded);
+  visit("ltv_rate_bound", r.ltv_rate_bound);
+  visit("ltv_bound_constant", r.ltv_bound_constant);
   VisitDrawnValues(r.dispersion, [&visit](const char* name, auto& v) { visit(name, v); });
 }
 
@@ -83,14 +90,15 @@ struct CellWriter {
   }
 };
 
-// Columns added after the first stores were written (issues 13 and 14): a store written before
-// them lacks them and still reads — its plant was the design model (the true values are the
-// believed ones, the dispersion the identity) and it computed no margins (NaN).
+// Columns added after the first stores were written (issues 13, 14 and 15): a store written
+// before them lacks them and still reads — its plant was the design model (the true values are
+// the believed ones, the dispersion the identity), it computed no margins and no time-varying
+// analysis (NaN, "").
 bool IsLaterColumn(std::string_view name) {
   return name.starts_with("true_") || name == "max_true_cl_abscissa" ||
          name == "min_true_certificate_margin" || name.starts_with("min_pm") ||
          name.starts_with("min_delay") || name.starts_with("min_disk") ||
-         name == "max_gm_low_db";
+         name == "max_gm_low_db" || name.starts_with("ltv_");
 }
 
 constexpr std::size_t kAbsent = static_cast<std::size_t>(-1);
@@ -141,7 +149,8 @@ class CellReader {
     v = static_cast<int>(wide);
   }
   void operator()(const char*, std::string& s, CsvQuoting) {
-    s = table_.records()[record_][columns_[next_++]];
+    const std::size_t c = columns_[next_++];
+    s = c == kAbsent ? std::string() : table_.records()[record_][c];
   }
 
  private:

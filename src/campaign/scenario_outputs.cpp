@@ -195,6 +195,19 @@ std::string FrozenJsonLines(const FlightSpec& scenario,
   return out;
 }
 
+std::string LtvWindowsCsv(const ClosedLoopResult& loop) {
+  std::string csv = "t_s,log_growth,growth\n";
+  for (const LtvWindow& w : loop.ltv_windows) {
+    AppendExact(w.t_s, &csv);
+    csv += ',';
+    AppendExact(w.log_growth, &csv);
+    csv += ',';
+    AppendExact(std::exp(w.log_growth), &csv);
+    csv += '\n';
+  }
+  return csv;
+}
+
 std::string AnNdiCsv(const std::vector<AnNdiDiagnostic>& rows) {
   std::string csv = "t";
   for (const char* group : {"e_a", "d_hat", "d_true", "w_norm"}) {
@@ -325,6 +338,23 @@ void ClosedLoopFields(const FlightSpec& scenario, const ClosedLoopSummary& m, Su
       j->Number("max_gm_low_db", m.max_gm_low_db);
       j->Number("margin_failures", m.margin_failures);
     }
+    // The time-varying closed loop along the run (analysis.ltv, docs/ltv.md).
+    j->Field("ltv", scenario.loop.ltv ? "true" : "false");
+    if (scenario.loop.ltv && m.ltv.computed) {
+      const LtvSummary& v = m.ltv;
+      j->Number("ltv_states", v.n_states);
+      j->Number("ltv_growth_exponent", v.growth_exponent);
+      j->Number("ltv_mean_trace", v.mean_trace);
+      j->Number("ltv_log_det_per_s", v.log_det / v.t_end_s);
+      j->Number("ltv_max_window_growth", v.max_window_growth);
+      j->Number("ltv_max_window_t_s", v.max_window_t_s);
+      j->Field("ltv_certified", v.certified ? "true" : "false");
+      j->Number("ltv_rate_bound", v.rate_bound);
+      j->Number("ltv_bound_constant", v.bound_constant);
+      j->Number("ltv_metric_constant", v.metric_constant);
+      j->Number("ltv_window_s", scenario.loop.ltv_options.window_s);
+      j->Number("ltv_window_stride_s", scenario.loop.ltv_options.window_stride_s);
+    }
     j->Number("lambda_min", m.lambda_min);
     j->Number("lambda_max", m.lambda_max);
     j->Number("n_redesigns", m.n_redesigns);
@@ -390,6 +420,7 @@ void WriteScenarioOutputs(const std::filesystem::path& dir, const FlightSpec& sc
   }
   if (std::holds_alternative<ArsLqrSpec>(scenario.controller)) {
     WriteFileAtomic(folder / "frozen.csv", FrozenCsv(scenario, result.loop.frozen));
+    if (scenario.loop.ltv) WriteFileAtomic(folder / "ltv_windows.csv", LtvWindowsCsv(result.loop));
   } else if (std::holds_alternative<AnNdiSpec>(scenario.controller)) {
     WriteFileAtomic(folder / "an_ndi.csv", AnNdiCsv(result.an_ndi));
   }

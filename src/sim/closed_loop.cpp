@@ -473,14 +473,13 @@ class ArsLqrRun {
       sub_M_ = ltv_K_;
       for (int i = 1; i < 4; ++i) {
         const double c = i == 3 ? h : 0.5 * h;
-        ltv_work_ = stage_J_[i];
-        ltv_work_.noalias() += c * (stage_J_[i] * ltv_K_);
+        ltv_work_ = stage_J_[i] + c * stage_J_[i].lazyProduct(ltv_K_);
         ltv_K_ = ltv_work_;
         sub_M_ += (i == 3 ? 1.0 : 2.0) * ltv_K_;
       }
       sub_M_ *= h / 6.0;
       sub_M_.diagonal().array() += 1.0;
-      ltv_work_.noalias() = sub_M_ * step_M_;
+      ltv_work_ = sub_M_.lazyProduct(step_M_);
       step_M_ = ltv_work_;
     }
     if (o_.update == ControlUpdate::kDiscrete) {

@@ -34,31 +34,40 @@ std::string LtvOptions::Validate() const {
   return {};
 }
 
-bool SolveShiftedLyapunov(const LtvMatrix& A, double sigma, LtvMatrix* P) {
-  const int n = static_cast<int>(A.rows());
-  LtvMatrix As = A;
-  As.diagonal().array() -= sigma;
-  Eigen::ComplexSchur<LtvMatrix> schur(As);
-  if (schur.info() != Eigen::Success) return false;
-  const CMatrix& T = schur.matrixT();
-  const CMatrix& U = schur.matrixU();
+namespace {
+
+// P of (A − σI)ᵀP + P(A − σI) = −I from the complex Schur form A = U T Uᴴ: the shift keeps U,
+// and Uᴴ I U = I, so Tσᴴ X + X Tσ = −I with Tσ = T − σI, column by column:
+// (Tσᴴ + tσ_jj I) x_j = −e_j − Σ_{k<j} t_kj x_k, Tσᴴ lower triangular. False unless every
+// Re t_ii < σ.
+bool LyapunovFromSchur(const CMatrix& T, const CMatrix& U, double sigma, CMatrix* X,
+                       LtvMatrix* P) {
+  const int n = static_cast<int>(T.rows());
   for (int i = 0; i < n; ++i) {
-    if (!(T(i, i).real() < 0.0)) return false;
+    if (!(T(i, i).real() - sigma < 0.0)) return false;
   }
-  // Tᴴ X + X T = −I (Uᴴ I U = I), column by column: (Tᴴ + t_jj I) x_j = −e_j − Σ_{k<j} t_kj x_k.
-  CMatrix X(n, n);
   for (int j = 0; j < n; ++j) {
+    const std::complex<double> tjj = T(j, j) - sigma;
     for (int i = 0; i < n; ++i) {
       std::complex<double> rhs = i == j ? -1.0 : 0.0;
-      for (int k = 0; k < j; ++k) rhs -= T(k, j) * X(i, k);
-      for (int m = 0; m < i; ++m) rhs -= std::conj(T(m, i)) * X(m, j);
-      X(i, j) = rhs / (std::conj(T(i, i)) + T(j, j));
+      for (int k = 0; k < j; ++k) rhs -= T(k, j) * (*X)(i, k);
+      for (int m = 0; m < i; ++m) rhs -= std::conj(T(m, i)) * (*X)(m, j);
+      (*X)(i, j) = rhs / (std::conj(T(i, i) - sigma) + tjj);
     }
   }
-  const CMatrix Pc = U * X * U.adjoint();
-  *P = Pc.real();
+  const CMatrix UX = U.lazyProduct(*X);
+  *P = UX.lazyProduct(U.adjoint()).real();
   *P = 0.5 * (*P + P->transpose()).eval();
   return P->allFinite();
+}
+
+}  // namespace
+
+bool SolveShiftedLyapunov(const LtvMatrix& A, double sigma, LtvMatrix* P) {
+  Eigen::ComplexSchur<LtvMatrix> schur(A);
+  if (schur.info() != Eigen::Success) return false;
+  CMatrix X(A.rows(), A.cols());
+  return LyapunovFromSchur(schur.matrixT(), schur.matrixU(), sigma, &X, P);
 }
 
 LtvAnalyzer::LtvAnalyzer(int n, double dt_s, int max_steps, const LtvOptions& options)
@@ -73,6 +82,7 @@ LtvAnalyzer::LtvAnalyzer(int n, double dt_s, int max_steps, const LtvOptions& op
   done_.reserve(static_cast<std::size_t>(max_steps / stride_steps_ + 2));
   log_rho_.reserve(static_cast<std::size_t>(max_steps) + 1);
   L_ = Linv_t_ = pending_M_ = work_ = work2_ = LtvMatrix::Identity(n, n);
+  power_v_ = LtvVector::Ones(n);
   pending_Linv_t_ = LtvMatrix::Identity(n, n);
   // The window starting at step 0.
   active_[0].start = 0;
@@ -89,17 +99,17 @@ void LtvAnalyzer::Renormalize(LtvMatrix* m, double* log) {
 }
 
 void LtvAnalyzer::SetMetric(const LtvMatrix& J) {
-  Eigen::ComplexEigenSolver<LtvMatrix> es(J, false);
+  Eigen::ComplexSchur<LtvMatrix> schur(J);
+  bool ok = schur.info() == Eigen::Success;
   double abscissa = -std::numeric_limits<double>::infinity();
-  if (es.info() == Eigen::Success) {
-    for (int i = 0; i < n_; ++i) abscissa = std::max(abscissa, es.eigenvalues()[i].real());
-  }
+  for (int i = 0; ok && i < n_; ++i) abscissa = std::max(abscissa, schur.matrixT()(i, i).real());
+  ok = ok && std::isfinite(abscissa);
   LtvMatrix P;
-  bool ok = std::isfinite(abscissa);
   if (ok) {
     const double sigma =
         abscissa < 0.0 ? o_.lyapunov_shift * abscissa : abscissa + o_.unstable_floor;
-    ok = SolveShiftedLyapunov(J, sigma, &P);
+    CMatrix X(n_, n_);
+    ok = LyapunovFromSchur(schur.matrixT(), schur.matrixU(), sigma, &X, &P);
   }
   if (ok) {
     Eigen::SelfAdjointEigenSolver<LtvMatrix> pe(P, Eigen::EigenvaluesOnly);
@@ -128,12 +138,38 @@ void LtvAnalyzer::SetMetric(const LtvMatrix& J) {
   ++metrics_;
 }
 
+// An upper bound of λ_max(H), H symmetric positive semidefinite: the Rayleigh quotient θ of a
+// few power iterations from *v (the previous step's vector), raised by 1e-10 relative, is
+// proven an upper bound when the Cholesky factorization of μI − H succeeds (it is then positive
+// definite, up to the factorization's backward error, which the 1e-12 allowance below covers);
+// otherwise the eigenvalue itself.
+static double LambdaMaxBound(const LtvMatrix& H, LtvVector* v) {
+  double theta = 0.0;
+  for (int round = 0; round < 3; ++round) {
+    for (int it = 0; it < 4; ++it) {
+      const LtvVector w = H.lazyProduct(*v);
+      const double norm = w.norm();
+      if (!(norm > 0.0)) break;
+      theta = v->dot(w) / v->squaredNorm();
+      *v = w / norm;
+    }
+    if (!(theta > 0.0)) break;
+    const double mu = theta * (1.0 + 1e-10);
+    LtvMatrix S = -H;
+    S.diagonal().array() += mu;
+    Eigen::LLT<LtvMatrix> llt(S);
+    if (llt.info() == Eigen::Success) return mu;
+  }
+  v->setOnes();  // restart the next step's iteration from a generic vector
+  return LambdaMax(H);
+}
+
 void LtvAnalyzer::Contract(const LtvMatrix& M_prev) {
   // ρ = σ_max(L_{k+1}ᵀ M_k L_k⁻ᵀ): ‖z_{k+1}‖_{P_{k+1}} ≤ ρ ‖z_k‖_{P_k}.
-  work_.noalias() = M_prev * pending_Linv_t_;
-  work2_.noalias() = L_.transpose() * work_;
-  work_.noalias() = work2_.transpose() * work2_;
-  const double rho2 = std::max(LambdaMax(work_), 0.0);
+  work_ = M_prev.lazyProduct(pending_Linv_t_);
+  work2_ = L_.transpose().lazyProduct(work_);
+  work_ = work2_.transpose().lazyProduct(work2_);
+  const double rho2 = std::max(LambdaMaxBound(work_, &power_v_), 0.0);
   // A relative allowance for the rounding of the products and the eigenvalue.
   log_rho_.push_back(0.5 * std::log(rho2 * (1.0 + 1e-12)));
 }
@@ -146,10 +182,10 @@ void LtvAnalyzer::Step(const LtvMatrix& M, double trace_integral) {
   trace_ += trace_integral;
   // ln |det Φ| step by step: the product's determinant under- or overflows for stiff loops.
   log_det_ += std::log(std::abs(M.determinant()));
-  work_.noalias() = M * phi_;
+  work_ = M.lazyProduct(phi_);
   phi_ = work_;
   Renormalize(&phi_, &phi_log_);
-  work_.noalias() = M * block_;
+  work_ = M.lazyProduct(block_);
   block_ = work_;
   Renormalize(&block_, &block_log_);
   ++k_;
@@ -162,7 +198,7 @@ void LtvAnalyzer::Boundary(int k) {
   const int cap = static_cast<int>(active_.size());
   for (int i = 0; i < active_count_; ++i) {
     Active& a = active_[(active_head_ + i) % cap];
-    work_.noalias() = block_ * a.phi;
+    work_ = block_.lazyProduct(a.phi);
     a.phi = work_;
     a.log += block_log_;
     Renormalize(&a.phi, &a.log);

@@ -250,6 +250,17 @@ void BM_Fly100sClimbMargins(benchmark::State& state) {
   FlyClimb(state, spec);
 }
 BENCHMARK(BM_Fly100sClimbMargins)->Unit(benchmark::kMillisecond);
+// The baseline with the time-varying analysis (issue 15: analysis.ltv; ≤ 10 ms added): Φ along
+// the run with the flight's RK4 stages, the windows and the certificate.
+void BM_Fly100sClimbLtv(benchmark::State& state) {
+  static const FlightSpec spec = [] {
+    FlightSpec f = ClimbSpecWith(0);
+    f.loop.ltv = true;
+    return f;
+  }();
+  FlyClimb(state, spec);
+}
+BENCHMARK(BM_Fly100sClimbLtv)->Unit(benchmark::kMillisecond);
 // One effect at a time (the Effect bit as the argument), to see where the time goes.
 void BM_Fly100sClimbEffect(benchmark::State& state) {
   const FlightSpec spec = ClimbSpecWith(static_cast<int>(state.range(0)));

@@ -48,6 +48,14 @@ struct BadCase {
 
 std::vector<BadCase> Cases() {
   return {
+      // Issue 15: the time-varying analysis' windows (appended: lines 16-17).
+      {"ltv_window_zero", "frozen = \"all\"\n", "frozen = \"all\"\n[analysis]\nltv_window_s = 0\n",
+       "analysis.ltv_window_s", 17, "> 0"},
+      {"ltv_stride_negative", "frozen = \"all\"\n",
+       "frozen = \"all\"\n[analysis]\nltv_window_stride_s = -1\n", "analysis.ltv_window_stride_s",
+       17, "> 0"},
+      {"ltv_not_bool", "frozen = \"all\"\n", "frozen = \"all\"\n[analysis]\nltv = \"yes\"\n",
+       "analysis.ltv", 17, "true"},
       {"unknown_top_key", "seed = 3\n", "seed = 3\nsed = 4\n", "sed", 4, "did you mean \"seed\""},
       {"unknown_table", "[record]\n", "[recrd]\nx = 1\n[record]\n", "recrd", 14, "keys here are"},
       {"unknown_icing_key", "kappa = [1.0, 3.0]\n", "kappa = [1.0, 3.0]\nkapa = 2\n",

@@ -370,6 +370,8 @@ TEST(RunsCsv, HeaderIsTheDocumentedOne) {
             "max_coupled_abscissa,max_true_cl_abscissa,min_true_certificate_margin,"
             "min_pm_deg,min_delay_margin_s,min_disk_alpha,min_disk_gm_db,min_disk_pm_deg,"
             "max_gm_low_db,"
+            "ltv_growth_exponent,ltv_mean_trace,ltv_max_window_growth,ltv_max_window_t_s,"
+            "ltv_certified,ltv_rate_bound,ltv_bound_constant,"
             "true_CX0_factor,true_CX_alpha_factor,true_CX_alpha2_factor,true_CZ0_factor,"
             "true_CZ_alpha_factor,true_CZ_q_factor,true_CZ_de_factor,true_Cm0_factor,"
             "true_Cm_alpha_factor,true_Cm_q_factor,true_Cm_de_factor,true_mass_factor,"
@@ -479,7 +481,7 @@ TEST(RunsCsv, AStoreWrittenBeforeThePlantAndMarginColumnsStillReads) {
     const std::string& name = full.header()[j];
     if (name.rfind("true_", 0) == 0 || name.find("_true_") != std::string::npos ||
         name.rfind("min_pm", 0) == 0 || name.rfind("min_delay", 0) == 0 ||
-        name.rfind("min_disk", 0) == 0 || name == "max_gm_low_db") {
+        name.rfind("min_disk", 0) == 0 || name == "max_gm_low_db" || name.rfind("ltv_", 0) == 0) {
       continue;
     }
     header += (header.empty() ? "" : ",") + name;
@@ -497,6 +499,8 @@ TEST(RunsCsv, AStoreWrittenBeforeThePlantAndMarginColumnsStillReads) {
   EXPECT_TRUE(r.dispersion.identity());
   EXPECT_TRUE(std::isnan(r.min_pm_deg));
   EXPECT_TRUE(std::isnan(r.max_gm_low_db));
+  EXPECT_TRUE(std::isnan(r.ltv_growth_exponent));
+  EXPECT_TRUE(r.ltv_certified.empty());
 }
 
 TEST(Manifest, CarriesWhatTheFigureScriptNeeds) {

@@ -210,5 +210,34 @@ TEST(PaperScenarios, LoopCertificatesDoNotCertifyTheCoupledSequentialLoop) {
   for (const FrozenRecord& r : t.loop.frozen) ASSERT_LT(r.coupled_abscissa, 0.0) << r.t;
 }
 
+// Issue 15: the time-varying certificate is a proof, so a window it does not bound is a bug.
+// Every ARS-LQR scenario of the paper's files (they switch analysis.ltv on): ‖Φ(t + W, t)‖₂ ≤
+// c·e^{rW} for every window, and σ_max(Φ(T, 0)) ≤ c·e^{rT}.
+TEST(PaperScenarios, TheTimeVaryingCertificateBoundsEveryWindowOfEveryScenario) {
+  int flights = 0;
+  for (const char* file : {"fig11_climb.toml", "fig12_cruise.toml", "table9_nominal.toml"}) {
+    const ScenarioFile f = LoadScenarioFile(kPaper / file);
+    for (const FlightSpec& spec : f.scenarios) {
+      if (!std::holds_alternative<ArsLqrSpec>(spec.controller)) continue;
+      ASSERT_TRUE(spec.loop.ltv) << file << " " << spec.name;
+      const FlightResult o = Fly(spec);
+      const LtvSummary& s = o.loop.summary.ltv;
+      if (o.loop.summary.t_end_s <= 0.0) continue;
+      ASSERT_TRUE(s.computed) << file << " " << spec.name;
+      ++flights;
+      const double log_c = std::log(s.bound_constant);
+      const double W = spec.loop.ltv_options.window_s;
+      for (const LtvWindow& w : o.loop.ltv_windows) {
+        EXPECT_LE(w.log_growth, log_c + s.rate_bound * W + 1e-9)
+            << file << " " << spec.name << " window at " << w.t_s;
+      }
+      EXPECT_LE(s.growth_exponent * s.t_end_s, log_c + s.rate_bound * s.t_end_s + 1e-9)
+          << file << " " << spec.name;
+      EXPECT_EQ(s.certified, s.rate_bound < 0.0);
+    }
+  }
+  EXPECT_GE(flights, 5);
+}
+
 }  // namespace
 }  // namespace icestab

@@ -54,6 +54,14 @@ struct RunRow {
   double min_disk_gm_db = 0.0;
   double min_disk_pm_deg = 0.0;
   double max_gm_low_db = 0.0;
+  /// ARS-LQR with analysis.ltv: the time-varying closed loop (docs/ltv.md); NaN and "" else
+  double ltv_growth_exponent = 0.0;
+  double ltv_mean_trace = 0.0;
+  double ltv_max_window_growth = 0.0;
+  double ltv_max_window_t_s = 0.0;
+  std::string ltv_certified;  ///< "true", "false", or "" when not computed
+  double ltv_rate_bound = 0.0;
+  double ltv_bound_constant = 0.0;
   /// The plant's drawn dispersion (the identity without [plant.dispersions])
   PlantDispersion dispersion;
 };

@@ -31,6 +31,10 @@ std::string ClosedLoopTimeSeriesCsv(const std::vector<ClosedLoopSample>& samples
 /// One row per frozen time and loop (docs/results-format.md, frozen.csv).
 std::string FrozenCsv(const FlightSpec& scenario, const std::vector<FrozenRecord>& frozen);
 
+/// The time-varying analysis' windows (analysis.ltv, docs/ltv.md): t_s, ln σ_max(Φ(t + W, t)),
+/// σ_max, one row per window.
+std::string LtvWindowsCsv(const ClosedLoopResult& loop);
+
 /// One JSON line per frozen time and loop with scenario, t, loop, Abar (unshifted), Bbar, Q,
 /// R, Lambda, K, P (row-major nested arrays), for outside recomputation (--dump-frozen).
 std::string FrozenJsonLines(const FlightSpec& scenario,

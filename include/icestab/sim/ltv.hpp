@@ -24,6 +24,7 @@ namespace icestab {
 inline constexpr int kMaxLtvStates = 11;
 using LtvMatrix =
     Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxLtvStates, kMaxLtvStates>;
+using LtvVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxLtvStates, 1>;
 
 /// `[analysis]` keys of the time-varying analysis (docs/campaign-format.md).
 struct LtvOptions {
@@ -119,6 +120,7 @@ class LtvAnalyzer {
   int metrics_ = 0;
   std::vector<double> log_rho_;
   LtvMatrix work_, work2_;
+  LtvVector power_v_;  // the contraction's power-iteration vector, warm from step to step
 };
 
 /// The solution P of (A − σI)ᵀP + P(A − σI) = −I for a matrix with Re λ(A) < σ everywhere
