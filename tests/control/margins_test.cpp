@@ -112,6 +112,48 @@ TEST(Margins, ThirdOrderLagHasUpperGainMarginAtPhaseCrossover) {
   }
 }
 
+// L = diag(k·p^m/(s + p)^m, L2): two decoupled scalar loops of different speeds in one
+// realization (the channel loop of e then carries L2's closed states, and vice versa).
+LoopTransfer TwoSpeedLoop(int m, double p_slow, double p_fast) {
+  const LoopTransfer slow = PowerLoop(2.0 * std::pow(p_slow, m), p_slow, m);
+  const LoopTransfer fast = PowerLoop(2.0 * std::pow(p_fast, m), p_fast, m);
+  LoopTransfer L;
+  L.A.setZero(2 * m, 2 * m);
+  L.B.setZero(2 * m, 2);
+  L.C.setZero(2, 2 * m);
+  L.A.topLeftCorner(m, m) = slow.A.topLeftCorner(m, m);
+  L.A.bottomRightCorner(m, m) = fast.A.topLeftCorner(m, m);
+  L.B.block(0, 0, m, 1) = slow.B.block(0, 0, m, 1);
+  L.B.block(m, 1, m, 1) = fast.B.block(0, 0, m, 1);
+  L.C.block(0, 0, 1, m) = slow.C.block(0, 0, 1, m);
+  L.C.block(1, m, 1, m) = fast.C.block(0, 0, 1, m);
+  return L;
+}
+
+TEST(Margins, LowFrequencyCrossingsBesideAFastLoopAreFound) {
+  // The crossing tests square their matrices (p = s²), which rounds eigenvalues to about
+  // eps·‖M‖² absolutely, i.e. a crossing at ω to eps·‖M‖²/ω: here crossings at 1.7e-3 rad/s
+  // in realizations that also hold a 10 rad/s lag (entries up to 2e3), four decades apart.
+  // (At six decades, 1e-4 beside 100 rad/s, the third-order case fails — an eigen_failed
+  // status and a missed phase crossover — exactly as the unsquared 2N tests did before,
+  // docs/margins.md.) Scaled closed forms of FirstOrderLag… and
+  // ThirdOrderLag…: 2p/(s + p) crosses |L| = 1 at √3·p with PM 120°; 2p³/(s + p)³ has its
+  // phase crossover at √3·p with GM 20·log10(4).
+  constexpr double kSlow = 1e-3, kFast = 10.0;
+  const LoopMargins& lag = Analyze(TwoSpeedLoop(1, kSlow, kFast));
+  const double w_slow = std::sqrt(3.0) * kSlow, w_fast = std::sqrt(3.0) * kFast;
+  EXPECT_NEAR(lag.e.wc, w_slow, kAnalyticTol * w_slow);
+  EXPECT_NEAR(lag.e.pm_deg, 120.0, kAnalyticTol);
+  EXPECT_NEAR(lag.e.delay_margin_s, (2.0 * kPi / 3.0) / w_slow, kAnalyticTol / w_slow);
+  EXPECT_NEAR(lag.t.wc, w_fast, kAnalyticTol * w_fast);
+  EXPECT_NEAR(lag.t.pm_deg, 120.0, kAnalyticTol);
+  const LoopMargins& cubic = Analyze(TwoSpeedLoop(3, kSlow, kFast));
+  EXPECT_NEAR(cubic.e.w_gm_high, w_slow, kAnalyticTol * w_slow);
+  EXPECT_NEAR(cubic.e.gm_high_db, Db(4.0), kAnalyticTol);
+  EXPECT_NEAR(cubic.t.w_gm_high, w_fast, kAnalyticTol * w_fast);
+  EXPECT_NEAR(cubic.t.gm_high_db, Db(4.0), kAnalyticTol);
+}
+
 TEST(Margins, UnstableOpenLoopHasLowerGainMarginAtZeroFrequency) {
   // L = 2/(s − 1): the closed loop s − 1 + 2k is stable for k > ½, so GM_low = −6.02 dB,
   // met at ω = 0 (L(0) = −2); |L| = 1 at ω = √3 with ∠L = −120°: PM = 60°.
