@@ -740,6 +740,9 @@ Campaign LoadCampaign(const std::filesystem::path& path) {
   }
   c.initial_conditions = ReadInitialConditions(root.Table("initial_conditions"), path);
   c.record = ReadRecord(root.Table("record"));
+  // [report] require_ltv_certificate: read by the report from the store's campaign.toml
+  // (docs/report.md, "Frozen time against time-varying"); checked here with the rest of the file.
+  root.Table("report").Bool("require_ltv_certificate", false);
   FinishDocument(&doc, std::move(aircraft.problems()));
 
   std::int64_t offset = 0;
