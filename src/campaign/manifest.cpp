@@ -111,7 +111,10 @@ Json VariantManifest(const CampaignVariant& v, std::int64_t first_run_id) {
     j["design_model"] = {{"aero", Str(ToString(n->nominal_aero))}};
   }
   j["plant"] = PlantManifest(sc.plant, v.dispersions);
-  j["analysis"] = {{"margins", sc.loop.margins}};
+  j["analysis"] = {{"margins", sc.loop.margins},
+                   {"ltv", sc.loop.ltv},
+                   {"ltv_window_s", sc.loop.ltv_options.window_s},
+                   {"ltv_window_stride_s", sc.loop.ltv_options.window_stride_s}};
   j["first_run_id"] = first_run_id;
   j["kappas"] = v.kappas;
   j["steps"] = v.steps;

@@ -468,25 +468,41 @@ class ArsLqrRun {
         ClosedLoopJacobian(tau, yy, &stage_J_[i], &tr[i]);
       });
       trace_integral += h / 6.0 * (tr[0] + 2.0 * tr[1] + 2.0 * tr[2] + tr[3]);
-      // sub_M_ accumulates h/6·(K1 + 2K2 + 2K3 + K4); ltv_K_ is the current K_i.
-      ltv_K_ = stage_J_[0];
-      sub_M_ = ltv_K_;
-      for (int i = 1; i < 4; ++i) {
-        const double c = i == 3 ? h : 0.5 * h;
-        ltv_work_ = stage_J_[i] + c * stage_J_[i].lazyProduct(ltv_K_);
-        ltv_K_ = ltv_work_;
-        sub_M_ += (i == 3 ? 1.0 : 2.0) * ltv_K_;
+      if (n_ltv_ == 7) {
+        SubstepMap<7>(h);  // the default structure: fixed-size products
+      } else {
+        SubstepMap<Eigen::Dynamic>(h);
       }
-      sub_M_ *= h / 6.0;
-      sub_M_.diagonal().array() += 1.0;
-      ltv_work_ = sub_M_.lazyProduct(step_M_);
-      step_M_ = ltv_work_;
     }
     if (o_.update == ControlUpdate::kDiscrete) {
       // Rows 5, 6 of the variational state are δe, δt.
       step_M_.middleRows(5, 2) += o_.simulation.dt_s * jump_J_.middleRows(5, 2);
     }
     ltv_->Step(step_M_, trace_integral);
+  }
+
+  // One sub-step's map from the stage Jacobians, M = I + h/6·(K1 + 2K2 + 2K3 + K4), multiplied
+  // into step_M_ (N: the state count when fixed, for fixed-size products).
+  template <int N>
+  void SubstepMap(double h) {
+    using M = Eigen::Matrix<double, N, N, 0, N == Eigen::Dynamic ? kMaxLtvStates : N,
+                            N == Eigen::Dynamic ? kMaxLtvStates : N>;
+    const int n = n_ltv_;
+    auto J = [&](int i) { return Eigen::Map<const M>(stage_J_[i].data(), n, n); };
+    M K = J(0);
+    M sum = K;
+    for (int i = 1; i < 4; ++i) {
+      const double c = i == 3 ? h : 0.5 * h;
+      M next = J(i);
+      next.noalias() += c * (J(i) * K);
+      K = next;
+      sum += (i == 3 ? 1.0 : 2.0) * K;
+    }
+    sum *= h / 6.0;
+    sum.diagonal().array() += 1.0;
+    Eigen::Map<M> step(step_M_.data(), n, n);
+    const M prev = step;
+    step.noalias() = sum * prev;
   }
 
   // The margins of the loop as flown at this frozen time (the plant's Jacobians `plant`), and
