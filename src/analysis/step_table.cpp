@@ -24,6 +24,9 @@ double Quantile(const std::vector<double>& sorted, double q) {
 void FoldMin(double v, double* m) {
   if (!std::isnan(v) && (std::isnan(*m) || v < *m)) *m = v;
 }
+void FoldMax(double v, double* m) {
+  if (!std::isnan(v) && (std::isnan(*m) || v > *m)) *m = v;
+}
 
 // A run that flew a design: trim_failed and bad_input rows leave their numbers at 0
 // (docs/results-format.md), which are no margins.
@@ -59,12 +62,15 @@ std::map<std::int64_t, double> ReadTimings(const std::filesystem::path& dir) {
 }
 
 StepTable ComputeStepTable(const std::vector<RunRow>& runs,
-                           const std::map<std::int64_t, double>& wall_s, double tolerance) {
+                           const std::map<std::int64_t, double>& wall_s, double tolerance,
+                           bool require_ltv_certificate) {
   // (variant, κ) → N → IC → row
   using GroupKey = std::tuple<std::string, double>;
   std::map<GroupKey, std::map<int, std::map<int, const RunRow*>>> groups;
   for (const RunRow& r : runs) groups[{r.variant, r.kappa}][r.steps][r.ic_index] = &r;
   StepTable table;
+  table.require_ltv_certificate = require_ltv_certificate;
+  for (const RunRow& r : runs) table.has_ltv = table.has_ltv || !r.ltv_certified.empty();
   for (const auto& [key, by_steps] : groups) {
     // Best N: least mean J.
     int best = 0;
@@ -80,6 +86,7 @@ StepTable ComputeStepTable(const std::vector<RunRow>& runs,
     }
     const auto n3 = by_steps.find(3);
     StepRecommendation rec{std::get<0>(key), std::get<1>(key), 0, ""};
+    int without_requirement = 0;  // the recommendation were the ltv certificate not required
     for (const auto& [n, by_ic] : by_steps) {
       StepRow row;
       row.variant = std::get<0>(key);
@@ -90,6 +97,9 @@ StepTable ComputeStepTable(const std::vector<RunRow>& runs,
       row.worst_margin = std::numeric_limits<double>::infinity();
       row.worst_pm_deg = row.worst_delay_margin_s = row.worst_disk_alpha =
           std::numeric_limits<double>::quiet_NaN();
+      row.worst_ltv_rate_bound = row.worst_ltv_window_growth =
+          std::numeric_limits<double>::quiet_NaN();
+      int ltv_computed = 0, ltv_certified = 0;
       double wall = 0.0;
       int timed = 0;
       for (const auto& [ic, r] : by_ic) {
@@ -112,6 +122,12 @@ StepTable ComputeStepTable(const std::vector<RunRow>& runs,
           FoldMin(r->min_delay_margin_s, &row.worst_delay_margin_s);
           FoldMin(r->min_disk_alpha, &row.worst_disk_alpha);
         }
+        if (!r->ltv_certified.empty()) {
+          ++ltv_computed;
+          if (r->ltv_certified == "true") ++ltv_certified;
+          FoldMax(r->ltv_rate_bound, &row.worst_ltv_rate_bound);
+          FoldMax(r->ltv_max_window_growth, &row.worst_ltv_window_growth);
+        }
         row.redesigns_per_run += r->n_redesigns;
         if (const auto w = wall_s.find(r->run_id); w != wall_s.end()) {
           wall += w->second;
@@ -132,7 +148,12 @@ StepTable ComputeStepTable(const std::vector<RunRow>& runs,
       row.mean_settling_s = Mean(settle);
       row.redesigns_per_run /= row.runs;
       row.wall_ms_per_run = timed > 0 ? 1e3 * wall / timed : std::numeric_limits<double>::quiet_NaN();
-      if (row.stable_fraction == 1.0 && row.j_over_best <= 1.0 + tolerance) rec.steps = n;
+      row.ltv_certified_fraction = ltv_computed > 0 ? static_cast<double>(ltv_certified) / row.runs
+                                                    : std::numeric_limits<double>::quiet_NaN();
+      if (row.stable_fraction == 1.0 && row.j_over_best <= 1.0 + tolerance) {
+        without_requirement = n;
+        if (!require_ltv_certificate || ltv_certified == row.runs) rec.steps = n;
+      }
       table.rows.push_back(row);
     }
     std::ostringstream why;
@@ -142,9 +163,20 @@ StepTable ComputeStepTable(const std::vector<RunRow>& runs,
       for (const StepRow& r : table.rows) {
         if (r.variant == rec.variant && r.kappa == rec.kappa && r.steps == rec.steps) ratio = r.j_over_best;
       }
-      why << "N = " << rec.steps << " is the largest step whose runs are all stable and whose cost is "
-          << "within " << 100 * tolerance << "% of the best (N = " << best << "), paired by "
-          << "initial condition: J/J(best) = " << ratio;
+      why << "N = " << rec.steps << " is the largest step whose runs are all stable "
+          << (require_ltv_certificate ? "and certified by the time-varying analysis " : "")
+          << "and whose cost is within " << 100 * tolerance << "% of the best (N = " << best
+          << "), paired by initial condition: J/J(best) = " << ratio;
+      if (without_requirement != rec.steps) {
+        why << " (without report.require_ltv_certificate: N = " << without_requirement << ")";
+      }
+    } else if (require_ltv_certificate) {
+      why << "no step has all runs stable and certified by the time-varying analysis "
+          << "(report.require_ltv_certificate) with a cost within " << 100 * tolerance
+          << "% of the best (N = " << best << ")";
+      if (without_requirement > 0) {
+        why << "; without the requirement: N = " << without_requirement;
+      }
     } else {
       why << "no step has all runs stable with a cost within " << 100 * tolerance
           << "% of the best (N = " << best << ")";

@@ -15,6 +15,7 @@
 #include "icestab/common/io.hpp"
 #include "icestab/common/json.hpp"
 #include "icestab/common/text.hpp"
+#include "ltv_summary.hpp"
 #include "report_tables.hpp"
 #include "table.hpp"
 #include "true_loop.hpp"
@@ -51,6 +52,12 @@ struct Analyses {
   std::vector<report::GroupMargins> margins;
   std::vector<GroupMarginEnvelope> margin_envelopes;
   std::vector<report::WorstDesign> worst_designs;  ///< re-flown (worst_design.hpp)
+  /// The time-varying closed loop (ltv_summary.hpp): set only when some run has the analysis,
+  /// so that other stores' reports stay as they were.
+  bool has_ltv = false;
+  report::LtvComparison ltv;
+  /// report.require_ltv_certificate of the store's campaign.toml.
+  bool require_ltv_certificate = false;
 };
 
 Analyses Analyse(const ResultsReader& store, const fs::path& results, double step_tolerance) {
@@ -61,7 +68,11 @@ Analyses Analyse(const ResultsReader& store, const fs::path& results, double ste
     if (r.controller == "an_ndi") a.no_frozen.insert(r.variant);
     ++a.statuses[r.status];
   }
-  a.steps = ComputeStepTable(a.lqr_runs, ReadTimings(results), step_tolerance);
+  a.require_ltv_certificate = report::RequiresLtvCertificate(results);
+  a.steps =
+      ComputeStepTable(a.lqr_runs, ReadTimings(results), step_tolerance, a.require_ltv_certificate);
+  a.has_ltv = report::HasLtv(a.lqr_runs);
+  if (a.has_ltv) a.ltv = report::CompareLtv(a.lqr_runs);
   a.comparison = CompareControllers(store.runs());
   // The run length, for the cloud time windows: the last frozen time plus one redesign interval.
   double t_end = 0.0;
@@ -145,6 +156,10 @@ void WriteTables(const Analyses& a, const std::vector<RunRow>& runs, const fs::p
                  {"worst_designs.csv", report::WorstDesignsTable(a.worst_designs)},
                  {"worst_design_response.csv", report::WorstDesignResponseTable(a.worst_designs)},
                  {"worst_design_loops.csv", report::WorstDesignLoopsTable(a.worst_designs)}},
+                out);
+  WriteOrRemove(a.has_ltv,
+                {{"ltv_groups.csv", report::LtvGroupsTable(a.ltv)},
+                 {"ltv_disagreements.csv", report::LtvDisagreementsTable(a.ltv)}},
                 out);
   const char* comparison_files[] = {"comparison.csv", "comparison_pairs.csv",
                                     "comparison_timeseries.csv"};
@@ -329,6 +344,52 @@ std::vector<Section> MarginsSections(const Analyses& a) {
   return out;
 }
 
+// At most this many disagreeing runs are displayed (ltv_disagreements.csv has them all).
+constexpr std::size_t kShownDisagreements = 40;
+
+// docs/report.md, "Frozen time against time-varying": present when some run has the
+// time-varying analysis (analysis.ltv).
+std::vector<Section> LtvSections(const Analyses& a) {
+  if (!a.has_ltv) return {};
+  std::vector<Section> out = {
+      {"Frozen time against time-varying",
+       "The frozen-time certificates (every frozen-time closed loop's spectrum left of −Λ, "
+       "believed and true loop: min_certificate_margin > 0 and min_true_certificate_margin > 0) "
+       "against the certificate of the time-varying closed loop along the run ([analysis] ltv = "
+       "true; docs/ltv.md): ‖Φ(t, s)‖ ≤ c·e^{r(t − s)} proven on the step grid, certified when "
+       "r < 0. Per group over its runs: the runs certified (a run without the analysis counts "
+       "as not), the runs whose frozen-time certificates all hold, the largest rate bound r "
+       "with that run's c, the largest growth σ_max(Φ(t + W, t)) over a window with its run and "
+       "start time, and the runs whose verdicts disagree. ltv_groups.csv has every number.",
+       report::LtvGroupsTable(a.ltv),
+       {}}};
+  std::size_t holds = 0;
+  for (const report::LtvDisagreement& d : a.ltv.disagreements) holds += d.frozen_holds ? 1 : 0;
+  const std::size_t total = a.ltv.disagreements.size();
+  const std::string text =
+      "Every run whose frozen-time certificates all hold while the time-varying one does not (" +
+      std::to_string(holds) +
+      " runs), then every run certified by the time-varying analysis while some frozen-time "
+      "certificate fails (" +
+      std::to_string(total - holds) +
+      " runs); a run without either verdict is in neither. Each with its frozen-time margins, r, "
+      "c, its worst window's growth and start and its growth exponent ln σ_max(Φ(T, 0))/T "
+      "(ltv_disagreements.csv).";
+  Section s{"Frozen-time certificates hold, time-varying one does not (and the reverse)",
+            text,
+            report::LtvDisagreementsTable(a.ltv, kShownDisagreements),
+            {}};
+  if (total == 0) {
+    s.table.reset();
+    s.lines.push_back("None: every run with both verdicts has the same one.");
+  } else if (total > kShownDisagreements) {
+    s.lines.push_back("The first " + std::to_string(kShownDisagreements) + " of " +
+                      std::to_string(total) + " runs; ltv_disagreements.csv has them all.");
+  }
+  out.push_back(std::move(s));
+  return out;
+}
+
 std::string SectionsMarkdown(const std::vector<Section>& sections) {
   std::string md;
   for (const Section& s : sections) {
@@ -367,7 +428,11 @@ std::string MarkdownReport(const fs::path& results, const ReportOutcome& outcome
         "ratios (paired). The paper's column is its Table 9 normalized to N = 3.\n\n"
      << report::StepTableModel(a.steps, a.has_margins).Markdown();
   md << "\nRecommendations (largest N within " << Fixed(100 * step_tolerance, 3)
-     << "% of the best cost with every run stable):\n\n";
+     << "% of the best cost with every run stable"
+     << (a.require_ltv_certificate
+             ? " and certified by the time-varying analysis, report.require_ltv_certificate"
+             : "")
+     << "):\n\n";
   for (const StepRecommendation& r : a.steps.recommendations) {
     md << "- " << r.variant << ", κ = " << Fixed(r.kappa, 4) << ": " << r.reason << "\n";
   }
@@ -387,6 +452,7 @@ std::string MarkdownReport(const fs::path& results, const ReportOutcome& outcome
   if (a.comparison.applies()) md << ComparisonMarkdown(a.comparison);
   md << SectionsMarkdown(TrueLoopSections(a));
   md << SectionsMarkdown(MarginsSections(a));
+  md << SectionsMarkdown(LtvSections(a));
   return md.str();
 }
 
@@ -445,7 +511,8 @@ std::string HtmlPage(const fs::path& results, const fs::path& out, const ReportO
        "largest closed-loop abscissa over all runs and times, and the worst certificate margin "
        "−Λ − abscissa (positive: every eigenvalue lies left of −Λ).</p>\n"
     << report::GroupsTable(a.envelopes).Html() << ComparisonHtml(a.comparison)
-    << SectionsHtml(TrueLoopSections(a)) << SectionsHtml(MarginsSections(a)) << "<h2>Figures</h2>\n"
+    << SectionsHtml(TrueLoopSections(a)) << SectionsHtml(MarginsSections(a))
+    << SectionsHtml(LtvSections(a)) << "<h2>Figures</h2>\n"
     << HtmlFigures(out, outcome.figures_note);
   h << "<h2>Tables</h2><p>Every table is beside this page as CSV: step_table.csv, "
        "recommendations.csv, envelopes.csv, groups.csv, hulls.csv, hull_summary.csv, "
@@ -461,6 +528,7 @@ std::string HtmlPage(const fs::path& results, const fs::path& out, const ReportO
     h << " The robustness margins: margins.csv, margin_envelopes.csv, worst_designs.csv, "
          "worst_design_response.csv, worst_design_loops.csv.";
   }
+  if (a.has_ltv) h << " Frozen time against time-varying: ltv_groups.csv, ltv_disagreements.csv.";
   h << "</p>\n</body></html>\n";
   return h.str();
 }

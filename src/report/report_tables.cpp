@@ -70,6 +70,11 @@ Table StepTableModel(const StepTable& steps, bool with_margins) {
     columns.push_back({"worst_delay_margin_s", "worst delay margin (s)"});
     columns.push_back({"worst_disk_alpha", "worst disk α"});
   }
+  if (steps.has_ltv) {
+    columns.push_back({"ltv_certified_fraction", "LTV certified"});
+    columns.push_back({"worst_ltv_rate_bound", "worst r (1/s)"});
+    columns.push_back({"worst_ltv_window_growth", "worst window growth"});
+  }
   Table t(std::move(columns));
   for (const StepRow& r : steps.rows) {
     std::vector<Cell> row = {Text(r.variant), Number(r.kappa, 4), Integer(r.steps),
@@ -84,6 +89,12 @@ Table StepTableModel(const StepTable& steps, bool with_margins) {
       row.push_back(Number(r.worst_pm_deg, 4));
       row.push_back(Number(r.worst_delay_margin_s, 4));
       row.push_back(Number(r.worst_disk_alpha, 4));
+    }
+    if (steps.has_ltv) {
+      row.push_back(std::isnan(r.ltv_certified_fraction) ? Number(r.ltv_certified_fraction, 4)
+                                                         : Percent(r.ltv_certified_fraction, 4));
+      row.push_back(Number(r.worst_ltv_rate_bound, 4));
+      row.push_back(Number(r.worst_ltv_window_growth, 4));
     }
     t.Add(std::move(row));
   }
@@ -387,6 +398,71 @@ Table BelievedHoldsTrueFailsTable(const std::vector<TrueBesideBelieved>& groups)
     t.Add({Text(g.variant), Number(g.kappa, 4), Integer(g.steps), Integer(g.runs),
            Integer(g.true_failed), Integer(g.true_worst_run), Integer(g.true_worst_ic),
            Number(g.true_min_margin, 4), Number(g.believed_min_margin, 4)});
+  }
+  return t;
+}
+
+Table LtvGroupsTable(const LtvComparison& c) {
+  using S = Shown;
+  Table t(KeyColumns(false, {{"runs", "runs"},
+                             {"ltv_computed", "", S::kCsvOnly},
+                             {"ltv_certified", "LTV certified (runs)"},
+                             {"certified_share", "LTV certified"},
+                             {"frozen_held", "frozen holds (runs)"},
+                             {"worst_rate_bound", "worst r (1/s)"},
+                             {"worst_rate_run", "", S::kCsvOnly},
+                             {"worst_rate_bound_constant", "its c"},
+                             {"worst_window_growth", "worst window growth (run @ start s)"},
+                             {"worst_window_run", "", S::kCsvOnly},
+                             {"worst_window_t_s", "", S::kCsvOnly},
+                             {"frozen_holds_ltv_fails", "frozen holds, LTV not"},
+                             {"ltv_holds_frozen_fails", "LTV holds, frozen not"}}));
+  auto of_runs = [](int n, int runs) {
+    return Cell{std::to_string(n), std::to_string(n) + "/" + std::to_string(runs)};
+  };
+  for (const GroupLtv& g : c.groups) {
+    const bool window = g.worst_window_run >= 0;
+    t.Add({Text(g.variant), Number(g.kappa, 4), Integer(g.steps), Integer(g.runs),
+           Integer(g.ltv_computed), of_runs(g.ltv_certified, g.runs), Percent(g.certified_share, 4),
+           of_runs(g.frozen_held, g.runs), Number(g.worst_rate_bound, 4),
+           g.worst_rate_run < 0 ? Empty() : Integer(g.worst_rate_run),
+           Number(g.worst_rate_constant, 4),
+           window ? Cell{FormatExact(g.worst_window_growth),
+                         Fixed(g.worst_window_growth, 4) + " (run " +
+                             std::to_string(g.worst_window_run) + " @ " +
+                             Fixed(g.worst_window_t_s, 4) + ")"}
+                  : Cell{FormatExact(g.worst_window_growth), "—"},
+           window ? Integer(g.worst_window_run) : Empty(), Exact(g.worst_window_t_s),
+           Integer(g.frozen_holds_ltv_fails), Integer(g.ltv_holds_frozen_fails)});
+  }
+  return t;
+}
+
+Table LtvDisagreementsTable(const LtvComparison& c, std::size_t max_rows) {
+  Table t({{"disagreement", "verdicts"},
+           {"run_id", "run"},
+           {"variant", "variant"},
+           {"kappa", "κ"},
+           {"steps", "N"},
+           {"ic_index", "IC"},
+           {"status", "status"},
+           {"min_certificate_margin", "believed margin (1/s)"},
+           {"min_true_certificate_margin", "true margin (1/s)"},
+           {"ltv_rate_bound", "r (1/s)"},
+           {"ltv_bound_constant", "c"},
+           {"ltv_max_window_growth", "worst window growth"},
+           {"ltv_max_window_t_s", "its start (s)"},
+           {"ltv_growth_exponent", "growth exponent (1/s)"}});
+  for (std::size_t i = 0; i < c.disagreements.size() && i < max_rows; ++i) {
+    const LtvDisagreement& d = c.disagreements[i];
+    const RunRow& r = d.run;
+    t.Add({d.frozen_holds ? Cell{"frozen_holds_ltv_fails", "frozen holds, LTV not"}
+                          : Cell{"ltv_holds_frozen_fails", "LTV holds, frozen not"},
+           Integer(r.run_id), Text(r.variant), Number(r.kappa, 4), Integer(r.steps),
+           Integer(r.ic_index), Word(r.status), Number(r.min_certificate_margin, 4),
+           Number(r.min_true_certificate_margin, 4), Number(r.ltv_rate_bound, 4),
+           Number(r.ltv_bound_constant, 4), Number(r.ltv_max_window_growth, 4),
+           Number(r.ltv_max_window_t_s, 4), Number(r.ltv_growth_exponent, 4)});
   }
   return t;
 }

@@ -4,6 +4,7 @@
 // rendered to CSV and, where it is displayed, to Markdown and HTML (docs/report.md lists the
 // columns). Private to the report library; pure.
 
+#include <cstdint>
 #include <filesystem>
 #include <vector>
 
@@ -12,6 +13,7 @@
 #include "icestab/analysis/envelope.hpp"
 #include "icestab/analysis/margin_envelope.hpp"
 #include "icestab/analysis/step_table.hpp"
+#include "ltv_summary.hpp"
 #include "margins_summary.hpp"
 #include "table.hpp"
 #include "true_loop.hpp"
@@ -20,7 +22,8 @@
 namespace icestab::report {
 
 /// step_table.csv and the displayed step table (paper Table 9 generalised); with
-/// `with_margins` (the store has margins) also the worst PM, delay margin and disk α per row.
+/// `with_margins` (the store has margins) also the worst PM, delay margin and disk α per row;
+/// with `steps.has_ltv` the share of runs ltv-certified, the worst r and window growth.
 Table StepTableModel(const StepTable& steps, bool with_margins);
 /// recommendations.csv.
 Table RecommendationsTable(const StepTable& steps);
@@ -58,6 +61,13 @@ Table TrueBesideBelievedTable(const std::vector<TrueBesideBelieved>& groups);
 /// believed certificate holds for every run while the true one fails for some, with the
 /// worst run.
 Table BelievedHoldsTrueFailsTable(const std::vector<TrueBesideBelieved>& groups);
+/// ltv_groups.csv and its displayed table: per group the runs certified by the time-varying
+/// analysis, the worst rate bound r (with its run's c), the worst window growth (run, start)
+/// and the runs whose frozen-time and time-varying verdicts disagree.
+Table LtvGroupsTable(const LtvComparison& c);
+/// ltv_disagreements.csv and its displayed table (its first `max_rows` rows): every run whose
+/// frozen-time certificates all hold while the time-varying one does not, then the reverse.
+Table LtvDisagreementsTable(const LtvComparison& c, std::size_t max_rows = SIZE_MAX);
 /// design_model_penalty.csv and its displayed table: each design model against the exact one.
 Table DesignModelPenaltyTable(const DesignModelComparison& c);
 

@@ -234,6 +234,62 @@ TEST(StepTable, NormalizationIsPairedByInitialCondition) {
   EXPECT_NE(t.recommendations[0].reason.find("N = 3"), std::string::npos);
 }
 
+TEST(StepTable, RequiringTheLtvCertificateTakesTheLargestCertifiedStep) {
+  // Costs within 1% at N = 3, 10, 30 (all stable); N = 3 and 10 certified in both ICs, N = 30
+  // in one; a run without the analysis (ltv_certified "") counts as not certified.
+  std::vector<RunRow> rows = {Row(0, 0, 3, 100),  Row(1, 1, 3, 100),  Row(2, 0, 10, 100),
+                              Row(3, 1, 10, 100), Row(4, 0, 30, 100), Row(5, 1, 30, 100)};
+  const double r_bound[] = {-0.5, -0.4, -0.1, -0.2, -0.3, 0.7};
+  const double growth[] = {1.5, 2.0, 3.0, 1.0, 0.5, 40.0};
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    rows[i].ltv_certified = r_bound[i] < 0 ? "true" : "false";
+    rows[i].ltv_rate_bound = r_bound[i];
+    rows[i].ltv_max_window_growth = growth[i];
+  }
+  const StepTable plain = ComputeStepTable(rows, {}, 0.02);
+  const StepTable required = ComputeStepTable(rows, {}, 0.02, true);
+  ASSERT_EQ(plain.recommendations.size(), 1u);
+  EXPECT_TRUE(plain.has_ltv);
+  EXPECT_EQ(plain.recommendations[0].steps, 30);
+  EXPECT_EQ(required.recommendations[0].steps, 10);
+  EXPECT_NE(
+      required.recommendations[0].reason.find("without report.require_ltv_certificate: N = 30"),
+      std::string::npos)
+      << required.recommendations[0].reason;
+  std::map<int, StepRow> by;
+  for (const StepRow& r : plain.rows) by[r.steps] = r;
+  EXPECT_DOUBLE_EQ(by[30].ltv_certified_fraction, 0.5);
+  EXPECT_DOUBLE_EQ(by[3].ltv_certified_fraction, 1.0);
+  EXPECT_DOUBLE_EQ(by[30].worst_ltv_rate_bound, 0.7);
+  EXPECT_DOUBLE_EQ(by[10].worst_ltv_rate_bound, -0.1);
+  EXPECT_DOUBLE_EQ(by[30].worst_ltv_window_growth, 40.0);
+  EXPECT_DOUBLE_EQ(by[10].worst_ltv_window_growth, 3.0);
+  // No N with every run certified: none recommended, and the reason says so.
+  rows[0].ltv_certified = rows[2].ltv_certified = "false";
+  rows[4].ltv_certified = "";
+  const StepTable none = ComputeStepTable(rows, {}, 0.02, true);
+  EXPECT_EQ(none.recommendations[0].steps, 0);
+  EXPECT_NE(none.recommendations[0].reason.find("no step has all runs stable and certified"),
+            std::string::npos)
+      << none.recommendations[0].reason;
+  EXPECT_NE(none.recommendations[0].reason.find("without the requirement: N = 30"),
+            std::string::npos);
+  std::map<int, StepRow> by_none;
+  for (const StepRow& r : none.rows) by_none[r.steps] = r;
+  EXPECT_DOUBLE_EQ(by_none[30].ltv_certified_fraction, 0.0);  // "" and "false": 0 of 2
+}
+
+TEST(StepTable, WithoutTheLtvAnalysisItsColumnsAreNaN) {
+  std::vector<RunRow> rows = {Row(0, 0, 3, 100), Row(1, 1, 3, 100)};
+  for (RunRow& r : rows) r.ltv_rate_bound = r.ltv_max_window_growth = std::nan("");
+  const StepTable t = ComputeStepTable(rows, {}, 0.02);
+  EXPECT_FALSE(t.has_ltv);
+  EXPECT_TRUE(std::isnan(t.rows[0].ltv_certified_fraction));
+  EXPECT_TRUE(std::isnan(t.rows[0].worst_ltv_rate_bound));
+  EXPECT_EQ(t.recommendations[0].steps, 3);
+  EXPECT_EQ(t.recommendations[0].reason.find("time-varying"), std::string::npos);
+}
+
 TEST(Report, PartialStoreGivesAReportMarkedPartialWithItsCounts) {
   const fs::path dir = SmokeStore("partial", 6);
   const ReportOutcome r = WriteReport(dir, dir / "report");

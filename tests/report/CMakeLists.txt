@@ -28,3 +28,13 @@ add_test(NAME Report.MarginsSectionAgreesWithFrozenBin
          COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/margins_report_test.sh" "$<TARGET_FILE:icestab>"
          WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
 set_tests_properties(Report.MarginsSectionAgreesWithFrozenBin PROPERTIES TIMEOUT 300 LABELS "report")
+
+# The report's frozen time against time-varying (docs/report.md, "Frozen time against
+# time-varying": ltv_groups.csv, ltv_disagreements.csv, the step table's time-varying columns,
+# report.require_ltv_certificate) against an independent computation from runs.csv and
+# campaign.toml in numpy (tests/report/check_ltv_report.py), on tests/report/data/ltv_small.toml;
+# a store without the analysis (campaigns/smoke.toml) without any of it.
+add_test(NAME Report.LtvSectionsAgreeWithRunsCsv
+         COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/ltv_report_test.sh" "$<TARGET_FILE:icestab>"
+         WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
+set_tests_properties(Report.LtvSectionsAgreeWithRunsCsv PROPERTIES TIMEOUT 300 LABELS "report")

@@ -5,7 +5,9 @@
 /// normalized to N = 3 and to the best N paired by initial condition, the paper's Table 9
 /// normalized to N = 3 beside it, the stable fraction, the worst certificate margin and
 /// tracking error, redesigns and compute time per run; with margins recorded
-/// (`analysis.margins`), the worst phase, delay and disk margins; and the recommended N.
+/// (`analysis.margins`), the worst phase, delay and disk margins; with the time-varying analysis
+/// (`analysis.ltv`, docs/ltv.md), the share of runs certified, the worst rate bound and the worst
+/// window growth; and the recommended N.
 
 #include <map>
 #include <optional>
@@ -44,6 +46,13 @@ struct StepRow {
   double worst_pm_deg = 0.0;
   double worst_delay_margin_s = 0.0;
   double worst_disk_alpha = 0.0;
+  /// The time-varying closed loop (runs.csv `ltv_certified`, `ltv_rate_bound` r,
+  /// `ltv_max_window_growth`; docs/ltv.md): the share of the group's runs with ltv_certified =
+  /// "true" (a run without the analysis counts as not certified), the largest r and the largest
+  /// window growth over its runs, NaN skipped; all three NaN when no run of the group has it.
+  double ltv_certified_fraction = 0.0;
+  double worst_ltv_rate_bound = 0.0;
+  double worst_ltv_window_growth = 0.0;
 };
 
 struct StepRecommendation {
@@ -56,12 +65,21 @@ struct StepRecommendation {
 struct StepTable {
   std::vector<StepRow> rows;
   std::vector<StepRecommendation> recommendations;
+  /// Some run has the time-varying analysis (ltv_certified not empty).
+  bool has_ltv = false;
+  /// The recommendation required every run of its N to be ltv-certified.
+  bool require_ltv_certificate = false;
 };
 
 /// Builds the table. `tolerance`: a step qualifies when its paired mean J/J(best) ≤ 1 + tolerance
-/// and all its runs are stable; the recommendation is the largest qualifying N (the cheapest).
-StepTable ComputeStepTable(const std::vector<RunRow>& runs, const std::map<std::int64_t, double>& wall_s,
-                           double tolerance = 0.02);
+/// and all its runs are stable — and, with `require_ltv_certificate`
+/// (`report.require_ltv_certificate`), all its runs are certified by the time-varying analysis
+/// (ltv_certified = "true"); the recommendation is the largest qualifying N (the cheapest). When
+/// no N qualifies, the recommendation's steps is 0 and its reason says why (with the
+/// requirement: which N would qualify without it).
+StepTable ComputeStepTable(const std::vector<RunRow>& runs,
+                           const std::map<std::int64_t, double>& wall_s, double tolerance = 0.02,
+                           bool require_ltv_certificate = false);
 
 /// timings.csv of a store (run id → wall seconds); empty when absent.
 std::map<std::int64_t, double> ReadTimings(const std::filesystem::path& dir);
