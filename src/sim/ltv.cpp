@@ -98,6 +98,35 @@ void LtvAnalyzer::Renormalize(LtvMatrix* m, double* log) {
   }
 }
 
+// An upper bound of λ_max(H), H symmetric positive semidefinite: the Rayleigh quotient θ of a
+// few power iterations from *v (the previous step's vector), raised by 1e-10 relative, is
+// proven an upper bound when the Cholesky factorization of μI − H succeeds (it is then positive
+// definite, up to the factorization's backward error, which the 1e-12 allowance below covers).
+// When the iteration has not converged that far (clustered singular values), μ = θ(1 + 1e-7)
+// is tried (ln ρ then errs by at most 5e-8 per step, on the safe side); otherwise the
+// eigenvalue itself.
+static double LambdaMaxBound(const LtvMatrix& H, LtvVector* v) {
+  double theta = 0.0;
+  for (int it = 0; it < 6; ++it) {
+    const LtvVector w = H.lazyProduct(*v);
+    const double norm = w.norm();
+    if (!(norm > 0.0)) break;
+    theta = v->dot(w) / v->squaredNorm();
+    *v = w / norm;
+  }
+  if (theta > 0.0) {
+    for (double raise : {1e-10, 1e-7}) {
+      const double mu = theta * (1.0 + raise);
+      LtvMatrix S = -H;
+      S.diagonal().array() += mu;
+      Eigen::LLT<LtvMatrix> llt(S);
+      if (llt.info() == Eigen::Success) return mu;
+    }
+  }
+  v->setOnes();  // restart the next step's iteration from a generic vector
+  return LambdaMax(H);
+}
+
 void LtvAnalyzer::SetMetric(const LtvMatrix& J) {
   Eigen::ComplexSchur<LtvMatrix> schur(J);
   bool ok = schur.info() == Eigen::Success;
@@ -136,32 +165,6 @@ void LtvAnalyzer::SetMetric(const LtvMatrix& J) {
   L_.transpose().triangularView<Eigen::Upper>().solveInPlace(Linv_t_);  // Lᵀ·X = I
   have_metric_ = true;
   ++metrics_;
-}
-
-// An upper bound of λ_max(H), H symmetric positive semidefinite: the Rayleigh quotient θ of a
-// few power iterations from *v (the previous step's vector), raised by 1e-10 relative, is
-// proven an upper bound when the Cholesky factorization of μI − H succeeds (it is then positive
-// definite, up to the factorization's backward error, which the 1e-12 allowance below covers);
-// otherwise the eigenvalue itself.
-static double LambdaMaxBound(const LtvMatrix& H, LtvVector* v) {
-  double theta = 0.0;
-  for (int round = 0; round < 3; ++round) {
-    for (int it = 0; it < 4; ++it) {
-      const LtvVector w = H.lazyProduct(*v);
-      const double norm = w.norm();
-      if (!(norm > 0.0)) break;
-      theta = v->dot(w) / v->squaredNorm();
-      *v = w / norm;
-    }
-    if (!(theta > 0.0)) break;
-    const double mu = theta * (1.0 + 1e-10);
-    LtvMatrix S = -H;
-    S.diagonal().array() += mu;
-    Eigen::LLT<LtvMatrix> llt(S);
-    if (llt.info() == Eigen::Success) return mu;
-  }
-  v->setOnes();  // restart the next step's iteration from a generic vector
-  return LambdaMax(H);
 }
 
 void LtvAnalyzer::Contract(const LtvMatrix& M_prev) {
