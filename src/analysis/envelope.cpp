@@ -13,7 +13,14 @@ struct Cell {
   std::int64_t stable = 0, total = 0;
 };
 
-Spread Summarize(const QuantileSketch& s) {
+struct Accumulator {
+  GroupEnvelope env;
+  std::map<std::int64_t, Cell> cells;  // key: t in microseconds
+};
+
+}  // namespace
+
+Spread SpreadOf(const QuantileSketch& s) {
   Spread p;
   p.n = s.count();
   p.exact = s.exact();
@@ -24,13 +31,6 @@ Spread Summarize(const QuantileSketch& s) {
   p.max = s.max();
   return p;
 }
-
-struct Accumulator {
-  GroupEnvelope env;
-  std::map<std::int64_t, Cell> cells;  // key: t in microseconds
-};
-
-}  // namespace
 
 std::vector<GroupEnvelope> ComputeEnvelopes(const ResultsReader& store) {
   std::map<GroupKey, Accumulator> groups;
@@ -81,10 +81,10 @@ std::vector<GroupEnvelope> ComputeEnvelopes(const ResultsReader& store) {
     for (const auto& [t_us, c] : acc.cells) {
       EnvelopeRow r;
       r.t = t_us * 1e-6;
-      r.cl_abscissa = Summarize(c.cl);
-      r.lambda = Summarize(c.lambda);
-      r.margin = Summarize(c.margin);
-      r.ol_abscissa = Summarize(c.ol);
+      r.cl_abscissa = SpreadOf(c.cl);
+      r.lambda = SpreadOf(c.lambda);
+      r.margin = SpreadOf(c.margin);
+      r.ol_abscissa = SpreadOf(c.ol);
       r.fraction_stable = c.total > 0 ? static_cast<double>(c.stable) / c.total : 0.0;
       acc.env.rows.push_back(r);
     }

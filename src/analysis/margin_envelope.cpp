@@ -21,18 +21,6 @@ struct Cell {
   std::int64_t designs = 0, failed = 0;
 };
 
-Spread Summarize(const QuantileSketch& s) {
-  Spread p;
-  p.n = s.count();
-  p.exact = s.exact();
-  p.min = s.min();
-  p.p05 = s.Quantile(0.05);
-  p.median = s.Quantile(0.5);
-  p.p95 = s.Quantile(0.95);
-  p.max = s.max();
-  return p;
-}
-
 struct Accumulator {
   GroupMarginEnvelope env;
   std::map<std::int64_t, Cell> cells;  // key: t in microseconds
@@ -78,11 +66,11 @@ std::vector<GroupMarginEnvelope> ComputeMarginEnvelopes(const ResultsReader& sto
     for (const auto& [t_us, c] : acc.cells) {
       MarginEnvelopeRow r;
       r.t = static_cast<double>(t_us) * 1e-6;
-      r.pm_deg_e = Summarize(c.pm_e);
-      r.pm_deg_t = Summarize(c.pm_t);
-      r.delay_margin_s_e = Summarize(c.delay_e);
-      r.delay_margin_s_t = Summarize(c.delay_t);
-      r.disk_alpha = Summarize(c.alpha);
+      r.pm_deg_e = SpreadOf(c.pm_e);
+      r.pm_deg_t = SpreadOf(c.pm_t);
+      r.delay_margin_s_e = SpreadOf(c.delay_e);
+      r.delay_margin_s_t = SpreadOf(c.delay_t);
+      r.disk_alpha = SpreadOf(c.alpha);
       r.designs = c.designs;
       r.failed = c.failed;
       acc.env.rows.push_back(r);

@@ -141,7 +141,7 @@ class ArsLqrRun {
       ltv_ = std::make_unique<LtvAnalyzer>(n_ltv_, o.simulation.dt_s, o.simulation.steps(),
                                            o.ltv_options);
       for (LtvMatrix& m : stage_J_) m = LtvMatrix::Zero(n_ltv_, n_ltv_);
-      step_M_ = sub_M_ = ltv_work_ = ltv_K_ = jump_J_ = LtvMatrix::Identity(n_ltv_, n_ltv_);
+      step_M_ = jump_J_ = LtvMatrix::Identity(n_ltv_, n_ltv_);
     }
     if (margins_) {
       sum_.min_pm_deg = sum_.min_delay_margin_s = sum_.min_disk_alpha = kInf;
@@ -594,7 +594,7 @@ class ArsLqrRun {
   Eigen::Matrix<double, 4, 2 * kNumStates + 4> servo_ =
       Eigen::Matrix<double, 4, 2 * kNumStates + 4>::Zero();
   std::array<LtvMatrix, 4> stage_J_;
-  LtvMatrix jump_J_, step_M_, sub_M_, ltv_work_, ltv_K_;
+  LtvMatrix jump_J_, step_M_;
   static constexpr double kInf = std::numeric_limits<double>::infinity();
 };
 

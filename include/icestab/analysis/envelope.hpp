@@ -36,6 +36,9 @@ struct Spread {
   bool exact = true;
 };
 
+/// The spread of one sketch's values: count, exactness, min, 5th/50th/95th percentiles, max.
+Spread SpreadOf(const QuantileSketch& s);
+
 struct EnvelopeRow {
   double t = 0.0;
   Spread cl_abscissa, lambda, margin, ol_abscissa;
