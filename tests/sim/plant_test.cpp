@@ -341,9 +341,10 @@ TEST(Dispersions, DesignModelOfTheNominalAircraftStartsFromThePlantsTrim) {
 }
 
 TEST(Plant, StepsAndRedesignsAllocateNothingWithEverythingOn) {
-  // The allocations of a whole flight with every plant effect, a wrong design model and the
-  // margins on do not depend on its length: the per-run setup allocates, steps and redesigns
-  // (plant Jacobians, true loops, margins) do not.
+  // The allocations of a whole flight with every plant effect, a wrong design model, the
+  // margins and the time-varying analysis on do not depend on its length: the per-run setup
+  // allocates, steps and redesigns (plant Jacobians, true loops, margins, the closed-loop
+  // Jacobians at every RK4 stage, the transition matrix, windows and certificate) do not.
   std::size_t counts[2];
   for (int i = 0; i < 2; ++i) {
     FlightSpec f = Climb(i == 0 ? 20.0 : 60.0);
@@ -359,12 +360,16 @@ TEST(Plant, StepsAndRedesignsAllocateNothingWithEverythingOn) {
     f.plant.turbulence.enabled = true;
     f.plant.turbulence.intensity = TurbulenceIntensity::kLight;
     f.loop.margins = true;
+    f.loop.ltv = true;
     f.loop.record_time_series = false;  // the buffers' sizes depend on the length
     f.loop.record_frozen = false;
     const testing::AllocationScope scope;
     const FlightResult r = Fly(f);
     counts[i] = scope.count();
     ASSERT_EQ(r.status, FlightStatus::kOk) << r.message;
+    ASSERT_TRUE(r.loop.summary.ltv.computed);
+    // 11 (resp. 51) windows of 10 s every 1 s: the records grow, their allocations do not.
+    EXPECT_EQ(r.loop.ltv_windows.size(), i == 0 ? 11u : 51u);
   }
   EXPECT_EQ(counts[0], counts[1]);
 }
