@@ -27,6 +27,8 @@ find_package(LAPACKE REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+# icestab export (results as HDF5): the C API of Debian's serial HDF5 (libhdf5-dev).
+find_package(HDF5 REQUIRED COMPONENTS C)
 # MPI execution of campaigns (mpirun -n P icestab run): compiled in when MPI is found.
 find_package(MPI COMPONENTS C QUIET)
 option(ICESTAB_MPI "Build the MPI execution of campaigns (needs MPI, e.g. Debian's OpenMPI)"

@@ -1,4 +1,5 @@
-# One static library per layer; data flows model -> control -> sim -> campaign -> analysis -> cli.
+# One static library per layer; data flows model -> control -> sim -> campaign -> analysis -> cli
+# (export: a results store as HDF5, beside report).
 # A layer links only the layers below it, so an upward include fails to build.
 function(icestab_library name)
   cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC;PRIVATE" ${ARGN})
@@ -15,4 +16,5 @@ add_subdirectory(sim)
 add_subdirectory(campaign)
 add_subdirectory(analysis)
 add_subdirectory(report)
+add_subdirectory(export)
 add_subdirectory(cli)

@@ -29,6 +29,7 @@
 #include "icestab/campaign/mpi_engine.hpp"
 #include "icestab/campaign/results_store.hpp"
 #include "icestab/campaign/run_execution.hpp"
+#include "icestab/export/hdf5_export.hpp"
 #include "icestab/report/report.hpp"
 
 #include "icestab/campaign/scenario.hpp"
@@ -224,6 +225,16 @@ void PrintReport(const icestab::ReportOutcome& r) {
 int RunReport(const std::string& results, std::string out, double tolerance) {
   if (out.empty()) out = (fs::path(results) / "report").string();
   PrintReport(icestab::WriteReport(results, out, tolerance));
+  return 0;
+}
+
+int RunExport(const std::string& results, const std::string& out) {
+  const icestab::Hdf5ExportSummary s = icestab::ExportHdf5(results, out);
+  std::printf("Exported %s to %s: /runs %lld rows, /frozen %lld rows (eigenvalue slots A %d, "
+              "cl %d, true %d), %d manifest attributes\n",
+              results.c_str(), out.c_str(), static_cast<long long>(s.runs),
+              static_cast<long long>(s.frozen_rows), s.eig_A_width, s.eig_cl_width,
+              s.eig_true_width, s.manifest_attributes);
   return 0;
 }
 
@@ -480,6 +491,15 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(0.0, 10.0));
 
+  CLI::App* export_cmd = app.add_subcommand(
+      "export", "Write a complete results store as one HDF5 file (docs/results-format.md)");
+  std::string export_dir;
+  std::string export_out;
+  export_cmd->add_option("RESULTS_DIR", export_dir, "Results directory of icestab run")
+      ->required();
+  export_cmd->add_option("--out", export_out, "The HDF5 file to write (e.g. results.h5)")
+      ->required();
+
   CLI::App* plan = app.add_subcommand("plan", "Print a campaign's expansion and a time estimate");
   std::string plan_file;
   int plan_threads = 0;
@@ -504,6 +524,7 @@ int main(int argc, char** argv) {
     if (merge->parsed()) return RunMerge(merge_dirs, merge_out, !merge_no_report);
     if (report->parsed()) return RunReport(report_dir, report_out, tolerance);
     if (plan->parsed()) return RunPlan(plan_file, plan_threads);
+    if (export_cmd->parsed()) return RunExport(export_dir, export_out);
   } catch (const icestab::InputError& e) {
     std::cerr << "icestab: bad input:\n" << e.what() << "\n";
     return kExitBadInput;

@@ -30,3 +30,9 @@ if(ICESTAB_MPI)
                              ICESTAB_MPIEXEC="${MPIEXEC_EXECUTABLE}")
   add_dependencies(mpi_test icestab)
 endif()
+
+# icestab export (issue 18 item 4): a small store as HDF5, read back with h5py against runs.csv,
+# frozen.bin and manifest.json; the document's example; damaged and incomplete stores refused.
+add_test(NAME Cli.ExportHdf5AgreesWithTheStore
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/export_test.sh" "$<TARGET_FILE:icestab>"
+  WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
