@@ -11,7 +11,8 @@ can draw and REPORT_DIR/figures/figures.json = [{"name", "title", "caption"}, ..
 order. A figure whose input is missing or empty is skipped (and named on stderr); a missing
 optional file is never an error. The true-loop figures (envelope_true_*, eigen_clouds_true) are
 drawn when the report wrote true_envelopes.csv / true_clouds.csv (a store whose plant is apart
-from its design model) and are not named otherwise. RESULTS_DIR (optional) gives the recorded time series
+from its design model) and are not named otherwise; ltv_window_envelope likewise when it wrote
+ltv_window_envelope.csv (a store with the time-varying analysis' window series). RESULTS_DIR (optional) gives the recorded time series
 (RESULTS_DIR/timeseries/run_*.csv), the run labels (runs.csv) and manifest.json (whether
 the campaign perturbs α or w).
 
@@ -59,6 +60,7 @@ FIGURES = [
     "margin_envelope_delay_t",
     "margin_envelope_disk_alpha",
     "worst_design_nyquist",
+    "ltv_window_envelope",
     "step_cost",
     "stability_map",
     "timeseries",
@@ -379,9 +381,9 @@ def layout_axes(layout, sharey=False, panel_w=3.6, panel_h=2.45):
     return fig, out
 
 
-def label_envelope_panel(ax, title, ylabel):
+def label_envelope_panel(ax, title, ylabel, xlabel="time t (s)"):
     ax.set_title(title)
-    ax.set_xlabel("time t (s)")
+    ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.tick_params(labelbottom=True, labelleft=True)
 
@@ -402,14 +404,16 @@ def envelope_caption_notes(panels, values, approx, notes, source):
     return text
 
 
-def envelope_figure(w, rows, name, prefix, title, ylabel, what, zero_line=True):
+def envelope_figure(w, rows, name, prefix, title, ylabel, what, zero_line=True,
+                    source="envelopes.csv", xlabel="time t (s)", at="at each frozen time",
+                    zero_note=""):
     if not rows:
-        w.skip(name, "envelopes.csv missing or empty")
+        w.skip(name, f"{source} missing or empty")
         return
     cols = [f"{prefix}_{q}" for q in ("min", "p05", "median", "p95", "max")]
     rows = [r for r in rows if any(finite(num(r.get(c))) for c in cols)]
     if not rows:
-        w.skip(name, f"no {prefix} values in envelopes.csv")
+        w.skip(name, f"no {prefix} values in {source}")
         return
     groups, layout, colors, ptitle, notes = envelope_layout(rows)
     fig, panels = layout_axes(layout, sharey=True)
@@ -428,15 +432,16 @@ def envelope_figure(w, rows, name, prefix, title, ylabel, what, zero_line=True):
         values += lo + hi + med
         if zero_line:
             ax.axhline(0.0, color="0.25", linewidth=0.7, linestyle=":")
-        label_envelope_panel(ax, ptitle(p), ylabel)
-    more = envelope_caption_notes(panels, values, approx, notes, "envelopes.csv, ")
+        label_envelope_panel(ax, ptitle(p), ylabel, xlabel)
+    more = envelope_caption_notes(panels, values, approx, notes, source + ", ")
     handles = [Patch(color="0.5", alpha=0.18, label="min–max"),
                Patch(color="0.5", alpha=0.55, label="5–95 %"),
                Line2D([], [], color="0.3", label="median")]
     fig.legend(handles=handles, loc="upper center", ncol=3, frameon=False,
                bbox_to_anchor=(0.5, 1.0))
-    caption = (f"{what} across runs at each frozen time: light band min–max, dark band 5th–95th "
-               f"percentile, line median; one panel per group (κ, N); {count_phrase(counts)}.")
+    caption = (f"{what} across runs {at}: light band min–max, dark band 5th–95th "
+               f"percentile, line median; one panel per group (κ, N); {count_phrase(counts)}."
+               + zero_note)
     w.save(fig, name, title, caption + more)
 
 
@@ -1157,6 +1162,23 @@ def margin_envelope_rows(rows):
     return out
 
 
+# The time-varying closed loop (ltv_window_envelope.csv)
+
+
+def ltv_window_rows(rows):
+    """ltv_window_envelope.csv as envelope_figure reads it: `t` the window start, `n` the runs
+    with a window there."""
+    if rows is None:
+        return None
+    out = []
+    for r in rows:
+        d = dict(r)
+        d["t"] = r.get("t_s", "")
+        d["n"] = r.get("runs", "")
+        out.append(d)
+    return out
+
+
 def worst_design_nyquist_figure(w, designs, response):
     """Per group's worst design (drawn ones), the Nyquist plot of L_e(jω) and L_t(jω), each
     channel's balanced disk-margin exclusion disk, and −1."""
@@ -1230,6 +1252,7 @@ def main(argv):
     steps = rd("step_table.csv")
     true_env = rd("true_envelopes.csv")
     menv = margin_envelope_rows(rd("margin_envelopes.csv"))
+    lenv = ltv_window_rows(rd("ltv_window_envelope.csv"))
     w = Writer(report_dir)
     jobs = [
         ("envelope_abscissa", lambda: envelope_figure(
@@ -1273,6 +1296,16 @@ def main(argv):
             "disk α", "Simultaneous balanced disk margin α", zero_line=False)),
         ("worst_design_nyquist", lambda: worst_design_nyquist_figure(
             w, rd("worst_designs.csv"), rd("worst_design_response.csv"))),
+        ("ltv_window_envelope", lambda: lenv is None or envelope_figure(
+            w, lenv, "ltv_window_envelope", "log_growth",
+            "Window growth of the time-varying closed loop",
+            "ln σmax(Φ(t + W, t))",
+            "The growth ln σmax(Φ(t + W, t)) of the variational closed loop over each window "
+            "[t, t + W]", source="ltv_window_envelope.csv", xlabel="window start t (s)",
+            at="at each window start",
+            zero_note=(" Dotted: the 0 line, between growth (above: some perturbation present "
+                       "at t is larger at t + W) and decay (below: every perturbation has shrunk "
+                       "by t + W)."))),
         ("step_cost", lambda: step_cost_figure(w, steps)),
         ("stability_map", lambda: stability_map_figure(
             w, rd("ic_points.csv"), rd("stability_hulls.csv"), results_dir)),

@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
+#include <tuple>
 
 namespace icestab {
 namespace {
@@ -86,6 +88,49 @@ std::vector<GroupEnvelope> ComputeEnvelopes(const ResultsReader& store) {
       r.margin = SpreadOf(c.margin);
       r.ol_abscissa = SpreadOf(c.ol);
       r.fraction_stable = c.total > 0 ? static_cast<double>(c.stable) / c.total : 0.0;
+      acc.env.rows.push_back(r);
+    }
+    out.push_back(std::move(acc.env));
+  }
+  return out;
+}
+
+std::vector<GroupLtvWindowEnvelope> ComputeLtvWindowEnvelopes(const ResultsReader& store) {
+  struct WindowCell {
+    QuantileSketch log_growth;
+    std::int64_t growing = 0;
+  };
+  struct WindowAccumulator {
+    GroupLtvWindowEnvelope env;
+    std::map<std::int64_t, WindowCell> cells;  // key: t in microseconds
+  };
+  std::map<std::tuple<std::string, double, int>, WindowAccumulator> groups;
+  if (!store.has_ltv_windows()) return {};
+  for (const RunRow& row : store.runs()) {
+    const std::optional<std::vector<LtvWindow>> series = store.LtvWindows(row.run_id);
+    if (!series) continue;
+    auto [it, fresh] = groups.try_emplace({row.variant, row.kappa, row.steps});
+    WindowAccumulator& acc = it->second;
+    if (fresh) {
+      acc.env.variant = row.variant;
+      acc.env.kappa = row.kappa;
+      acc.env.steps = row.steps;
+    }
+    ++acc.env.runs;
+    if (series->empty()) ++acc.env.runs_no_window;
+    for (const LtvWindow& w : *series) {
+      WindowCell& c = acc.cells[std::llround(w.t_s * 1e6)];
+      c.log_growth.Add(w.log_growth);
+      if (w.log_growth > 0.0) ++c.growing;
+    }
+  }
+  std::vector<GroupLtvWindowEnvelope> out;
+  for (auto& [key, acc] : groups) {
+    for (const auto& [t_us, c] : acc.cells) {
+      LtvWindowEnvelopeRow r;
+      r.t_s = static_cast<double>(t_us) * 1e-6;
+      r.log_growth = SpreadOf(c.log_growth);
+      r.growing = c.growing;
       acc.env.rows.push_back(r);
     }
     out.push_back(std::move(acc.env));

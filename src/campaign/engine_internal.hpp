@@ -50,7 +50,8 @@ class Session {
   // Journals one finished run (unless the session is halting); may stop the session
   // (stop_after) and report progress. Thread-safe.
   void Record(const RunOutput& out) {
-    RecordEncoded(EncodeJournalRecord(out.row, out.wall_s, out.frozen_blob), out.row.status != "ok");
+    RecordEncoded(EncodeJournalRecord(out.row, out.wall_s, out.frozen_blob, out.ltv_windows_blob),
+                  out.row.status != "ok");
   }
   // The same for a record encoded elsewhere (EncodeJournalRecord on another rank). Thread-safe.
   void RecordEncoded(std::string_view record, bool failed) {

@@ -1,8 +1,10 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "icestab/campaign/frozen_format.hpp"
 
+#include <cmath>
 #include <cstdint>
 #include <limits>
+#include <stdexcept>
 #include <utility>
 
 #include "binary.hpp"
@@ -19,6 +21,7 @@ constexpr std::size_t kTrueBytes = 16;   // true_cl_abscissa, true_certificate_m
 constexpr std::uint8_t kHasTrue = 1;     // flags bit: the record carries a true section
 constexpr std::uint8_t kHasMargins = 2;  // flags bit: the record carries a margins section
 constexpr std::size_t kMarginBytes = 8 * kNumRecordedMargins;
+constexpr std::uint32_t kLtvWindowsMagic = 0x574C5349;  // "ISLW"
 }  // namespace
 
 void EncodeFrozen(const std::vector<FrozenRecord>& frozen, FrozenRecording mode,
@@ -116,6 +119,46 @@ std::vector<FrozenEntry> DecodeFrozen(const std::string& blob) {
       }
     }
     out.push_back(std::move(e));
+  }
+  return out;
+}
+
+void EncodeLtvWindows(const std::vector<LtvWindow>& windows, std::string* out) {
+  out->reserve(out->size() + LtvWindowsBytes(windows.size()));
+  Put<std::uint32_t>(out, kLtvWindowsMagic);
+  Put<std::uint32_t>(out, static_cast<std::uint32_t>(windows.size()));
+  for (const LtvWindow& w : windows) {
+    Put<double>(out, w.t_s);
+    Put<double>(out, w.log_growth);
+  }
+}
+
+std::vector<LtvWindow> DecodeLtvWindows(std::string_view blob, const std::string& source,
+                                        const std::string& what) {
+  const auto bad = [&](const std::string& why) {
+    return std::runtime_error(source + ": " + what + " is damaged: " + why);
+  };
+  if (blob.size() < LtvWindowsBytes(0)) {
+    throw bad(std::to_string(blob.size()) + " bytes, shorter than the 8-byte series header");
+  }
+  if (Get<std::uint32_t>(blob.data()) != kLtvWindowsMagic) {
+    throw bad("it does not begin with the series magic \"ISLW\"");
+  }
+  const std::size_t count = Get<std::uint32_t>(blob.data() + 4);
+  if (blob.size() != LtvWindowsBytes(count)) {
+    throw bad("its header says " + std::to_string(count) + " windows (" +
+              std::to_string(LtvWindowsBytes(count)) + " bytes), it has " +
+              std::to_string(blob.size()) + " bytes");
+  }
+  std::vector<LtvWindow> out(count);
+  for (std::size_t i = 0; i < count; ++i) {
+    const char* p = blob.data() + LtvWindowsBytes(i);
+    out[i].t_s = Get<double>(p);
+    out[i].log_growth = Get<double>(p + 8);
+    if (!std::isfinite(out[i].t_s) || (i > 0 && !(out[i].t_s > out[i - 1].t_s))) {
+      throw bad("window " + std::to_string(i) + "'s start " + std::to_string(out[i].t_s) +
+                " s is not finite and after the previous one");
+    }
   }
   return out;
 }

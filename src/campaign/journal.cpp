@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "icestab/campaign/journal.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cerrno>
 #include <cstring>
@@ -23,11 +24,33 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Record: u32 magic, i64 run_id, u32 row_len, u32 timing_len, u32 frozen_len, u32 crc, then
-// the payload row ‖ timing ‖ frozen; crc = CRC-32 of (CRC-32 of the 24 header bytes before it)
-// followed by the payload.
-constexpr std::uint32_t kJournalMagic = 0x524A5349;  // "ISJR"
+// Record: u32 magic, i64 run_id, u32 row_len, u32 timing_len, u32 frozen_len, [u32 windows_len,]
+// u32 crc, then the payload row ‖ timing ‖ frozen [‖ windows]; crc = CRC-32 of (CRC-32 of the
+// header bytes before it) followed by the payload. "ISJR" records have no window series (28-byte
+// header), "ISJ2" records one (32 bytes): a store without the time-varying analysis is written
+// in the first format only, byte for byte as before the series were kept.
+constexpr std::uint32_t kJournalMagic = 0x524A5349;    // "ISJR"
+constexpr std::uint32_t kJournalMagic2 = 0x324A5349;   // "ISJ2"
 constexpr std::size_t kJournalHeader = 4 + 8 + 4 + 4 + 4 + 4;
+constexpr std::size_t kJournalHeader2 = kJournalHeader + 4;
+
+// A record's header as read from `b` (at least kJournalHeader bytes; kJournalHeader2 for an
+// "ISJ2" record, which `available` must allow): false when the magic is neither.
+bool ParseHeader(const char* b, std::size_t available, JournalScan::Entry* e,
+                 std::uint32_t* crc) {
+  const std::uint32_t magic = Get<std::uint32_t>(b);
+  if (magic != kJournalMagic && magic != kJournalMagic2) return false;
+  e->header_len = static_cast<std::uint32_t>(magic == kJournalMagic ? kJournalHeader
+                                                                    : kJournalHeader2);
+  if (available < e->header_len) return false;
+  e->run_id = Get<std::int64_t>(b + 4);
+  e->row_len = Get<std::uint32_t>(b + 12);
+  e->timing_len = Get<std::uint32_t>(b + 16);
+  e->frozen_len = Get<std::uint32_t>(b + 20);
+  e->windows_len = magic == kJournalMagic ? 0 : Get<std::uint32_t>(b + 24);
+  *crc = Get<std::uint32_t>(b + e->header_len - 4);
+  return true;
+}
 
 // CRC-32 (IEEE 802.3, reflected, as zlib).
 std::uint32_t Crc32(const char* data, std::size_t n) {
@@ -64,22 +87,27 @@ JournalWriter::~JournalWriter() {
   if (fd_.ok()) ::fsync(fd_.get());
 }
 
-std::string EncodeJournalRecord(const RunRow& row, double wall_s, std::string_view frozen_blob) {
+std::string EncodeJournalRecord(const RunRow& row, double wall_s, std::string_view frozen_blob,
+                                std::string_view ltv_windows_blob) {
   std::string timing;
   AppendExact(wall_s, &timing);
   const std::string row_text = FormatRunRow(row);
+  const bool windows = !ltv_windows_blob.empty();
+  const std::size_t payload =
+      row_text.size() + timing.size() + frozen_blob.size() + ltv_windows_blob.size();
   std::string record;
-  record.reserve(kJournalHeader + row_text.size() + timing.size() + frozen_blob.size());
-  Put<std::uint32_t>(&record, kJournalMagic);
+  record.reserve((windows ? kJournalHeader2 : kJournalHeader) + payload);
+  Put<std::uint32_t>(&record, windows ? kJournalMagic2 : kJournalMagic);
   Put<std::int64_t>(&record, row.run_id);
   Put<std::uint32_t>(&record, static_cast<std::uint32_t>(row_text.size()));
   Put<std::uint32_t>(&record, static_cast<std::uint32_t>(timing.size()));
   Put<std::uint32_t>(&record, static_cast<std::uint32_t>(frozen_blob.size()));
+  if (windows) Put<std::uint32_t>(&record, static_cast<std::uint32_t>(ltv_windows_blob.size()));
   const std::uint32_t header_crc = Crc32(record.data(), record.size());
   std::string checked;
-  checked.reserve(4 + row_text.size() + timing.size() + frozen_blob.size());
+  checked.reserve(4 + payload);
   Put<std::uint32_t>(&checked, header_crc);
-  checked.append(row_text).append(timing).append(frozen_blob);
+  checked.append(row_text).append(timing).append(frozen_blob).append(ltv_windows_blob);
   Put<std::uint32_t>(&record, Crc32(checked.data(), checked.size()));
   record.append(checked, 4);
   return record;
@@ -89,22 +117,24 @@ bool CheckJournalRecord(std::string_view bytes, std::int64_t* run_id,
                         std::size_t* record_bytes) {
   if (bytes.size() < kJournalHeader) return false;
   const char* b = bytes.data();
-  if (Get<std::uint32_t>(b) != kJournalMagic) return false;
-  const std::uint64_t n = static_cast<std::uint64_t>(Get<std::uint32_t>(b + 12)) +
-                          Get<std::uint32_t>(b + 16) + Get<std::uint32_t>(b + 20);
-  if (kJournalHeader + n > bytes.size()) return false;
+  JournalScan::Entry e;
+  std::uint32_t crc = 0;
+  if (!ParseHeader(b, bytes.size(), &e, &crc)) return false;
+  const std::uint64_t n = e.payload_len();
+  if (e.header_len + n > bytes.size()) return false;
   std::string checked;
   checked.reserve(4 + n);
-  Put<std::uint32_t>(&checked, Crc32(b, 24));
-  checked.append(b + kJournalHeader, n);
-  if (Crc32(checked.data(), checked.size()) != Get<std::uint32_t>(b + 24)) return false;
-  *run_id = Get<std::int64_t>(b + 4);
-  *record_bytes = kJournalHeader + n;
+  Put<std::uint32_t>(&checked, Crc32(b, e.header_len - 4));
+  checked.append(b + e.header_len, n);
+  if (Crc32(checked.data(), checked.size()) != crc) return false;
+  *run_id = e.run_id;
+  *record_bytes = e.header_len + n;
   return true;
 }
 
-void JournalWriter::Append(const RunRow& row, double wall_s, std::string_view frozen_blob) {
-  AppendEncoded(EncodeJournalRecord(row, wall_s, frozen_blob));
+void JournalWriter::Append(const RunRow& row, double wall_s, std::string_view frozen_blob,
+                           std::string_view ltv_windows_blob) {
+  AppendEncoded(EncodeJournalRecord(row, wall_s, frozen_blob, ltv_windows_blob));
 }
 
 void JournalWriter::AppendEncoded(std::string_view record) {
@@ -126,25 +156,22 @@ JournalScan ScanJournal(const fs::path& dir, bool truncate_torn) {
   std::uint64_t p = 0;
   std::string header, payload;
   while (p + kJournalHeader <= scan.file_bytes) {
-    if (!file.Read(p, kJournalHeader, &header)) break;
-    const char* b = header.data();
-    if (Get<std::uint32_t>(b) != kJournalMagic) break;
+    const std::size_t available =
+        static_cast<std::size_t>(std::min<std::uint64_t>(kJournalHeader2, scan.file_bytes - p));
+    if (!file.Read(p, available, &header)) break;
     JournalScan::Entry e;
-    e.run_id = Get<std::int64_t>(b + 4);
-    e.row_len = Get<std::uint32_t>(b + 12);
-    e.timing_len = Get<std::uint32_t>(b + 16);
-    e.frozen_len = Get<std::uint32_t>(b + 20);
-    const std::uint32_t crc = Get<std::uint32_t>(b + 24);
-    const std::uint64_t n = static_cast<std::uint64_t>(e.row_len) + e.timing_len + e.frozen_len;
-    if (p + kJournalHeader + n > scan.file_bytes) break;
-    if (!file.Read(p + kJournalHeader, n, &payload)) break;
-    std::uint32_t check = Crc32(b, 24);
+    std::uint32_t crc = 0;
+    if (!ParseHeader(header.data(), available, &e, &crc)) break;
+    const std::uint64_t n = e.payload_len();
+    if (p + e.header_len + n > scan.file_bytes) break;
+    if (!file.Read(p + e.header_len, n, &payload)) break;
+    std::uint32_t check = Crc32(header.data(), e.header_len - 4);
     payload.insert(0, reinterpret_cast<const char*>(&check), 4);
     check = Crc32(payload.data(), payload.size());
     if (check != crc) break;
-    e.offset = p + kJournalHeader;
+    e.offset = p + e.header_len;
     scan.entries.push_back(e);
-    p += kJournalHeader + n;
+    p += e.header_len + n;
   }
   scan.valid_bytes = p;
   scan.torn_tail = p != scan.file_bytes;

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "icestab/campaign/manifest.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <ctime>
 #include <stdexcept>
@@ -126,6 +127,13 @@ void WriteManifest(const fs::path& dir, const Campaign& c, const StoreCounts& co
                    const ShardSpec& shard) {
   Json j;
   j["format"] = "icestab-results-1";
+  // The window series' format, in a store whose campaign has the time-varying analysis
+  // (docs/results-format.md, "Window series"): readers tell a store written before the series
+  // were kept (no key) from one whose series files are missing (damaged).
+  const bool ltv = std::any_of(c.variants.begin(), c.variants.end(), [](const CampaignVariant& v) {
+    return v.scenario.loop.ltv && std::holds_alternative<ArsLqrSpec>(v.scenario.controller);
+  });
+  if (ltv) j["ltv_windows"] = kLtvWindowsFormat;
   j["campaign_name"] = c.name;
   j["campaign_file"] = c.path.string();
   j["campaign_fnv1a64"] = HashHex(c.hash);
@@ -171,6 +179,7 @@ ManifestSummary ReadManifest(const fs::path& dir) {
     m.campaign_hash = std::stoull(j.at("campaign_fnv1a64").get<std::string>(), nullptr, 16);
     m.git_commit = j.at("git_commit").get<std::string>();
     m.started_utc = j.at("started_utc").get<std::string>();
+    m.ltv_windows_format = j.value("ltv_windows", std::string());
     if (j.contains("shard")) {
       m.shard.index = j.at("shard").at("index").get<int>();
       m.shard.count = j.at("shard").at("count").get<int>();

@@ -289,7 +289,8 @@ class Outbox {
     Put<std::uint32_t>(&entry, static_cast<std::uint32_t>(out.diagnostics_csv.size()));
     Put<std::uint32_t>(&entry, out.row.status != "ok" ? 1u : 0u);
     entry.append(out.timeseries_csv).append(out.diagnostics_csv);
-    entry.append(EncodeJournalRecord(out.row, out.wall_s, out.frozen_blob));
+    entry.append(
+        EncodeJournalRecord(out.row, out.wall_s, out.frozen_blob, out.ltv_windows_blob));
     std::lock_guard<std::mutex> lock(mutex_);
     batch_.append(entry);
   }

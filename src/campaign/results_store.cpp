@@ -2,6 +2,7 @@
 #include "icestab/campaign/results_store.hpp"
 
 #include <algorithm>
+#include <optional>
 
 #include "icestab/common/io.hpp"
 
@@ -29,11 +30,20 @@ StoreCounts WriteCanonicalFiles(const fs::path& dir, std::string_view runs_heade
   runs.Write(runs_header);
   timings.Write("run_id,wall_s\n");
   index.Write("run_id,offset,bytes\n");
+  // The window series (docs/results-format.md, "Window series"): only in a store that has them.
+  const bool has_windows = std::any_of(scan.entries.begin(), scan.entries.end(),
+                                       [](const JournalScan::Entry& e) { return e.windows_len > 0; });
+  std::optional<AtomicFile> windows, windows_index;
+  if (has_windows) {
+    windows.emplace(dir / "ltv_windows.bin");
+    windows_index.emplace(dir / "ltv_windows.idx");
+    windows_index->Write("run_id,offset,bytes\n");
+  }
   StoreCounts counts;
-  std::uint64_t frozen_offset = 0;
+  std::uint64_t frozen_offset = 0, windows_offset = 0;
   std::string payload;
   for (const JournalScan::Entry& e : scan.entries) {
-    const std::size_t n = static_cast<std::size_t>(e.row_len) + e.timing_len + e.frozen_len;
+    const std::size_t n = static_cast<std::size_t>(e.payload_len());
     if (!journal.Read(e.offset, n, &payload)) {
       throw FileError("cannot read " + journal_path.string(), false);
     }
@@ -47,6 +57,13 @@ StoreCounts WriteCanonicalFiles(const fs::path& dir, std::string_view runs_heade
       frozen.Write(std::string_view(payload.data() + e.row_len + e.timing_len, e.frozen_len));
       frozen_offset += e.frozen_len;
     }
+    if (e.windows_len > 0) {
+      windows_index->Write(std::to_string(e.run_id) + "," + std::to_string(windows_offset) + "," +
+                           std::to_string(e.windows_len) + "\n");
+      windows->Write(std::string_view(
+          payload.data() + e.row_len + e.timing_len + e.frozen_len, e.windows_len));
+      windows_offset += e.windows_len;
+    }
     ++counts.status_counts[status_of(row)];
     ++counts.done;
   }
@@ -54,6 +71,14 @@ StoreCounts WriteCanonicalFiles(const fs::path& dir, std::string_view runs_heade
   timings.Commit();
   frozen.Commit();
   index.Commit();
+  if (has_windows) {
+    windows->Commit();
+    windows_index->Commit();
+  } else {
+    std::error_code ec;
+    fs::remove(dir / "ltv_windows.bin", ec);
+    fs::remove(dir / "ltv_windows.idx", ec);
+  }
   return counts;
 }
 

@@ -73,6 +73,9 @@ RunOutput ExecuteRun(const Campaign& c, const RunSpec& run) {
   const FlightResult r = Fly(flight);
   FillRow(flight, r, &row);
   EncodeFrozen(r.loop.frozen, c.record.frozen, &out.frozen_blob);
+  // The window series with the analysis, as runs.csv's ltv_ columns (a run shorter than one
+  // window has a series of none).
+  if (!row.ltv_certified.empty()) EncodeLtvWindows(r.loop.ltv_windows, &out.ltv_windows_blob);
   if (record_ts && r.status != FlightStatus::kTrimFailed && r.status != FlightStatus::kBadInput) {
     if (std::holds_alternative<OpenLoopSpec>(flight.controller)) {
       out.timeseries_csv = TimeSeriesCsv(r.loop.samples);

@@ -20,9 +20,6 @@ namespace {
 namespace fs = std::filesystem;
 using Json = nlohmann::ordered_json;
 
-// The journal header before each payload (journal.cpp): magic, run id, three lengths, CRC.
-constexpr std::uint64_t kJournalHeaderBytes = 28;
-
 struct ShardStore {
   fs::path dir;
   Json manifest;
@@ -213,8 +210,8 @@ MergeOutcome MergeShards(const std::vector<fs::path>& shard_dirs, const fs::path
     std::string record;
     for (const Source& src : sources) {
       const JournalScan::Entry& e = *src.entry;
-      const std::size_t n = kJournalHeaderBytes + e.row_len + e.timing_len + e.frozen_len;
-      if (!journals[src.shard].Read(e.offset - kJournalHeaderBytes, n, &record)) {
+      const std::size_t n = static_cast<std::size_t>(e.header_len + e.payload_len());
+      if (!journals[src.shard].Read(e.offset - e.header_len, n, &record)) {
         throw FileError("cannot read " + (shards[src.shard].dir / "journal.bin").string(), false);
       }
       journal.Write(record);

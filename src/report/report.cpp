@@ -58,7 +58,28 @@ struct Analyses {
   report::LtvComparison ltv;
   /// report.require_ltv_certificate of the store's campaign.toml.
   bool require_ltv_certificate = false;
+  /// The envelopes of ln σ_max(Φ(t + W, t)) over window start time (with has_ltv): empty for a
+  /// store written before the window series were kept (ltv_windows_absent then).
+  std::vector<GroupLtvWindowEnvelope> ltv_windows;
+  bool ltv_windows_absent = false;
+  std::string ltv_window_settings;  ///< "W = 10 s, every 1 s" from the manifest's variants
 };
+
+// The window length and stride of the manifest's variants with the analysis, as text.
+std::string LtvWindowSettings(const nlohmann::json& variants) {
+  std::set<std::pair<double, double>> seen;
+  std::string out;
+  if (!variants.is_array()) return out;
+  for (const nlohmann::json& v : variants) {
+    const nlohmann::json a = v.value("analysis", nlohmann::json::object());
+    if (!a.is_object() || !a.value("ltv", false)) continue;
+    const double w = a.value("ltv_window_s", std::nan("")), s = a.value("ltv_window_stride_s", std::nan(""));
+    if (!seen.insert({w, s}).second) continue;
+    out += (out.empty() ? "" : "; ") + std::string("W = ") + report::Fixed(w, 6) + " s, a window every " +
+           report::Fixed(s, 6) + " s";
+  }
+  return out;
+}
 
 Analyses Analyse(const ResultsReader& store, const fs::path& results, double step_tolerance) {
   Analyses a;
@@ -72,7 +93,11 @@ Analyses Analyse(const ResultsReader& store, const fs::path& results, double ste
   a.steps =
       ComputeStepTable(a.lqr_runs, ReadTimings(results), step_tolerance, a.require_ltv_certificate);
   a.has_ltv = report::HasLtv(a.lqr_runs);
-  if (a.has_ltv) a.ltv = report::CompareLtv(a.lqr_runs);
+  if (a.has_ltv) {
+    a.ltv = report::CompareLtv(a.lqr_runs);
+    a.ltv_windows = ComputeLtvWindowEnvelopes(store);
+    a.ltv_windows_absent = a.ltv_windows.empty();
+  }
   a.comparison = CompareControllers(store.runs());
   // The run length, for the cloud time windows: the last frozen time plus one redesign interval.
   double t_end = 0.0;
@@ -82,8 +107,10 @@ Analyses Analyse(const ResultsReader& store, const fs::path& results, double ste
   }
   a.clouds = ComputeClouds(store, t_end > 0 ? t_end : 1.0);
   a.stability = ComputeStabilityMap(a.lqr_runs);
-  a.design_models = report::CompareDesignModels(
-      store.runs(), ReadJsonFile(results / "manifest.json").value("variants", nlohmann::json()));
+  const nlohmann::json variants =
+      ReadJsonFile(results / "manifest.json").value("variants", nlohmann::json());
+  a.design_models = report::CompareDesignModels(store.runs(), variants);
+  if (a.has_ltv) a.ltv_window_settings = LtvWindowSettings(variants);
   a.has_margins = report::HasMargins(store, a.lqr_runs);
   if (a.has_margins) {
     a.margins = report::SummarizeMargins(store, a.lqr_runs);
@@ -161,6 +188,8 @@ void WriteTables(const Analyses& a, const std::vector<RunRow>& runs, const fs::p
                 {{"ltv_groups.csv", report::LtvGroupsTable(a.ltv)},
                  {"ltv_disagreements.csv", report::LtvDisagreementsTable(a.ltv)}},
                 out);
+  WriteOrRemove(!a.ltv_windows.empty(),
+                {{"ltv_window_envelope.csv", report::LtvWindowEnvelopeTable(a.ltv_windows)}}, out);
   const char* comparison_files[] = {"comparison.csv", "comparison_pairs.csv",
                                     "comparison_timeseries.csv"};
   if (!a.comparison.applies()) {
@@ -387,6 +416,34 @@ std::vector<Section> LtvSections(const Analyses& a) {
                       std::to_string(total) + " runs; ltv_disagreements.csv has them all.");
   }
   out.push_back(std::move(s));
+  Section w{"Window growth over time",
+            "Per group and window start time t, across its runs: the min, 5th percentile, "
+            "median, 95th percentile and max of ln σ_max(Φ(t + W, t)), the logarithm of the "
+            "largest growth of the variational closed loop over the window [t, t + W] (" +
+                (a.ltv_window_settings.empty() ? std::string("analysis.ltv_window_s, "
+                                                             "ltv_window_stride_s")
+                                               : a.ltv_window_settings) +
+                "; every run's series in the store's ltv_windows.bin; quantiles as for the "
+                "stability envelopes; ltv_window_envelope.csv has every start time). The 0 line "
+                "divides growth from decay: above it (σ_max > 1) some perturbation of the state "
+                "(SI units, docs/ltv.md) present at t is larger at t + W, the loop amplifies it "
+                "over the window; below it every perturbation has shrunk by t + W. The largest "
+                "max is each group's worst window of runs.csv (ltv_max_window_growth = "
+                "σ_max). Below, per group: the runs with a series (those shorter than one "
+                "window have none), the range of the median over time, the largest median, 95th "
+                "percentile and max and the least min with their start times, and the (run, "
+                "window) pairs above the 0 line.",
+            std::nullopt,
+            {}};
+  if (a.ltv_windows_absent) {
+    w.lines.push_back(
+        "The window series is absent: this store was written before icestab kept each run's "
+        "windows (ltv_windows.bin), so only each run's worst window (runs.csv "
+        "ltv_max_window_growth, above) is known; run the campaign again for the envelope.");
+  } else {
+    w.table = report::LtvWindowEnvelopeSummaryTable(a.ltv_windows);
+  }
+  out.push_back(std::move(w));
   return out;
 }
 
@@ -528,7 +585,10 @@ std::string HtmlPage(const fs::path& results, const fs::path& out, const ReportO
     h << " The robustness margins: margins.csv, margin_envelopes.csv, worst_designs.csv, "
          "worst_design_response.csv, worst_design_loops.csv.";
   }
-  if (a.has_ltv) h << " Frozen time against time-varying: ltv_groups.csv, ltv_disagreements.csv.";
+  if (a.has_ltv) {
+    h << " Frozen time against time-varying: ltv_groups.csv, ltv_disagreements.csv"
+      << (a.ltv_windows.empty() ? "." : ", ltv_window_envelope.csv.");
+  }
   h << "</p>\n</body></html>\n";
   return h.str();
 }

@@ -467,6 +467,82 @@ Table LtvDisagreementsTable(const LtvComparison& c, std::size_t max_rows) {
   return t;
 }
 
+Table LtvWindowEnvelopeTable(const std::vector<GroupLtvWindowEnvelope>& envelopes) {
+  Table t = Table::CsvOnly({"variant", "kappa", "steps", "t_s", "runs", "growing",
+                            "log_growth_min", "log_growth_p05", "log_growth_median",
+                            "log_growth_p95", "log_growth_max", "exact"});
+  for (const GroupLtvWindowEnvelope& g : envelopes) {
+    for (const LtvWindowEnvelopeRow& r : g.rows) {
+      std::vector<Cell> row = {Text(g.variant), Number(g.kappa, 4), Integer(g.steps),
+                               Exact(r.t_s), Integer(static_cast<std::int64_t>(r.log_growth.n)),
+                               Integer(r.growing)};
+      AddSpread(r.log_growth, &row);
+      row.push_back(Integer(r.log_growth.exact ? 1 : 0));
+      t.Add(std::move(row));
+    }
+  }
+  return t;
+}
+
+Table LtvWindowEnvelopeSummaryTable(const std::vector<GroupLtvWindowEnvelope>& envelopes) {
+  const Shown d = Shown::kDisplayOnly;
+  Table t({{"", "variant", d},
+           {"", "κ", d},
+           {"", "N", d},
+           {"", "runs (no window)", d},
+           {"", "window starts (s)", d},
+           {"", "median ln σ_max over time", d},
+           {"", "largest median (t s)", d},
+           {"", "largest p95 (t s)", d},
+           {"", "largest max (t s)", d},
+           {"", "least min (t s)", d},
+           {"", "windows growing", d}});
+  // The row of `g` where `of` is extreme (largest when `largest`), first in time on ties.
+  const auto extreme = [](const GroupLtvWindowEnvelope& g, double Spread::*of, bool largest) {
+    const LtvWindowEnvelopeRow* best = nullptr;
+    for (const LtvWindowEnvelopeRow& r : g.rows) {
+      const double v = r.log_growth.*of;
+      if (std::isnan(v)) continue;
+      if (best == nullptr || (largest ? v > best->log_growth.*of : v < best->log_growth.*of)) {
+        best = &r;
+      }
+    }
+    return best;
+  };
+  const auto at = [](const LtvWindowEnvelopeRow* r, double Spread::*of) {
+    return r == nullptr ? Cell{"", "—"}
+                        : Word(Fixed(r->log_growth.*of, 4) + " (" + Fixed(r->t_s, 5) + ")");
+  };
+  for (const GroupLtvWindowEnvelope& g : envelopes) {
+    std::int64_t windows = 0, growing = 0;
+    for (const LtvWindowEnvelopeRow& r : g.rows) {
+      windows += static_cast<std::int64_t>(r.log_growth.n);
+      growing += r.growing;
+    }
+    const LtvWindowEnvelopeRow* low_median = extreme(g, &Spread::median, false);
+    const LtvWindowEnvelopeRow* high_median = extreme(g, &Spread::median, true);
+    const std::string starts =
+        g.rows.empty() ? "—"
+                       : Fixed(g.rows.front().t_s, 5) + " … " + Fixed(g.rows.back().t_s, 5) +
+                             " (" + std::to_string(g.rows.size()) + ")";
+    t.Add({Text(g.variant), Number(g.kappa, 4), Integer(g.steps),
+           Word(std::to_string(g.runs) + " (" + std::to_string(g.runs_no_window) + ")"),
+           Word(starts),
+           low_median == nullptr ? Cell{"", "—"}
+                                 : Word(Fixed(low_median->log_growth.median, 4) + " … " +
+                                        Fixed(high_median->log_growth.median, 4)),
+           at(high_median, &Spread::median), at(extreme(g, &Spread::p95, true), &Spread::p95),
+           at(extreme(g, &Spread::max, true), &Spread::max),
+           at(extreme(g, &Spread::min, false), &Spread::min),
+           windows == 0 ? Cell{"", "—"}
+                        : Word(std::to_string(growing) + "/" + std::to_string(windows) + " (" +
+                               Fixed(100.0 * static_cast<double>(growing) /
+                                         static_cast<double>(windows), 3) +
+                               " %)")});
+  }
+  return t;
+}
+
 Table DesignModelPenaltyTable(const DesignModelComparison& c) {
   Table t({{"variant", "variant"},
            {"exact_variant", "against"},

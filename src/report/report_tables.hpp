@@ -68,6 +68,13 @@ Table LtvGroupsTable(const LtvComparison& c);
 /// ltv_disagreements.csv and its displayed table (its first `max_rows` rows): every run whose
 /// frozen-time certificates all hold while the time-varying one does not, then the reverse.
 Table LtvDisagreementsTable(const LtvComparison& c, std::size_t max_rows = SIZE_MAX);
+/// ltv_window_envelope.csv: per group and window start t the runs with a window at t, of them
+/// those growing (ln σ_max > 0), and the five-number spread of ln σ_max(Φ(t + W, t)).
+Table LtvWindowEnvelopeTable(const std::vector<GroupLtvWindowEnvelope>& envelopes);
+/// The displayed summary of it: per group the runs with a series, the window starts, the range
+/// of the median over time, the largest median, 95th percentile and max with their start
+/// times, the least min, and the share of (run, window) pairs that grow.
+Table LtvWindowEnvelopeSummaryTable(const std::vector<GroupLtvWindowEnvelope>& envelopes);
 /// design_model_penalty.csv and its displayed table: each design model against the exact one.
 Table DesignModelPenaltyTable(const DesignModelComparison& c);
 

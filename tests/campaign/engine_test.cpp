@@ -11,6 +11,7 @@
 
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -24,6 +25,7 @@
 
 #include "icestab/campaign/results_store.hpp"
 #include "icestab/campaign/run_execution.hpp"
+#include "icestab/common/csv.hpp"
 
 namespace icestab {
 namespace {
@@ -47,10 +49,10 @@ fs::path Fresh(const std::string& name) {
   return p;
 }
 
-// A campaign of 160 full 100 s runs (~10 ms each, ~1 s on 2 threads): long enough to be
-// killed mid-way.
-fs::path KillableCampaign() {
-  const fs::path p = Root() / "killable.toml";
+// A campaign of 160 full 100 s runs (~10 ms each, ~1 s on 2 threads; with `ltv`, the
+// time-varying analysis along every run, ~20 ms each): long enough to be killed mid-way.
+fs::path KillableCampaign(bool ltv = false) {
+  const fs::path p = Root() / (ltv ? "killable_ltv.toml" : "killable.toml");
   std::ofstream(p) << "name = \"killable\"\n"
                       "aircraft = \"" << (kSource / "campaigns/aircraft/twin_otter.toml").string()
                    << "\"\nseed = 5\n[reference]\nh_ref = 1800.0\n"
@@ -59,7 +61,8 @@ fs::path KillableCampaign() {
                       "[initial_conditions]\ncount = 40\n"
                       "h = { distribution = \"uniform\", min = -5.0, max = 5.0 }\n"
                       "alpha_deg = { distribution = \"normal\", sigma = 0.2 }\n"
-                      "[record]\nfrozen = \"all\"\ntimeseries = \"first\"\ntimeseries_count = 3\n";
+                      "[record]\nfrozen = \"all\"\ntimeseries = \"first\"\ntimeseries_count = 3\n"
+                   << (ltv ? "[analysis]\nltv = true\n" : "");
   return p;
 }
 
@@ -178,16 +181,17 @@ TEST(Engine, InitialConditionsArePairedAcrossKappaAndSteps) {
   EXPECT_NE(DescribeRun(c, 0).delta, DescribeRun(c, 1).delta);
 }
 
-TEST(Engine, KilledCampaignResumesToTheUninterruptedBytes) {
-  // `icestab run` in a child process, killed with SIGKILL at several moments, then resumed here; the result must equal, byte for byte,
-  // an uninterrupted run.
-  const fs::path file = KillableCampaign();
+// `icestab run FILE` in a child process, killed with SIGKILL at several moments, then resumed
+// here; each resumed store must equal, byte for byte, an uninterrupted run in `files`.
+void ExpectKilledRunsResumeToTheSameBytes(const fs::path& file, const std::string& name,
+                                          const std::vector<std::string>& files) {
   const Campaign c = LoadCampaign(file);
-  const fs::path reference = Fresh("uninterrupted");
+  const fs::path reference = Fresh(name + "_uninterrupted");
   ASSERT_TRUE(RunInto(c, reference, 2).complete);
+  for (const std::string& f : files) ASSERT_FALSE(Slurp(reference / f).empty()) << f;
   int killed_midway = 0;
   for (int delay_ms : {60, 200, 400, 700}) {
-    const fs::path dir = Fresh("killed_" + std::to_string(delay_ms));
+    const fs::path dir = Fresh(name + "_killed_" + std::to_string(delay_ms));
     const pid_t pid = SpawnRun(file, dir);
     ASSERT_GE(pid, 0);
     ::usleep(delay_ms * 1000);
@@ -199,10 +203,35 @@ TEST(Engine, KilledCampaignResumesToTheUninterruptedBytes) {
     if (static_cast<std::int64_t>(before.entries.size()) < c.run_count) ++killed_midway;
     const CampaignOutcome r = RunInto(c, dir, 2, /*resume=*/true);
     ASSERT_TRUE(r.complete);
-    EXPECT_EQ(Slurp(dir / "runs.csv"), Slurp(reference / "runs.csv")) << delay_ms;
-    EXPECT_EQ(Slurp(dir / "frozen.bin"), Slurp(reference / "frozen.bin")) << delay_ms;
+    for (const std::string& f : files) {
+      EXPECT_EQ(Slurp(dir / f), Slurp(reference / f)) << f << " killed after " << delay_ms << " ms";
+    }
   }
   EXPECT_GE(killed_midway, 2) << "the kills did not interrupt the campaign";
+}
+
+TEST(Engine, KilledCampaignResumesToTheUninterruptedBytes) {
+  ExpectKilledRunsResumeToTheSameBytes(KillableCampaign(), "plain", {"runs.csv", "frozen.bin"});
+  // Without the time-varying analysis there are no window series.
+  EXPECT_FALSE(fs::exists(Root() / "plain_uninterrupted" / "ltv_windows.bin"));
+  EXPECT_FALSE(ResultsReader(Root() / "plain_uninterrupted").has_ltv_windows());
+}
+
+TEST(Engine, KilledCampaignWithWindowSeriesResumesToTheUninterruptedBytes) {
+  // With analysis.ltv every run's window series is journaled with its row and rewritten into
+  // ltv_windows.bin / ltv_windows.idx: the same bytes after kills and resumes.
+  ExpectKilledRunsResumeToTheSameBytes(
+      KillableCampaign(/*ltv=*/true), "ltv",
+      {"runs.csv", "frozen.bin", "frozen.idx", "ltv_windows.bin", "ltv_windows.idx"});
+  const ResultsReader store(Root() / "ltv_uninterrupted");
+  ASSERT_TRUE(store.has_ltv_windows());
+  for (const RunRow& r : store.runs()) {
+    const std::optional<std::vector<LtvWindow>> w = store.LtvWindows(r.run_id);
+    ASSERT_TRUE(w.has_value()) << r.run_id;
+    // 100 s, 10 s windows every 1 s: starts 0 … 90 s (fewer for a run that stopped early).
+    if (r.status == "ok") EXPECT_EQ(w->size(), 91u) << r.run_id;
+    EXPECT_LE(w->size(), 91u) << r.run_id;
+  }
 }
 
 TEST(Engine, InterruptStopsCleanlyWithAResumableStore) {
@@ -357,6 +386,158 @@ TEST(Engine, PartialStoreIsReadableAndMarkedPartial) {
   ASSERT_EQ(f.size(), 100u);  // 30 s at N = 3
   EXPECT_EQ(f[0].eig_closed.size(), 7u);
   EXPECT_LT(f[0].closed_abscissa, -f[0].lambda);
+}
+
+// A small store with the time-varying analysis: tests/report/data/ltv_small.toml (12 runs of
+// 20 s, 5 s windows every 1 s), run once per test process.
+const fs::path& LtvStore() {
+  static const fs::path dir = [] {
+    const fs::path d = Fresh("ltv_small");
+    RunInto(LoadCampaign(kSource / "tests/report/data/ltv_small.toml"), d, 2);
+    return d;
+  }();
+  return dir;
+}
+
+// A copy of LtvStore() to damage.
+fs::path CopyOfLtvStore(const std::string& name) {
+  const fs::path d = Fresh(name);
+  fs::copy(LtvStore(), d, fs::copy_options::recursive);
+  return d;
+}
+
+// The error ResultsReader(dir) (and, when it opens, LtvWindows of every run) throws; "" if none.
+std::string ReadError(const fs::path& dir) {
+  try {
+    const ResultsReader store(dir);
+    for (const RunRow& r : store.runs()) store.LtvWindows(r.run_id);
+  } catch (const std::runtime_error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(WindowSeries, EveryAnalysedRunHasItsSeriesAndItsWorstWindowIsTheRowsOne) {
+  const ResultsReader store(LtvStore());
+  ASSERT_TRUE(store.has_ltv_windows());
+  ASSERT_EQ(store.runs().size(), 12u);
+  for (const RunRow& r : store.runs()) {
+    ASSERT_FALSE(r.ltv_certified.empty()) << r.run_id;
+    const std::optional<std::vector<LtvWindow>> w = store.LtvWindows(r.run_id);
+    ASSERT_TRUE(w.has_value()) << r.run_id;
+    ASSERT_EQ(w->size(), 16u) << r.run_id;  // 20 s, 5 s windows every 1 s: starts 0 … 15 s
+    const LtvWindow* worst = &w->front();
+    for (std::size_t j = 0; j < w->size(); ++j) {
+      EXPECT_EQ((*w)[j].t_s, static_cast<double>(10 * j) * 0.1) << r.run_id << " " << j;
+      if ((*w)[j].log_growth > worst->log_growth) worst = &(*w)[j];
+    }
+    EXPECT_EQ(std::exp(worst->log_growth), r.ltv_max_window_growth) << r.run_id;
+    EXPECT_EQ(worst->t_s, r.ltv_max_window_t_s) << r.run_id;
+  }
+  // The replayed run's series is the stored one, bit for bit.
+  const Campaign c = LoadCampaign(kSource / "tests/report/data/ltv_small.toml");
+  const RunOutput out = ExecuteRun(c, DescribeRun(c, 5));
+  const auto idx = CsvTable::Read(LtvStore() / "ltv_windows.idx");
+  std::string stored = Slurp(LtvStore() / "ltv_windows.bin");
+  const std::size_t off = static_cast<std::size_t>(CsvInteger(idx, 5, idx.Column("offset")));
+  EXPECT_EQ(out.ltv_windows_blob, stored.substr(off, out.ltv_windows_blob.size()));
+}
+
+TEST(WindowSeries, DamagedFilesAreErrorsNamingTheFileNeverZeros) {
+  {  // ltv_windows.bin truncated by 16 bytes (one window)
+    const fs::path d = CopyOfLtvStore("damaged_truncated");
+    fs::resize_file(d / "ltv_windows.bin", fs::file_size(d / "ltv_windows.bin") - 16);
+    const std::string e = ReadError(d);
+    EXPECT_NE(e.find((d / "ltv_windows.bin").string()), std::string::npos) << e;
+    EXPECT_NE(e.find("truncated"), std::string::npos) << e;
+  }
+  {  // one series' length in the index not 8 + 16·k
+    const fs::path d = CopyOfLtvStore("damaged_idx");
+    std::string idx = Slurp(d / "ltv_windows.idx");
+    const std::size_t row = idx.find('\n') + 1, end = idx.find('\n', row);
+    idx.replace(row, end - row, "0,0,263");
+    std::ofstream(d / "ltv_windows.idx", std::ios::binary) << idx;
+    const std::string e = ReadError(d);
+    EXPECT_NE(e.find((d / "ltv_windows.idx").string()), std::string::npos) << e;
+  }
+  {  // a series' count changed inside ltv_windows.bin (the sizes still add up)
+    const fs::path d = CopyOfLtvStore("damaged_count");
+    std::string bin = Slurp(d / "ltv_windows.bin");
+    bin[4] = static_cast<char>(bin[4] + 1);
+    std::ofstream(d / "ltv_windows.bin", std::ios::binary) << bin;
+    const std::string e = ReadError(d);
+    EXPECT_NE(e.find((d / "ltv_windows.bin").string()), std::string::npos) << e;
+    EXPECT_NE(e.find("run 0's series"), std::string::npos) << e;
+  }
+  {  // the series files deleted while the manifest names their format
+    const fs::path d = CopyOfLtvStore("damaged_missing");
+    fs::remove(d / "ltv_windows.bin");
+    const std::string e = ReadError(d);
+    EXPECT_NE(e.find((d / "ltv_windows.bin").string() + " is missing"), std::string::npos) << e;
+  }
+  {  // a series for a run that has no analysis: runs.csv's run 3 without its ltv_ columns
+    const fs::path d = CopyOfLtvStore("damaged_extra");
+    const ResultsReader store(d);
+    std::string runs = RunsCsvHeader();
+    for (RunRow r : store.runs()) {
+      if (r.run_id == 3) r.ltv_certified.clear();
+      runs += FormatRunRow(r);
+    }
+    std::ofstream(d / "runs.csv", std::ios::binary) << runs;
+    const std::string e = ReadError(d);
+    EXPECT_NE(e.find("has a series for run 3"), std::string::npos) << e;
+  }
+}
+
+TEST(WindowSeries, AStoreWrittenBeforeTheSeriesReadsWithoutThem) {
+  // The store as icestab wrote it before the series were kept: no "ltv_windows" in the
+  // manifest, no ltv_windows.* (runs.csv keeps each run's worst window).
+  const fs::path d = CopyOfLtvStore("before_series");
+  fs::remove(d / "ltv_windows.bin");
+  fs::remove(d / "ltv_windows.idx");
+  nlohmann::ordered_json m = nlohmann::ordered_json::parse(Slurp(d / "manifest.json"));
+  ASSERT_EQ(m.at("ltv_windows"), "icestab-ltv-windows-1");
+  m.erase("ltv_windows");
+  std::ofstream(d / "manifest.json") << m.dump(2) << "\n";
+  const ResultsReader store(d);
+  EXPECT_FALSE(store.has_ltv_windows());
+  ASSERT_EQ(store.runs().size(), 12u);
+  for (const RunRow& r : store.runs()) EXPECT_FALSE(store.LtvWindows(r.run_id).has_value());
+}
+
+TEST(Journal, RecordsWithAndWithoutWindowSeriesScanTogether) {
+  // A record without a series is the first format ("ISJR", 28-byte header), one with a series
+  // "ISJ2" (32 bytes); a journal may hold both (a merge of old and new records), and each is
+  // checked by its CRC.
+  RunRow row;
+  row.run_id = 7;
+  row.status = "ok";
+  const std::string frozen = "FROZEN", windows = "ISLW\0\0\0\0";
+  const std::string plain = EncodeJournalRecord(row, 0.5, frozen);
+  const std::string with = EncodeJournalRecord(row, 0.5, frozen, std::string_view(windows.data(), 8));
+  EXPECT_EQ(plain.substr(0, 4), "ISJR");
+  EXPECT_EQ(with.substr(0, 4), "ISJ2");
+  EXPECT_EQ(with.size(), plain.size() + 4 + 8);
+  std::int64_t id = -1;
+  std::size_t n = 0;
+  ASSERT_TRUE(CheckJournalRecord(with, &id, &n));
+  EXPECT_EQ(id, 7);
+  EXPECT_EQ(n, with.size());
+  std::string flipped = with;
+  flipped.back() ^= 1;  // in the series
+  EXPECT_FALSE(CheckJournalRecord(flipped, &id, &n));
+  const fs::path d = Fresh("mixed_journal");
+  fs::create_directories(d);
+  std::ofstream(d / "journal.bin", std::ios::binary) << plain << with << plain.substr(0, 20);
+  const JournalScan scan = ScanJournal(d, false);
+  ASSERT_EQ(scan.entries.size(), 2u);
+  EXPECT_TRUE(scan.torn_tail);
+  EXPECT_EQ(scan.entries[0].windows_len, 0u);
+  EXPECT_EQ(scan.entries[0].header_len, 28u);
+  EXPECT_EQ(scan.entries[1].windows_len, 8u);
+  EXPECT_EQ(scan.entries[1].header_len, 32u);
+  EXPECT_EQ(scan.entries[1].offset, plain.size() + 32);
+  EXPECT_EQ(scan.valid_bytes, plain.size() + with.size());
 }
 
 TEST(RunsCsv, HeaderIsTheDocumentedOne) {

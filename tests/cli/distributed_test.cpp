@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -129,6 +130,52 @@ TEST(Shards, ThreeShardsMergedEqualTheSingleRun) {
   // The merged store resumes as a finished one: nothing to do, the same bytes.
   MustRun("run " + kSmoke + " --resume --no-report --out " + Quoted(merged));
   ExpectSameStore(merged, s.single);
+}
+
+TEST(Shards, WindowSeriesOfTwoShardsMergeToTheSingleRunsBytes) {
+  // With analysis.ltv (tests/report/data/ltv_small.toml: 12 runs) each run's window series
+  // travels in its journal record ("ISJ2"); the merge copies the records and rewrites
+  // ltv_windows.bin / ltv_windows.idx: the single run's bytes.
+  const std::string ltv = (kSource / "tests/report/data/ltv_small.toml").string();
+  const fs::path single = Fresh("ltv_single"), a = Fresh("ltv_shard1"), b = Fresh("ltv_shard2"),
+                 merged = Fresh("ltv_merged");
+  MustRun("run " + ltv + " --threads 1 --no-report --out " + Quoted(single));
+  MustRun("run " + ltv + " --threads 2 --shard 1/2 --no-report --out " + Quoted(a));
+  MustRun("run " + ltv + " --threads 1 --shard 2/2 --no-report --out " + Quoted(b));
+  for (const fs::path& shard : {a, b}) {
+    const std::string idx = Slurp(shard / "ltv_windows.idx");
+    EXPECT_EQ(std::count(idx.begin(), idx.end(), '\n'), 6 + 1) << shard;  // 6 runs each
+  }
+  const Result r = RunIcestab("merge " + Quoted(b) + " " + Quoted(a) + " --no-report --out " +
+                              Quoted(merged));
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  for (const char* f : {"runs.csv", "frozen.bin", "frozen.idx", "ltv_windows.bin",
+                        "ltv_windows.idx"}) {
+    EXPECT_TRUE(Slurp(merged / f) == Slurp(single / f)) << f << " differs";
+  }
+  // The merged journal: the shards' records in run-id order, each with its series (the wall
+  // times in them differ from the single run's, so the bytes do not compare).
+  const icestab::JournalScan scan = icestab::ScanJournal(merged, false);
+  ASSERT_EQ(scan.entries.size(), 12u);
+  EXPECT_FALSE(scan.torn_tail);
+  for (std::size_t i = 0; i < scan.entries.size(); ++i) {
+    EXPECT_EQ(scan.entries[i].run_id, static_cast<std::int64_t>(i));
+    EXPECT_EQ(scan.entries[i].header_len, 32u);
+    EXPECT_EQ(scan.entries[i].windows_len, 8u + 16 * 16);
+  }
+  EXPECT_EQ(Slurp(single / "ltv_windows.bin").size(), 12u * (8 + 16 * 16));  // 16 windows a run
+  EXPECT_EQ(ManifestLessTimes(merged), ManifestLessTimes(single));
+  EXPECT_NE(Slurp(merged / "manifest.json").find("\"ltv_windows\": \"icestab-ltv-windows-1\""),
+            std::string::npos);
+  // The merged store reports like the single one (the series read back and validated; no
+  // figures, which are not what is tested here).
+  ::setenv("ICESTAB_PYTHON", "/bin/false", 1);
+  MustRun("report " + Quoted(merged) + " --out " + Quoted(merged / "r"));
+  MustRun("report " + Quoted(single) + " --out " + Quoted(single / "r"));
+  ::unsetenv("ICESTAB_PYTHON");
+  EXPECT_EQ(Slurp(merged / "r" / "ltv_window_envelope.csv"),
+            Slurp(single / "r" / "ltv_window_envelope.csv"));
+  EXPECT_FALSE(Slurp(single / "r" / "ltv_window_envelope.csv").empty());
 }
 
 TEST(Shards, InterruptedShardIsRefusedThenResumesAndMerges) {

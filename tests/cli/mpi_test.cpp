@@ -75,8 +75,12 @@ fs::path Fresh(const std::string& name) {
   return p;
 }
 
+// The canonical files (the window series absent from both for a campaign without
+// analysis.ltv), the manifest less times and the time series.
 void ExpectSameStore(const fs::path& a, const fs::path& b) {
-  for (const char* f : {"runs.csv", "frozen.bin", "frozen.idx"}) {
+  for (const char* f : {"runs.csv", "frozen.bin", "frozen.idx", "ltv_windows.bin",
+                        "ltv_windows.idx"}) {
+    EXPECT_EQ(fs::exists(a / f), fs::exists(b / f)) << f << " of " << a << " and " << b;
     EXPECT_EQ(Slurp(a / f), Slurp(b / f)) << f << " of " << a << " and " << b;
   }
   EXPECT_FALSE(Slurp(a / "runs.csv").empty());
@@ -111,8 +115,11 @@ TEST(Mpi, SmokeOnThreeRanksAndTwoByTwoGivesTheBytesOfOneThread) {
 }
 
 TEST(Mpi, Fig13OnThreeRanksGivesTheBytesOfOneThread) {
+  // fig13 has analysis.ltv: the window series travel from the ranks in their journal records.
   ExpectMpiEqualsOneThread((kSource / "campaigns/paper/fig13_eigenvalues.toml").string(), "fig13",
                            {{3, 1}});
+  EXPECT_EQ(Slurp(icestab::testing::TempDir() / "fig13_single" / "ltv_windows.bin").size(),
+            100u * (8 + 16 * 91));  // 100 runs, 91 windows each (10 s every 1 s over 100 s)
 }
 
 // 160 full 100 s runs (~10 ms each): long enough to kill a rank mid-way.

@@ -61,4 +61,31 @@ struct GroupEnvelope {
 /// Computes the envelopes of every group of a store (runs without frozen records are skipped).
 std::vector<GroupEnvelope> ComputeEnvelopes(const ResultsReader& store);
 
+/// One window start time of a group's envelope of ln σ_max(Φ(t + W, t)) (docs/report.md,
+/// "Window growth over time"; docs/ltv.md): the spread across the group's runs whose series
+/// has a window starting at t.
+struct LtvWindowEnvelopeRow {
+  double t_s = 0.0;      ///< window start (s)
+  Spread log_growth;     ///< of ln σ_max(Φ(t + W, t)); n = the runs with a window at t
+  std::int64_t growing = 0;  ///< of them, the runs whose window grows: ln σ_max > 0
+};
+
+/// A group (variant × κ × N) of runs with a stored window series.
+struct GroupLtvWindowEnvelope {
+  std::string variant;
+  double kappa = 0.0;
+  int steps = 0;
+  std::int64_t runs = 0;            ///< runs with a series (the time-varying analysis)
+  std::int64_t runs_no_window = 0;  ///< of them, runs shorter than one window (no window)
+  std::vector<LtvWindowEnvelopeRow> rows;  ///< by start time
+};
+
+/// The envelope of ln σ_max(Φ(t + W, t)) against window start time of every group whose runs
+/// have window series (ResultsReader::LtvWindows), in (variant, κ, N) order; none for a store
+/// without series (ResultsReader::has_ltv_windows() false). Each cell a QuantileSketch, as the
+/// abscissa envelopes: the same percentiles (5th, median, 95th) and min, max; window starts
+/// are matched to the microsecond. Runs are read one at a time. Throws what
+/// ResultsReader::LtvWindows throws (a damaged series file). Pure: reads the store only.
+std::vector<GroupLtvWindowEnvelope> ComputeLtvWindowEnvelopes(const ResultsReader& store);
+
 }  // namespace icestab

@@ -1,12 +1,15 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #pragma once
 /// @file The frozen-time records of a run in frozen.bin format (docs/results-format.md,
-/// "Frozen record"): 48 bytes per frozen time and loop, then the eigenvalues as float pairs.
-/// Pure functions, thread-safe.
+/// "Frozen record"): 48 bytes per frozen time and loop, then the eigenvalues as float pairs;
+/// and a run's window series of the time-varying analysis in ltv_windows.bin format
+/// ("Window series"). Pure functions, thread-safe.
 
 #include <array>
 #include <complex>
+#include <cstddef>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "icestab/campaign/campaign.hpp"
@@ -49,5 +52,21 @@ void EncodeFrozen(const std::vector<FrozenRecord>& frozen, FrozenRecording mode,
 /// Decodes a frozen blob (the run's records in frozen.bin format); a truncated final record
 /// is dropped.
 std::vector<FrozenEntry> DecodeFrozen(const std::string& blob);
+
+/// A run's window series in ltv_windows.bin format (docs/results-format.md, "Window series",
+/// icestab-ltv-windows-1): u32 magic "ISLW", u32 count, then per window in order of start
+/// f64 t_start_s (s) and f64 ln σ_max(Φ(t + W, t)) — the logarithm, as LtvWindow::log_growth —
+/// 8 + 16·count bytes. Appends to `out`; allocates only in `out`.
+void EncodeLtvWindows(const std::vector<LtvWindow>& windows, std::string* out);
+
+/// The bytes of a series of `count` windows (8 + 16·count).
+inline constexpr std::size_t LtvWindowsBytes(std::size_t count) { return 8 + 16 * count; }
+
+/// Decodes one run's series. Throws std::runtime_error naming `source` (the file) and `what`
+/// (e.g. "run 12's series at offset 4096") when the blob is not one whole series: a wrong
+/// magic, a length other than 8 + 16·count, or a start time that is not finite and increasing.
+/// Never pads or zero-fills.
+std::vector<LtvWindow> DecodeLtvWindows(std::string_view blob, const std::string& source,
+                                        const std::string& what);
 
 }  // namespace icestab

@@ -23,9 +23,11 @@ class JournalWriter {
   /// the system's reason when it cannot.
   explicit JournalWriter(const std::filesystem::path& dir);
   ~JournalWriter();  ///< fsyncs (errors ignored: Sync reports them)
-  /// Appends one run: its runs.csv row, wall time (s) and frozen blob (frozen.bin format), as
-  /// one write of one record. Throws FileError on I/O failure (disk full is said as such).
-  void Append(const RunRow& row, double wall_s, std::string_view frozen_blob);
+  /// Appends one run: its runs.csv row, wall time (s), frozen blob (frozen.bin format) and
+  /// window series (ltv_windows.bin format, empty without the time-varying analysis), as one
+  /// write of one record. Throws FileError on I/O failure (disk full is said as such).
+  void Append(const RunRow& row, double wall_s, std::string_view frozen_blob,
+              std::string_view ltv_windows_blob = {});
   /// Appends one record made by EncodeJournalRecord (e.g. on another MPI rank), as one write.
   /// @pre CheckJournalRecord accepted it. Throws FileError on I/O failure.
   void AppendEncoded(std::string_view record);
@@ -37,9 +39,12 @@ class JournalWriter {
   std::filesystem::path path_;
 };
 
-/// One journal record (header and payload) of a run, as JournalWriter::Append writes it.
-/// Thread-safe.
-std::string EncodeJournalRecord(const RunRow& row, double wall_s, std::string_view frozen_blob);
+/// One journal record (header and payload) of a run, as JournalWriter::Append writes it: an
+/// "ISJR" record (28-byte header) without a window series, an "ISJ2" record (32-byte header,
+/// the series' length after the frozen blob's) with one (docs/results-format.md, "Journal
+/// record"). Thread-safe.
+std::string EncodeJournalRecord(const RunRow& row, double wall_s, std::string_view frozen_blob,
+                                std::string_view ltv_windows_blob = {});
 
 /// Whether `bytes` begins with one whole, intact journal record (magic, lengths, CRC); if so
 /// sets *run_id and *record_bytes (header + payload). Thread-safe.
@@ -51,6 +56,12 @@ struct JournalScan {
     std::int64_t run_id;
     std::uint64_t offset;  ///< of the payload
     std::uint32_t row_len, timing_len, frozen_len;
+    std::uint32_t windows_len = 0;  ///< the window series (0 in an "ISJR" record)
+    std::uint32_t header_len = 28;  ///< the record's header: 28 ("ISJR") or 32 ("ISJ2")
+    /// The payload's bytes: row ‖ timing ‖ frozen ‖ windows.
+    std::uint64_t payload_len() const {
+      return static_cast<std::uint64_t>(row_len) + timing_len + frozen_len + windows_len;
+    }
   };
   std::vector<Entry> entries;
   std::uint64_t valid_bytes = 0;

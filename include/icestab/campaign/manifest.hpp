@@ -31,6 +31,10 @@ struct ShardSpec {
   bool operator==(const ShardSpec&) const = default;
 };
 
+/// The manifest's "ltv_windows": the format of ltv_windows.bin and ltv_windows.idx, written
+/// when the campaign has the time-varying analysis (docs/results-format.md, "Window series").
+inline constexpr const char* kLtvWindowsFormat = "icestab-ltv-windows-1";
+
 /// Run-level counts for the manifest.
 struct StoreCounts {
   std::int64_t total = 0;
@@ -59,6 +63,9 @@ struct ManifestSummary {
   std::string git_commit;           ///< of the icestab that made the runs
   std::string started_utc;
   ShardSpec shard;                  ///< not active() unless the store is a shard
+  /// "ltv_windows" (kLtvWindowsFormat); empty for a store without the time-varying analysis
+  /// or written before the window series were kept.
+  std::string ltv_windows_format;
 };
 
 /// Reads DIR/manifest.json. Throws FileError when it cannot be read (missing() when there is

@@ -3,6 +3,7 @@
 /// @file The results store of a campaign (docs/results-format.md): the crash-safe journal
 /// every finished run is appended to (journal.hpp), and the canonical files made from it —
 /// runs.csv (run_row.hpp), timings.csv, frozen.bin + frozen.idx (frozen_format.hpp),
+/// ltv_windows.bin + ltv_windows.idx (frozen_format.hpp, with the time-varying analysis),
 /// manifest.json (manifest.hpp) — read back through ResultsReader (results_reader.hpp). This
 /// header brings in all of them.
 ///
@@ -31,11 +32,15 @@ struct RunOutput {
   RunRow row;
   double wall_s = 0.0;
   std::string frozen_blob;     ///< the run's frozen records, binary (frozen.bin format)
+  /// The run's window series (ltv_windows.bin format) when it has the time-varying analysis
+  /// (runs.csv ltv_certified not empty), else empty.
+  std::string ltv_windows_blob;
   std::string timeseries_csv;  ///< empty unless recorded
   std::string diagnostics_csv;  ///< AN-NDI's an_ndi.csv rows when the time series is recorded
 };
 
-/// Rewrites runs.csv, timings.csv, frozen.bin and frozen.idx from the journal (sorted by run
+/// Rewrites runs.csv, timings.csv, frozen.bin, frozen.idx (and ltv_windows.bin,
+/// ltv_windows.idx when a run has a window series) from the journal (sorted by run
 /// id; a run journaled twice kept once) and the manifest (with `shard` for a shard store),
 /// each atomically; returns the counts written to the manifest. Throws FileError on I/O
 /// failure.
@@ -44,8 +49,9 @@ StoreCounts FinalizeStore(const std::filesystem::path& dir, const Campaign& c,
                           const ShardSpec& shard = {});
 
 /// FinalizeStore's canonical files without the manifest: runs.csv (`runs_header`, its line end
-/// included, then the journaled rows as written), timings.csv, frozen.bin and frozen.idx from
-/// DIR/journal.bin, sorted by run id, a run journaled twice kept once. `status_of` gives a
+/// included, then the journaled rows as written), timings.csv, frozen.bin and frozen.idx, and,
+/// when some record has a window series, ltv_windows.bin and ltv_windows.idx (else they are
+/// removed) from DIR/journal.bin, sorted by run id, a run journaled twice kept once. `status_of` gives a
 /// journaled row's status. Returns done and status_counts (total 0). Throws FileError.
 StoreCounts WriteCanonicalFiles(const std::filesystem::path& dir, std::string_view runs_header,
                                 const std::function<std::string(std::string_view)>& status_of);
