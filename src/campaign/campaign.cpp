@@ -707,9 +707,31 @@ void FinishDocument(TomlDocument* doc, std::vector<InputProblem> aircraft_proble
   if (!aircraft_problems.empty()) throw InputError(std::move(aircraft_problems));
 }
 
+// Why `name` cannot be one folder name (a path component under another folder), or "" when
+// it can: not empty, not "." or "..", no separator ('/', and '\\' for the other systems), no
+// control character (NUL, newline, ...).
+std::string NotOneFolderName(std::string_view name) {
+  if (name.empty()) return "empty";
+  if (name == "." || name == "..") return "'" + std::string(name) + "' is not a folder of its own";
+  for (const char ch : name) {
+    const auto u = static_cast<unsigned char>(ch);
+    if (ch == '/' || ch == '\\') return "it contains a path separator";
+    if (u < 0x20 || u == 0x7f) return "it contains a control character";
+  }
+  return "";
+}
+
 // The campaign's own keys: name (default: the file's stem), description, seed, output folder.
 void ReadCampaignKeys(TomlSection root, Campaign* c) {
   c->name = root.String("name", {}, c->path.stem().string());
+  // The name is a folder: the default store results/<name>, and a scenario file's one scenario
+  // DIR/<name> (issue 18: "../../x" or an absolute path wrote outside DIR).
+  if (const std::string why = NotOneFolderName(c->name); !why.empty() && root.Local("name") != nullptr &&
+                                                  root.Local("name")->is_string()) {
+    root.Problem("name", "not usable as a folder name: " + why, root.Given("name"),
+                 "one folder name: not empty, not '.' or '..', without '/', '\\' or control "
+                 "characters");
+  }
   c->description = root.String("description", {}, "");
   c->seed = static_cast<std::uint64_t>(root.Integer("seed", 0, INT64_MAX, 1));
   c->output = root.String("output", {}, (fs::path("results") / c->name).string());

@@ -1,8 +1,9 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // The icestab command line: a thin layer that parses flags, calls the library and prints.
-// Exit codes: 0 success; 1 bad input (file, flag); 2 the work could not be done (I/O, a trim
-// that does not exist, a results folder that cannot be used); 3 a campaign interrupted
-// (Ctrl-C) with its results kept for --resume.
+// Exit codes: 0 success; 1 bad input (file, flag, any command-line mistake); 2 the work could
+// not be done (I/O, a trim that does not exist, a scenario file none of whose scenarios could
+// be flown, a results folder that cannot be used); 3 a campaign interrupted (Ctrl-C) with its
+// results kept for --resume.
 
 #include <cmath>
 #include <cstdio>
@@ -113,7 +114,7 @@ int RunSimulate(const std::string& file, std::string out_dir, const std::string&
   if (out_dir.empty()) out_dir = (fs::path("results") / fs::path(file).stem()).string();
   std::printf("%-20s %-10s %12s %12s %12s\n", "scenario", "status", "dh [m]", "dV [m/s]",
               "dalpha [deg]");
-  int failed = 0;
+  int failed = 0, not_flown = 0;
   std::string frozen_lines;
   for (const icestab::FlightSpec& sc : sf.scenarios) {
     const icestab::FlightResult r = icestab::Fly(sc);
@@ -128,6 +129,10 @@ int RunSimulate(const std::string& file, std::string out_dir, const std::string&
       ++failed;
       std::printf("  %s\n", r.message.c_str());
     }
+    if (r.status == icestab::FlightStatus::kTrimFailed ||
+        r.status == icestab::FlightStatus::kBadInput) {
+      ++not_flown;
+    }
   }
   if (!dump_frozen.empty()) {
     icestab::WriteFileAtomic(dump_frozen, frozen_lines);
@@ -135,6 +140,13 @@ int RunSimulate(const std::string& file, std::string out_dir, const std::string&
   }
   std::printf("%zu scenarios, %d not ok. Outputs: %s/<scenario>/{timeseries.csv,summary.json}\n",
               sf.scenarios.size(), failed, out_dir.c_str());
+  // Nothing flown (every trim failed or every flight was refused): the work was not done.
+  if (!sf.scenarios.empty() && not_flown == static_cast<int>(sf.scenarios.size())) {
+    std::fprintf(stderr, "icestab simulate: no scenario of %s could be flown (%s)\n",
+                 file.c_str(), not_flown == 1 ? "its trim failed or its flight was refused"
+                                              : "every trim failed or flight was refused");
+    return kExitFailed;
+  }
   return 0;
 }
 
@@ -425,6 +437,18 @@ int RunCampaignUnderMpi(int* argc, char*** argv, const RunArgs& a) {
 #endif
 }
 
+// Numeric flags take finite numbers only: CLI::Range and CLI::PositiveNumber compare, and
+// every comparison with NaN is false (and infinity is positive). A text that is not a number
+// at all is left to the option's own conversion error.
+const CLI::Validator kFinite(
+    [](std::string& text) -> std::string {
+      char* end = nullptr;
+      const double v = std::strtod(text.c_str(), &end);
+      if (end == text.c_str() || *end != '\0' || std::isfinite(v)) return {};
+      return "a finite number is required, not " + text;
+    },
+    "FINITE", "finite");
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -441,9 +465,11 @@ int main(int argc, char** argv) {
   trim->add_option("--aircraft", aircraft, "Aircraft TOML file")->capture_default_str();
   trim->add_option("--altitude", altitude_m, "Altitude (m)")
       ->capture_default_str()
+      ->check(kFinite)
       ->check(CLI::Range(-500.0, 11000.0));
   trim->add_option("--airspeed", airspeed_mps, "True airspeed (m/s)")
       ->capture_default_str()
+      ->check(kFinite)
       ->check(CLI::PositiveNumber);
   trim->add_flag("--json", json, "Print one JSON object");
 
@@ -489,6 +515,7 @@ int main(int argc, char** argv) {
   report->add_option("--step-tolerance", tolerance,
                      "Recommend the largest N within this fraction of the best cost")
       ->capture_default_str()
+      ->check(kFinite)
       ->check(CLI::Range(0.0, 10.0));
 
   CLI::App* export_cmd = app.add_subcommand(
@@ -506,7 +533,28 @@ int main(int argc, char** argv) {
   plan->add_option("CAMPAIGN", plan_file, "Campaign TOML file")->required();
   plan->add_option("--threads", plan_threads, "Threads to estimate for")->check(CLI::Range(1, 1024));
 
-  CLI11_PARSE(app, argc, argv);
+  // Every command-line mistake is bad input (exit 1) with CLI11's message; --help and
+  // --version print and exit 0 (CLI11's own exit codes, 105 to 114, are not icestab's).
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::Success& e) {  // --help, --help-all, --version
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    // CLI11 says only "A subcommand is required" for an unknown one: name it and the commands.
+    std::string commands;
+    bool known = false;
+    for (const CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) {
+      commands += (commands.empty() ? "" : ", ") + sub->get_name();
+      known = known || (argc > 1 && sub->get_name() == argv[1]);
+    }
+    if (argc > 1 && argv[1][0] != '-' && !known) {
+      std::cerr << "icestab: unknown command '" << argv[1] << "' (commands: " << commands
+                << ")\nRun with --help for more information.\n";
+    } else {
+      app.exit(e);
+    }
+    return kExitBadInput;
+  }
   try {
     if (trim->parsed()) return RunTrim(aircraft, altitude_m, airspeed_mps, json);
     if (simulate->parsed()) return RunSimulate(scenario_file, out_dir, dump_frozen);

@@ -56,6 +56,10 @@ std::vector<BadCase> Cases() {
        17, "> 0"},
       {"ltv_not_bool", "frozen = \"all\"\n", "frozen = \"all\"\n[analysis]\nltv = \"yes\"\n",
        "analysis.ltv", 17, "true"},
+      // Issue 18: the name chooses the default store results/<name>: one folder name.
+      {"name_absolute", "name = \"t\"\n", "name = \"/tmp/icestab_escape\"\n", "name", 1,
+       "one folder name"},
+      {"name_parent", "name = \"t\"\n", "name = \"../../x\"\n", "name", 1, "one folder name"},
       {"unknown_top_key", "seed = 3\n", "seed = 3\nsed = 4\n", "sed", 4, "did you mean \"seed\""},
       {"unknown_table", "[record]\n", "[recrd]\nx = 1\n[record]\n", "recrd", 14, "keys here are"},
       {"unknown_icing_key", "kappa = [1.0, 3.0]\n", "kappa = [1.0, 3.0]\nkapa = 2\n",

@@ -147,6 +147,30 @@ TEST(ScenarioFile, DuplicateAndInvalidNamesAreRejected) {
   EXPECT_EQ(problems[1].problem, "not usable as a folder name");
 }
 
+// Issue 18: without [[scenario]] tables the top-level name names the output folder
+// (DIR/<name>) and the campaign's default store (results/<name>): one folder name only.
+TEST(ScenarioFile, TopLevelNameThatIsNotOneFolderNameIsRejected) {
+  const std::vector<std::pair<std::string, std::string>> names = {
+      {"up", "../../../x"},   {"absolute", "/tmp/icestab_escape"}, {"nested", "a/b"},
+      {"dotdot", ".."},       {"dot", "."},                        {"empty", ""},
+      {"backslash", "a\\\\b"}, {"nul", "a\\u0000b"},         {"newline", "a\\nb"}};
+  for (const auto& [label, name] : names) {
+    const fs::path p = Write("badname_" + label, "name = \"" + name + "\"\n" + kAircraftLine);
+    const auto problems = Problems(p);
+    ASSERT_EQ(problems.size(), 1u) << label;
+    EXPECT_EQ(problems[0].key, "name") << label;
+    EXPECT_EQ(problems[0].line, 1) << label;
+    EXPECT_EQ(problems[0].file, p.string()) << label;
+    EXPECT_NE(problems[0].problem.find("not usable as a folder name"), std::string::npos)
+        << label << ": " << problems[0].problem;
+    EXPECT_NE(problems[0].allowed.find("one folder name"), std::string::npos) << label;
+  }
+  // One component with other characters is a name (only separators, '.', '..', control
+  // characters and the empty name are refused).
+  const ScenarioFile f = LoadScenarioFile(Write("goodname", "name = \"Fig 13, kappa=3 (a)\"\n" + kAircraftLine));
+  EXPECT_EQ(f.scenarios[0].name, "Fig 13, kappa=3 (a)");
+}
+
 TEST(ScenarioFile, WithoutScenarioTablesTheFileIsOneScenarioNamedAfterIt) {
   const ScenarioFile f = LoadScenarioFile(Write("lonely", kAircraftLine));
   ASSERT_EQ(f.scenarios.size(), 1u);

@@ -7,6 +7,8 @@
 #include <fstream>
 #include <regex>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -106,6 +108,92 @@ TEST(Cli, SimulateBadScenarioFileWritesNothing) {
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.out.find(":5:"), std::string::npos) << r.out;
   EXPECT_FALSE(fs::exists(out));
+}
+
+// Issue 18: every command-line mistake is bad input, exit 1 with CLI11's message (CLI11's own
+// codes were 105 to 109); --help and --version exit 0.
+TEST(Cli, EveryUsageMistakeExitsOneWithItsMessage) {
+  const std::vector<std::pair<std::string, std::string>> mistakes = {
+      {"", "subcommand"},                                  // none given
+      {"fly", "fly"},                                      // unknown subcommand
+      {"trim --altitud 1000", "--altitud"},                // unknown flag
+      {"trim --altitude", "--altitude"},                   // a value missing
+      {"trim --altitude high", "high"},                    // not a number
+      {"trim --altitude 20000", "20000"},                  // out of range
+      {"run", "CAMPAIGN"},                                 // a required argument missing
+      {"run campaigns/smoke.toml --threads 0", "0"},       // out of range
+      {"run campaigns/smoke.toml --threads many", "many"}, // not an integer
+      {"merge a b", "--out"},                              // a required option missing
+  };
+  for (const auto& [args, says] : mistakes) {
+    const Result r = RunIcestab(args);
+    EXPECT_EQ(r.exit_code, 1) << "icestab " << args << "\n" << r.out;
+    EXPECT_NE(r.out.find(says), std::string::npos) << "icestab " << args << "\n" << r.out;
+  }
+  EXPECT_EQ(RunIcestab("--help").exit_code, 0);
+  EXPECT_EQ(RunIcestab("trim --help").exit_code, 0);
+  EXPECT_EQ(RunIcestab("--version").exit_code, 0);
+}
+
+// CLI::Range and CLI::PositiveNumber let NaN through (every comparison with NaN is false), and
+// infinity is a "positive number": numeric flags take finite numbers only.
+TEST(Cli, NonFiniteNumbersAreBadInput) {
+  for (const char* args : {"trim --altitude nan", "trim --altitude NaN", "trim --airspeed inf",
+                           "trim --airspeed nan", "trim --altitude -inf",
+                           "report /nonexistent --step-tolerance nan"}) {
+    const Result r = RunIcestab(args);
+    EXPECT_EQ(r.exit_code, 1) << args << "\n" << r.out;
+    EXPECT_NE(r.out.find("finite"), std::string::npos) << args << "\n" << r.out;
+  }
+}
+
+// A scenario file none of whose scenarios could be flown (every trim failed): exit 2, each
+// scenario's reason printed and its summary.json written.
+TEST(Cli, SimulateWhereEveryTrimFailsExitsTwo) {
+  const fs::path dir = icestab::testing::TempDir() / "icestab_cli_no_trim";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  std::ofstream(dir / "no_trim.toml") << "aircraft = \"campaigns/aircraft/twin_otter.toml\"\n"
+                                         "[trim]\nairspeed_mps = 250.0\n"
+                                         "[[scenario]]\nname = \"a\"\n"
+                                         "[[scenario]]\nname = \"b\"\ncontroller = \"ars_lqr\"\n";
+  const Result r = RunIcestab("simulate " + (dir / "no_trim.toml").string() + " --out " +
+                              (dir / "out").string());
+  EXPECT_EQ(r.exit_code, 2) << r.out;
+  EXPECT_NE(r.out.find("throttle"), std::string::npos) << r.out;
+  EXPECT_TRUE(fs::exists(dir / "out" / "a" / "summary.json"));
+  EXPECT_TRUE(fs::exists(dir / "out" / "b" / "summary.json"));
+  // One scenario flown: the file ran (exit 0), the failed one is listed as not ok.
+  std::ofstream(dir / "one_trim.toml") << "aircraft = \"campaigns/aircraft/twin_otter.toml\"\n"
+                                          "[simulation]\nt_end = 1.0\n"
+                                          "[[scenario]]\nname = \"a\"\ntrim.airspeed_mps = 250.0\n"
+                                          "[[scenario]]\nname = \"b\"\n";
+  const Result one = RunIcestab("simulate " + (dir / "one_trim.toml").string() + " --out " +
+                                (dir / "out1").string());
+  EXPECT_EQ(one.exit_code, 0) << one.out;
+  EXPECT_NE(one.out.find("1 not ok"), std::string::npos) << one.out;
+}
+
+// Issue 18: a scenario file without [[scenario]] tables names its one output folder after its
+// top-level name; "../x" or an absolute path wrote outside --out.
+TEST(Cli, SimulateRefusesANameThatLeavesTheOutputFolder) {
+  const fs::path dir = icestab::testing::TempDir() / "icestab_cli_traversal";
+  fs::remove_all(dir);
+  fs::create_directories(dir / "deep" / "er");
+  for (const std::string& name : std::vector<std::string>{"../../escaped", (dir / "absolute").string()}) {
+    std::ofstream(dir / "s.toml") << "name = \"" << name << "\"\n"
+                                     "aircraft = \"campaigns/aircraft/twin_otter.toml\"\n"
+                                     "[simulation]\nt_end = 1.0\n";
+    const Result r = RunIcestab("simulate " + (dir / "s.toml").string() + " --out " +
+                                (dir / "deep" / "er" / "out").string());
+    EXPECT_EQ(r.exit_code, 1) << name << "\n" << r.out;
+    EXPECT_NE(r.out.find((dir / "s.toml").string() + ":1:"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("key 'name'"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("one folder name"), std::string::npos) << r.out;
+  }
+  EXPECT_FALSE(fs::exists(dir / "escaped"));
+  EXPECT_FALSE(fs::exists(dir / "absolute"));
+  EXPECT_FALSE(fs::exists(dir / "deep" / "er" / "out"));
 }
 
 }  // namespace
