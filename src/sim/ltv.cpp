@@ -8,17 +8,12 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
+#include "icestab/control/dense_kernels.hpp"
+
 namespace icestab {
 namespace {
 
-using CMatrix = Eigen::Matrix<std::complex<double>, Eigen::Dynamic, Eigen::Dynamic, 0,
-                              kMaxLtvStates, kMaxLtvStates>;
-
-// λ_max of a symmetric matrix (eigenvalues only).
-double LambdaMax(const LtvMatrix& S) {
-  Eigen::SelfAdjointEigenSolver<LtvMatrix> es(S, Eigen::EigenvaluesOnly);
-  return es.eigenvalues()[S.rows() - 1];
-}
+static_assert(kMaxLtvStates <= kMaxLyapunovOrder, "the metric uses the Lyapunov kernels");
 
 }  // namespace
 
@@ -36,27 +31,29 @@ std::string LtvOptions::Validate() const {
 
 namespace {
 
-// P of (A − σI)ᵀP + P(A − σI) = −I from the complex Schur form A = U T Uᴴ: the shift keeps U,
-// and Uᴴ I U = I, so Tσᴴ X + X Tσ = −I with Tσ = T − σI, column by column:
-// (Tσᴴ + tσ_jj I) x_j = −e_j − Σ_{k<j} t_kj x_k, Tσᴴ lower triangular. False unless every
-// Re t_ii < σ.
-bool LyapunovFromSchur(const CMatrix& T, const CMatrix& U, double sigma, CMatrix* X,
-                       LtvMatrix* P) {
-  const int n = static_cast<int>(T.rows());
-  for (int i = 0; i < n; ++i) {
-    if (!(T(i, i).real() - sigma < 0.0)) return false;
-  }
-  for (int j = 0; j < n; ++j) {
-    const std::complex<double> tjj = T(j, j) - sigma;
-    for (int i = 0; i < n; ++i) {
-      std::complex<double> rhs = i == j ? -1.0 : 0.0;
-      for (int k = 0; k < j; ++k) rhs -= T(k, j) * (*X)(i, k);
-      for (int m = 0; m < i; ++m) rhs -= std::conj(T(m, i)) * (*X)(m, j);
-      (*X)(i, j) = rhs / (std::conj(T(i, i) - sigma) + tjj);
-    }
-  }
-  const CMatrix UX = U.lazyProduct(*X);
-  *P = UX.lazyProduct(U.adjoint()).real();
+// P of (A − σI)ᵀP + P(A − σI) = −I from the real Schur form A = Z T Zᵀ (the project's kernels,
+// docs/riccati.md): the shift keeps Z, and Zᵀ(−I)Z = −I, so (T − σI)ᵀY + Y(T − σI) = −I,
+// solved by Bartels–Stewart back substitution over T's 1×1 and 2×2 blocks, and P = Z Y Zᵀ.
+// `abscissa` receives max Re λ(A). False when the Schur iteration fails or (σ given) when a
+// shifted eigenvalue is not in the open left half-plane; `sigma_of` maps the abscissa to σ.
+template <typename SigmaOf>
+bool ShiftedLyapunovImpl(const LtvMatrix& A, SigmaOf sigma_of, double* abscissa, LtvMatrix* P) {
+  const int n = static_cast<int>(A.rows());
+  LyapunovMatrix T = A, Z;
+  if (!A.allFinite() || !RealSchurInPlace(T, Z, /*want_z=*/true)) return false;
+  Eigen::Matrix<std::complex<double>, Eigen::Dynamic, 1, 0, kMaxLtvStates, 1> lambda(n);
+  QuasiTriangularEigenvalues(T, lambda);
+  double a = -std::numeric_limits<double>::infinity();
+  for (int i = 0; i < n; ++i) a = std::max(a, lambda[i].real());
+  *abscissa = a;
+  if (!std::isfinite(a)) return false;
+  const double sigma = sigma_of(a);
+  if (!(a - sigma < 0.0)) return false;
+  T.diagonal().array() -= sigma;
+  LyapunovMatrix Y = -LyapunovMatrix::Identity(n, n);
+  SolveQuasiTriangularLyapunov(T, Y);
+  const LyapunovMatrix ZY = Z.lazyProduct(Y);
+  *P = ZY.lazyProduct(Z.transpose());
   *P = 0.5 * (*P + P->transpose()).eval();
   return P->allFinite();
 }
@@ -64,10 +61,8 @@ bool LyapunovFromSchur(const CMatrix& T, const CMatrix& U, double sigma, CMatrix
 }  // namespace
 
 bool SolveShiftedLyapunov(const LtvMatrix& A, double sigma, LtvMatrix* P) {
-  Eigen::ComplexSchur<LtvMatrix> schur(A);
-  if (schur.info() != Eigen::Success) return false;
-  CMatrix X(A.rows(), A.cols());
-  return LyapunovFromSchur(schur.matrixT(), schur.matrixU(), sigma, &X, P);
+  double abscissa = 0.0;
+  return ShiftedLyapunovImpl(A, [sigma](double) { return sigma; }, &abscissa, P);
 }
 
 LtvAnalyzer::LtvAnalyzer(int n, double dt_s, int max_steps, const LtvOptions& options)
@@ -82,7 +77,6 @@ LtvAnalyzer::LtvAnalyzer(int n, double dt_s, int max_steps, const LtvOptions& op
   done_.reserve(static_cast<std::size_t>(max_steps / stride_steps_ + 2));
   log_rho_.reserve(static_cast<std::size_t>(max_steps) + 1);
   L_ = Linv_t_ = pending_M_ = work_ = work2_ = LtvMatrix::Identity(n, n);
-  power_v_ = LtvVector::Ones(n);
   pending_Linv_t_ = LtvMatrix::Identity(n, n);
   // The window starting at step 0.
   active_[0].start = 0;
@@ -98,48 +92,105 @@ void LtvAnalyzer::Renormalize(LtvMatrix* m, double* log) {
   }
 }
 
-// An upper bound of λ_max(H), H symmetric positive semidefinite: the Rayleigh quotient θ of a
-// few power iterations from *v (the previous step's vector), raised by 1e-10 relative, is
-// proven an upper bound when the Cholesky factorization of μI − H succeeds (it is then positive
-// definite, up to the factorization's backward error, which the 1e-12 allowance below covers).
-// When the iteration has not converged that far (clustered singular values), μ = θ(1 + 1e-7)
-// is tried (ln ρ then errs by at most 5e-8 per step, on the safe side); otherwise the
-// eigenvalue itself.
-static double LambdaMaxBound(const LtvMatrix& H, LtvVector* v) {
-  double theta = 0.0;
-  for (int it = 0; it < 6; ++it) {
-    const LtvVector w = H.lazyProduct(*v);
-    const double norm = w.norm();
-    if (!(norm > 0.0)) break;
-    theta = v->dot(w) / v->squaredNorm();
-    *v = w / norm;
+double SymmetricLambdaMax(const LtvMatrix& S) {
+  const int n = static_cast<int>(S.rows());
+  if (n == 0) return -std::numeric_limits<double>::infinity();
+  if (!S.allFinite()) return std::numeric_limits<double>::quiet_NaN();
+  // Householder tridiagonalization T = Qᵀ S Q on a local copy (scalar loops: at n ≤ 11 they
+  // beat Eigen's blocked expressions), the lower triangle kept up to date.
+  double a[kMaxLtvStates][kMaxLtvStates];
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < n; ++i) a[i][j] = 0.5 * (S(i, j) + S(j, i));
   }
-  if (theta > 0.0) {
-    for (double raise : {1e-10, 1e-7}) {
-      const double mu = theta * (1.0 + raise);
-      LtvMatrix S = -H;
-      S.diagonal().array() += mu;
-      Eigen::LLT<LtvMatrix> llt(S);
-      if (llt.info() == Eigen::Success) return mu;
+  double v[kMaxLtvStates], p[kMaxLtvStates];
+  for (int k = 0; k + 2 < n; ++k) {
+    double scale = 0.0;
+    for (int i = k + 1; i < n; ++i) scale = std::max(scale, std::abs(a[i][k]));
+    if (scale == 0.0) continue;
+    double norm2 = 0.0;
+    for (int i = k + 1; i < n; ++i) {
+      v[i] = a[i][k] / scale;
+      norm2 += v[i] * v[i];
+    }
+    const double alpha = (v[k + 1] > 0.0 ? -1.0 : 1.0) * std::sqrt(norm2);
+    v[k + 1] -= alpha;  // v = x − αe₁ (scaled), H = I − β v vᵀ
+    double vv = 0.0;
+    for (int i = k + 1; i < n; ++i) vv += v[i] * v[i];
+    a[k + 1][k] = alpha * scale;
+    for (int i = k + 2; i < n; ++i) a[i][k] = 0.0;
+    if (!(vv > 0.0)) continue;
+    const double beta = 2.0 / vv;
+    // A22 ← H A22 H = A22 − v wᵀ − w vᵀ with p = β A22 v, w = p − (β/2)(vᵀp) v.
+    double vp = 0.0;
+    for (int i = k + 1; i < n; ++i) {
+      double sum = 0.0;
+      for (int j = k + 1; j < n; ++j) sum += a[i][j] * v[j];
+      p[i] = beta * sum;
+      vp += v[i] * p[i];
+    }
+    const double K = 0.5 * beta * vp;
+    for (int i = k + 1; i < n; ++i) p[i] -= K * v[i];
+    for (int i = k + 1; i < n; ++i) {
+      for (int j = k + 1; j < n; ++j) a[i][j] -= v[i] * p[j] + p[i] * v[j];
     }
   }
-  v->setOnes();  // restart the next step's iteration from a generic vector
-  return LambdaMax(H);
+  double d[kMaxLtvStates], e2[kMaxLtvStates];
+  double lo = -std::numeric_limits<double>::infinity(), hi = lo;
+  for (int i = 0; i < n; ++i) {
+    d[i] = a[i][i];
+    const double left = i > 0 ? std::abs(a[i][i - 1]) : 0.0;
+    const double right = i + 1 < n ? std::abs(a[i + 1][i]) : 0.0;
+    e2[i] = right * right;
+    lo = std::max(lo, d[i]);  // λ_max ≥ every diagonal entry
+    hi = std::max(hi, d[i] + left + right);  // Gershgorin
+  }
+  if (!std::isfinite(lo) || !std::isfinite(hi)) return std::numeric_limits<double>::quiet_NaN();
+  if (lo == hi) return hi;  // diagonal with equal entries, or n = 1
+  // Bisection on the Sturm count (the negative pivots of the LDLᵀ of T − xI): the eigenvalues
+  // below x. `hi` stays an upper bound of λ_max(T) throughout.
+  const double tiny = std::numeric_limits<double>::min();
+  for (int it = 0; it < 200; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    if (!(mid > lo && mid < hi) ||
+        hi - lo <= 1e-14 * std::max(std::abs(lo), std::abs(hi))) {
+      break;
+    }
+    int below = 0;
+    double q = d[0] - mid;
+    for (int i = 0;;) {
+      if (q == 0.0) q = -tiny;
+      below += q < 0.0;
+      if (++i == n) break;
+      q = d[i] - mid - e2[i - 1] / q;
+    }
+    if (below == n) {
+      hi = mid;
+    } else {
+      lo = mid;
+    }
+  }
+  return hi;
+}
+
+void LtvAnalyzer::Contract(const LtvMatrix& M_prev) {
+  // ρ = σ_max(L_{k+1}ᵀ M_k L_k⁻ᵀ): ‖z_{k+1}‖_{P_{k+1}} ≤ ρ ‖z_k‖_{P_k}. ρ² = λ_max of the
+  // product's Gram matrix, from its tridiagonal form (SymmetricLambdaMax: an upper bound of the
+  // tridiagonal's λ_max, which is H's up to the reduction's backward error).
+  work_ = M_prev.lazyProduct(pending_Linv_t_);
+  work2_ = L_.transpose().lazyProduct(work_);
+  work_ = work2_.transpose().lazyProduct(work2_);
+  const double rho2 = std::max(SymmetricLambdaMax(work_), 0.0);
+  // A relative allowance for the rounding of the products and of the reduction.
+  log_rho_.push_back(0.5 * std::log(rho2 * (1.0 + 1e-12)));
 }
 
 void LtvAnalyzer::SetMetric(const LtvMatrix& J) {
-  Eigen::ComplexSchur<LtvMatrix> schur(J);
-  bool ok = schur.info() == Eigen::Success;
-  double abscissa = -std::numeric_limits<double>::infinity();
-  for (int i = 0; ok && i < n_; ++i) abscissa = std::max(abscissa, schur.matrixT()(i, i).real());
-  ok = ok && std::isfinite(abscissa);
   LtvMatrix P;
-  if (ok) {
-    const double sigma =
-        abscissa < 0.0 ? o_.lyapunov_shift * abscissa : abscissa + o_.unstable_floor;
-    CMatrix X(n_, n_);
-    ok = LyapunovFromSchur(schur.matrixT(), schur.matrixU(), sigma, &X, &P);
-  }
+  double abscissa = 0.0;
+  bool ok = ShiftedLyapunovImpl(
+      J,
+      [this](double a) { return a < 0.0 ? o_.lyapunov_shift * a : a + o_.unstable_floor; },
+      &abscissa, &P);
   if (ok) {
     Eigen::SelfAdjointEigenSolver<LtvMatrix> pe(P, Eigen::EigenvaluesOnly);
     const double lmin = pe.eigenvalues()[0], lmax = pe.eigenvalues()[n_ - 1];
@@ -165,16 +216,6 @@ void LtvAnalyzer::SetMetric(const LtvMatrix& J) {
   L_.transpose().triangularView<Eigen::Upper>().solveInPlace(Linv_t_);  // Lᵀ·X = I
   have_metric_ = true;
   ++metrics_;
-}
-
-void LtvAnalyzer::Contract(const LtvMatrix& M_prev) {
-  // ρ = σ_max(L_{k+1}ᵀ M_k L_k⁻ᵀ): ‖z_{k+1}‖_{P_{k+1}} ≤ ρ ‖z_k‖_{P_k}.
-  work_ = M_prev.lazyProduct(pending_Linv_t_);
-  work2_ = L_.transpose().lazyProduct(work_);
-  work_ = work2_.transpose().lazyProduct(work2_);
-  const double rho2 = std::max(LambdaMaxBound(work_, &power_v_), 0.0);
-  // A relative allowance for the rounding of the products and the eigenvalue.
-  log_rho_.push_back(0.5 * std::log(rho2 * (1.0 + 1e-12)));
 }
 
 void LtvAnalyzer::Step(const LtvMatrix& M, double trace_integral) {
@@ -211,7 +252,7 @@ void LtvAnalyzer::Boundary(int k) {
   while (active_count_ > 0 && active_[active_head_].start + window_steps_ == k) {
     Active& a = active_[active_head_];
     work_.noalias() = a.phi.transpose() * a.phi;
-    done_.push_back(LtvWindow{a.start * dt_, 0.5 * std::log(LambdaMax(work_)) + a.log});
+    done_.push_back(LtvWindow{a.start * dt_, 0.5 * std::log(SymmetricLambdaMax(work_)) + a.log});
     active_head_ = (active_head_ + 1) % cap;
     --active_count_;
   }
@@ -240,7 +281,7 @@ LtvSummary LtvAnalyzer::Finish() {
   s.computed = true;
   const double T = k_ * dt_;
   work_.noalias() = phi_.transpose() * phi_;
-  s.growth_exponent = (0.5 * std::log(LambdaMax(work_)) + phi_log_) / T;
+  s.growth_exponent = (0.5 * std::log(SymmetricLambdaMax(work_)) + phi_log_) / T;
   s.mean_trace = trace_ / T;
   s.log_det = log_det_;
   // The worst window; a run shorter than one window: the whole run.

@@ -4,6 +4,7 @@
 // checked against every (s, t) pair of products computed here, and the closed loop's Φ against
 // twin nonlinear flights from perturbed initial conditions with the same gains.
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <random>
 
@@ -153,6 +154,71 @@ TEST(Ltv, ConstantNonNormalMatrixIsCertifiedAndTheBoundHolds) {
   Mat As = A(0.0) + 0.5 * Mat::Identity(2, 2);
   EXPECT_LT((As.transpose() * P + P * As + Mat::Identity(2, 2)).norm(), 1e-12);
   EXPECT_FALSE(SolveShiftedLyapunov(A(0.0), -1.5, &P));
+}
+
+TEST(Ltv, ShiftedLyapunovHasASmallResidualWithComplexPairs) {
+  // The metric's solve through the real Schur form's 2×2 blocks: random 9×9 loops with complex
+  // eigenvalue pairs, shifted halfway to their abscissa; the residual of the equation itself.
+  std::mt19937 gen(11);
+  std::normal_distribution<double> g;
+  for (int trial = 0; trial < 20; ++trial) {
+    const int n = 9;
+    Mat A(n, n);
+    for (int j = 0; j < n; ++j) {
+      for (int i = 0; i < n; ++i) A(i, j) = g(gen);
+    }
+    const Eigen::VectorXcd lambda = A.eigenvalues();
+    const double abscissa = lambda.real().maxCoeff();
+    A -= (abscissa + 0.3) * Mat::Identity(n, n);  // α(A) = −0.3
+    const double sigma = -0.15;
+    LtvMatrix P;
+    ASSERT_TRUE(SolveShiftedLyapunov(A, sigma, &P)) << trial;
+    const Mat As = A - sigma * Mat::Identity(n, n);
+    const Mat R = As.transpose() * P + P * As + Mat::Identity(n, n);
+    EXPECT_LT(R.norm(), 1e-11 * (1.0 + As.norm() * P.norm())) << trial;
+    EXPECT_LT((P - P.transpose()).norm(), 1e-14 * P.norm());
+    const Mat Pd = P;
+    Eigen::SelfAdjointEigenSolver<Mat> es(Pd);
+    EXPECT_GT(es.eigenvalues()[0], 0.0) << trial;  // positive definite
+    // The shift beyond the abscissa is refused.
+    EXPECT_FALSE(SolveShiftedLyapunov(A, -0.35, &P)) << trial;
+  }
+}
+
+TEST(Ltv, SymmetricLambdaMaxBoundsTheLargestEigenvalueTightly) {
+  // S = Q diag(λ) Qᵀ with λ known, including the clustered spectra of the contraction's Gram
+  // matrices (three eigenvalues within 2e-4, two within 1e-9) and negative ones.
+  std::mt19937 gen(5);
+  std::normal_distribution<double> g;
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int n = 1; n <= kMaxLtvStates; ++n) {
+    for (int trial = 0; trial < 20; ++trial) {
+      Mat X(n, n);
+      for (int j = 0; j < n; ++j) {
+        for (int i = 0; i < n; ++i) X(i, j) = g(gen);
+      }
+      const Mat Q = Eigen::HouseholderQR<Mat>(X).householderQ();
+      Eigen::VectorXd lambda(n);
+      for (int i = 0; i < n; ++i) lambda[i] = u(gen);
+      if (trial % 2 == 0) {
+        lambda[0] = 1.0;
+        if (n > 1) lambda[1] = 1.0 - 1e-9;
+        if (n > 2) lambda[2] = 1.0 - 2e-4;
+      }
+      const double top = lambda.maxCoeff();
+      const Mat S = Q * lambda.asDiagonal() * Q.transpose();
+      const double bound = SymmetricLambdaMax(S);
+      // The construction's rounding moves the eigenvalues by a few ε.
+      EXPECT_GE(bound, top - 1e-14) << n << " " << trial;
+      EXPECT_LE(bound, top + 1e-13 * std::max(1.0, std::abs(top))) << n << " " << trial;
+    }
+  }
+  EXPECT_EQ(SymmetricLambdaMax(LtvMatrix::Zero(3, 3)), 0.0);
+  LtvMatrix D = LtvMatrix::Zero(4, 4);
+  D.diagonal() << -3.0, -1.0, -2.0, -7.0;
+  EXPECT_NEAR(SymmetricLambdaMax(D), -1.0, 1e-14);
+  D(1, 2) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_TRUE(std::isnan(SymmetricLambdaMax(D)));
 }
 
 TEST(Ltv, ScalarSystemHasTheExactTransition) {

@@ -120,11 +120,18 @@ class LtvAnalyzer {
   int metrics_ = 0;
   std::vector<double> log_rho_;
   LtvMatrix work_, work2_;
-  LtvVector power_v_;  // the contraction's power-iteration vector, warm from step to step
 };
 
 /// The solution P of (A − σI)ᵀP + P(A − σI) = −I for a matrix with Re λ(A) < σ everywhere
-/// (complex Schur form, Bartels–Stewart); false when the shifted matrix is not Hurwitz.
+/// (real Schur form by the Riccati solver's kernel, Bartels–Stewart over its 1×1 and 2×2
+/// blocks); false when the shifted matrix is not Hurwitz.
 bool SolveShiftedLyapunov(const LtvMatrix& A, double sigma, LtvMatrix* P);
+
+/// An upper bound of the largest eigenvalue of the symmetric part of S (n ≤ kMaxLtvStates),
+/// tight to 1e-14 relative: Householder tridiagonalization, then bisection on Sturm counts
+/// keeping the upper end. The bound is of the tridiagonal matrix's λ_max, which equals S's up
+/// to the reduction's backward error (a few ε·‖S‖; callers allow 1e-12 relative). NaN for
+/// non-finite entries; −∞ for n = 0. No allocation.
+double SymmetricLambdaMax(const LtvMatrix& S);
 
 }  // namespace icestab
