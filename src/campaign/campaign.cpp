@@ -9,7 +9,11 @@
 #include <numbers>
 #include <regex>
 #include <set>
+#include <cstdio>
+#include <limits>
 #include <sstream>
+#include <stdexcept>
+#include <string>
 
 #include "icestab/common/random.hpp"
 #include "icestab/common/io.hpp"
@@ -391,8 +395,17 @@ std::uint64_t Fnv1a64(std::string_view text) {
 
 std::int64_t Campaign::RunsOfVariant(int v) const {
   const CampaignVariant& cv = variants[v];
-  return static_cast<std::int64_t>(cv.kappas.size()) * cv.steps.size() *
-         initial_conditions.count;
+  std::int64_t runs = 0;
+  if (__builtin_mul_overflow(static_cast<std::int64_t>(cv.kappas.size()),
+                             static_cast<std::int64_t>(cv.steps.size()), &runs) ||
+      __builtin_mul_overflow(runs, static_cast<std::int64_t>(initial_conditions.count), &runs)) {
+    throw std::overflow_error("variant " + cv.scenario.name + ": " +
+                              std::to_string(cv.kappas.size()) + " kappa x " +
+                              std::to_string(cv.steps.size()) + " N x " +
+                              std::to_string(initial_conditions.count) +
+                              " initial conditions is more runs than an int64 holds");
+  }
+  return runs;
 }
 
 namespace {
@@ -721,6 +734,48 @@ std::string NotOneFolderName(std::string_view name) {
   return "";
 }
 
+// κ values × N values × initial conditions over the variants, at most kMaxRunCount: counted
+// without overflow (in unsigned 64 bits, saturating), the problem recorded at
+// initial_conditions.count with each variant's factors.
+void CheckRunCount(const Campaign& c, TomlSection ics) {
+  constexpr std::uint64_t kSaturated = std::numeric_limits<std::uint64_t>::max();
+  std::uint64_t total = 0;
+  double approx = 0.0;  // the count when it does not fit
+  std::string factors;
+  for (std::size_t v = 0; v < c.variants.size(); ++v) {
+    const CampaignVariant& cv = c.variants[v];
+    const std::uint64_t n = static_cast<std::uint64_t>(c.initial_conditions.count);
+    std::uint64_t runs = 0;
+    if (__builtin_mul_overflow(static_cast<std::uint64_t>(cv.kappas.size()),
+                               static_cast<std::uint64_t>(cv.steps.size()), &runs) ||
+        __builtin_mul_overflow(runs, n, &runs) || __builtin_add_overflow(total, runs, &total)) {
+      total = kSaturated;
+    }
+    approx += static_cast<double>(cv.kappas.size()) * static_cast<double>(cv.steps.size()) *
+              static_cast<double>(n);
+    if (v < 3) {
+      factors += (v ? " + " : "") + cv.scenario.name + ": " + std::to_string(cv.kappas.size()) +
+                 " kappa x " + std::to_string(cv.steps.size()) + " N x " + std::to_string(n) +
+                 " initial conditions";
+    } else if (v == 3) {
+      factors += " + " + std::to_string(c.variants.size() - 3) + " more variants";
+    }
+  }
+  if (total <= static_cast<std::uint64_t>(kMaxRunCount)) return;
+  char count[64];
+  if (total == kSaturated) {
+    std::snprintf(count, sizeof count, "about %.3g", approx);
+  } else {
+    std::snprintf(count, sizeof count, "%llu", static_cast<unsigned long long>(total));
+  }
+  ics.Problem("count",
+              "the campaign expands to " + std::string(count) + " runs (" + factors + ")",
+              ics.Given("count"),
+              "at most " + std::to_string(kMaxRunCount) + " runs in all (the sum over variants "
+              "of kappa values x steps values x initial conditions; docs/campaign-format.md, "
+              "\"Run count\")");
+}
+
 // The campaign's own keys: name (default: the file's stem), description, seed, output folder.
 void ReadCampaignKeys(TomlSection root, Campaign* c) {
   c->name = root.String("name", {}, c->path.stem().string());
@@ -765,6 +820,7 @@ Campaign LoadCampaign(const std::filesystem::path& path) {
   // [report] require_ltv_certificate: read by the report from the store's campaign.toml
   // (docs/report.md, "Frozen time against time-varying"); checked here with the rest of the file.
   root.Table("report").Bool("require_ltv_certificate", false);
+  CheckRunCount(c, root.Table("initial_conditions"));
   FinishDocument(&doc, std::move(aircraft.problems()));
 
   std::int64_t offset = 0;

@@ -17,6 +17,7 @@
 #include <chrono>
 #include <csignal>
 #include <cstdlib>
+#include <limits>
 #include <optional>
 #include <regex>
 #include <vector>
@@ -27,6 +28,7 @@
 
 #include "icestab/campaign/campaign.hpp"
 #include "icestab/campaign/engine.hpp"
+#include "icestab/campaign/frozen_format.hpp"
 #include "icestab/campaign/mpi_engine.hpp"
 #include "icestab/campaign/results_store.hpp"
 #include "icestab/campaign/run_execution.hpp"
@@ -177,6 +179,95 @@ std::string DescribeSpec(const icestab::Campaign& c, const icestab::RunSpec& r) 
   return buf;
 }
 
+// The plan's estimate (docs/campaign-format.md, "Run count"): probes of one run per group and
+// the thresholds above which it warns.
+constexpr int kPlanMaxGroups = 64;
+constexpr double kPlanShortProbeS = 2.0;   // simulated time of the short probe (s)
+constexpr double kPlanLongProbeS = 10.0;   // and of the long one (s)
+constexpr double kPlanRowBytes = 800.0;    // a runs.csv row, its index and timing lines
+constexpr double kPlanTimeseriesRowBytes = 400.0;  // a time series row (closed loop)
+constexpr double kPlanWarnWallS = 24.0 * 3600.0;
+constexpr double kPlanWarnStoreBytes = 100e9;
+
+// Estimated cost of runs: wall time (s), frozen.bin bytes, time-series rows.
+struct PlanTotals {
+  double wall_s = 0.0, frozen_bytes = 0.0, samples = 0.0;
+  void Add(const PlanTotals& o, double weight) {
+    wall_s += weight * o.wall_s;
+    frozen_bytes += weight * o.frozen_bytes;
+    samples += weight * o.samples;
+  }
+};
+
+// Flies `run` for at most `horizon_s` of simulated time, twice: the faster wall time, the time
+// reached and the frozen records' bytes in frozen.bin format.
+struct Probe {
+  double wall_s = 0.0, reached_s = 0.0, frozen_bytes = 0.0;
+};
+Probe FlyProbe(const icestab::Campaign& c, const icestab::RunSpec& run, double horizon_s) {
+  icestab::FlightSpec f = icestab::FlightForRun(c, run);
+  f.loop.simulation.t_end_s =
+      std::min(f.loop.simulation.t_end_s, std::max(horizon_s, f.loop.simulation.dt_s));
+  f.loop.record_time_series = false;
+  f.loop.record_frozen = c.record.frozen != icestab::FrozenRecording::kNone;
+  Probe p;
+  p.wall_s = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < 2; ++k) {
+    const auto start = std::chrono::steady_clock::now();
+    const icestab::FlightResult r = icestab::Fly(f);
+    p.wall_s = std::min(
+        p.wall_s, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    p.reached_s = r.loop.summary.t_end_s;
+    std::string blob;
+    icestab::EncodeFrozen(r.loop.frozen, c.record.frozen, &blob);
+    p.frozen_bytes = static_cast<double>(blob.size());
+  }
+  return p;
+}
+
+// One run's cost: flown whole when it is at most the long probe; else a + b·t from the two
+// probes (set-up, then a cost per simulated second), or the long probe's when the run stops
+// before its end (the flight is deterministic: the whole run stops there too).
+PlanTotals EstimateRun(const icestab::Campaign& c, const icestab::RunSpec& run) {
+  const icestab::FlightSpec& f = c.variants[run.variant].scenario;
+  const double t_end = f.loop.simulation.t_end_s, dt = f.loop.simulation.dt_s;
+  PlanTotals e;
+  const Probe longer = FlyProbe(c, run, kPlanLongProbeS);
+  if (t_end <= kPlanLongProbeS || longer.reached_s < kPlanLongProbeS - dt) {
+    e.wall_s = longer.wall_s;
+    e.frozen_bytes = longer.frozen_bytes;
+    e.samples = longer.reached_s / dt + 1.0;
+    return e;
+  }
+  const Probe shorter = FlyProbe(c, run, kPlanShortProbeS);
+  const double per_s = std::max(0.0, (longer.wall_s - shorter.wall_s) /
+                                         std::max(dt, longer.reached_s - shorter.reached_s));
+  const double setup_s = std::max(0.0, longer.wall_s - per_s * longer.reached_s);
+  e.wall_s = setup_s + per_s * t_end;
+  e.frozen_bytes = longer.frozen_bytes * t_end / longer.reached_s;
+  e.samples = t_end / dt + 1.0;
+  return e;
+}
+
+// How many runs record their time series ([record] timeseries).
+double RecordedRuns(const icestab::Campaign& c) {
+  if (c.record.timeseries_runs < 0) return static_cast<double>(c.run_count);
+  const double first = static_cast<double>(std::min(c.record.timeseries_runs, c.run_count));
+  const double ics = std::min<double>(static_cast<double>(c.record.timeseries_ics),
+                                      c.initial_conditions.count);
+  return std::min(static_cast<double>(c.run_count),
+                  first + static_cast<double>(c.run_count) * ics / c.initial_conditions.count);
+}
+
+std::string Bytes(double b) {
+  char buf[64];
+  const char* units[] = {"B", "kB", "MB", "GB", "TB", "PB"};
+  int u = 0;
+  while (b >= 1000.0 && u < 5) b /= 1000.0, ++u;
+  std::snprintf(buf, sizeof buf, "%.3g %s", b, units[u]);
+  return buf;
+}
+
 int RunPlan(const std::string& file, int threads) {
   const icestab::Campaign c = icestab::LoadCampaign(file);
   std::printf("Campaign %s (%s)\n", c.name.c_str(), file.c_str());
@@ -196,35 +287,56 @@ int RunPlan(const std::string& file, int threads) {
     std::printf("  %s\n", DescribeSpec(c, icestab::DescribeRun(c, id)).c_str());
     last = id;
   }
-  // Estimate: one run (initial condition 0, the first κ) of each variant and N — controllers
-  // and N differ in cost by 10× and more — each timed as the faster of two executions and
-  // weighted by its group's run count; up to 64 groups, the rest at the mean of the timed ones.
-  double total = 0.0, timed_sum = 0.0;
-  std::int64_t timed_runs = 0;
-  int timed = 0;
+  // Estimate: each (variant, N) group — controllers and N differ in cost by 10× and more —
+  // by its first run (initial condition 0, the first κ) flown for two short probes, not whole
+  // (a campaign of long runs would make the plan as long as a run); up to 64 groups, the rest
+  // at the mean of the probed ones.
+  PlanTotals sum;
+  PlanTotals probed;
+  std::int64_t probed_runs = 0;
+  int groups = 0;
   const int n_ic = c.initial_conditions.count;
-  for (std::size_t v = 0; v < c.variants.size() && timed < 64; ++v) {
+  for (std::size_t v = 0; v < c.variants.size() && groups < kPlanMaxGroups; ++v) {
     const int n_steps = static_cast<int>(c.variants[v].steps.size());
     const std::int64_t per_group = c.RunsOfVariant(static_cast<int>(v)) / n_steps;
-    for (int si = 0; si < n_steps && timed < 64; ++si) {
+    for (int si = 0; si < n_steps && groups < kPlanMaxGroups; ++si) {
       const icestab::RunSpec spec =
           icestab::DescribeRun(c, c.variant_offsets[v] + static_cast<std::int64_t>(si) * n_ic);
-      const double w =
-          std::min(icestab::ExecuteRun(c, spec).wall_s, icestab::ExecuteRun(c, spec).wall_s);
-      total += w * static_cast<double>(per_group);
-      timed_sum += w;
-      timed_runs += per_group;
-      ++timed;
+      const PlanTotals one = EstimateRun(c, spec);
+      sum.Add(one, static_cast<double>(per_group));
+      probed.Add(one, 1.0);
+      probed_runs += per_group;
+      ++groups;
     }
   }
-  if (timed_runs < c.run_count && timed > 0) {
-    total += timed_sum / timed * static_cast<double>(c.run_count - timed_runs);
+  if (probed_runs < c.run_count && groups > 0) {
+    sum.Add(probed, static_cast<double>(c.run_count - probed_runs) / groups);
   }
+  // The store: journal.bin holds every run's row and frozen records, runs.csv and frozen.bin
+  // hold them again; time series of the recorded runs.
+  const double rows = static_cast<double>(c.run_count) * kPlanRowBytes;
+  const double store_bytes = 2.0 * (sum.frozen_bytes + rows) + RecordedRuns(c) *
+                             (sum.samples / std::max<double>(1.0, static_cast<double>(c.run_count))) *
+                             kPlanTimeseriesRowBytes;
   const int t = threads > 0 ? threads : static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN));
-  const double per_run = c.run_count > 0 ? total / static_cast<double>(c.run_count) : 0.0;
-  std::printf("  estimate: %.3g ms per run on average (timed %d runs: one per variant and N), "
-              "about %s on %d threads\n",
-              per_run * 1e3, timed, Duration(total / t).c_str(), t);
+  const double per_run = c.run_count > 0 ? sum.wall_s / static_cast<double>(c.run_count) : 0.0;
+  const double wall_s = sum.wall_s / t;
+  std::printf("  estimate: %.3g ms per run on average (probed %d groups: one run per variant and "
+              "N, flown for %.0f s and %.0f s of its time), about %s on %d threads; results "
+              "store about %s\n",
+              per_run * 1e3, groups, kPlanShortProbeS, kPlanLongProbeS, Duration(wall_s).c_str(),
+              t, Bytes(store_bytes).c_str());
+  if (wall_s > kPlanWarnWallS) {
+    std::fprintf(stderr, "icestab plan: warning: the campaign would take about %s on %d threads "
+                 "(more than %s)\n",
+                 Duration(wall_s).c_str(), t, Duration(kPlanWarnWallS).c_str());
+  }
+  if (store_bytes > kPlanWarnStoreBytes) {
+    std::fprintf(stderr, "icestab plan: warning: the results store would need about %s (more "
+                 "than %s; [record] frozen = \"abscissa\" or \"none\" and fewer time series "
+                 "make it smaller)\n",
+                 Bytes(store_bytes).c_str(), Bytes(kPlanWarnStoreBytes).c_str());
+  }
   return 0;
 }
 

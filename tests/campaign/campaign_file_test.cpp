@@ -3,6 +3,7 @@
 // file, the line, the key and what is allowed.
 #include <filesystem>
 #include <fstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -265,6 +266,64 @@ TEST(CampaignFile, EveryMalformedFileNamesFileLineKeyAndWhatIsAllowed) {
       EXPECT_TRUE(found) << bc.name << ": no problem for key " << bc.key << "\n" << e.what();
     }
   }
+}
+
+// Issue 18: the run count is checked without overflow against a documented maximum
+// (kMaxRunCount, docs/campaign-format.md "Run count"); 10¹³ runs loaded and then ended in
+// std::bad_alloc, 2⁶⁴ read as 0 runs.
+Campaign LoadWithCounts(const std::string& name, int kappas, int ics) {
+  std::string text = Base();
+  text.replace(text.find("kappa = [1.0, 3.0]"), 18,
+               "kappa = { from = 1.0, to = 3.0, count = " + std::to_string(kappas) + " }");
+  text.replace(text.find("steps = [3, 10]"), 15, "steps = 3");
+  text.replace(text.find("count = 4"), 9, "count = " + std::to_string(ics));
+  const fs::path p = icestab::testing::TempDir("icestab_campaign_file_test") / (name + ".toml");
+  std::ofstream(p) << text;
+  return LoadCampaign(p);
+}
+
+TEST(CampaignFile, RunCountAboveTheMaximumIsBadInputNamingTheCount) {
+  try {
+    LoadWithCounts("too_many_runs", 1000000, 10000000);
+    ADD_FAILURE() << "10^13 runs accepted";
+  } catch (const InputError& e) {
+    ASSERT_EQ(e.problems().size(), 1u) << e.what();
+    const InputProblem& q = e.problems()[0];
+    EXPECT_EQ(q.key, "initial_conditions.count") << e.what();
+    EXPECT_EQ(q.line, 12) << e.what();
+    EXPECT_EQ(q.given, "10000000");
+    EXPECT_NE(q.problem.find("10000000000000 runs"), std::string::npos) << q.problem;
+    EXPECT_NE(q.problem.find("1000000 kappa x 1 N x 10000000 initial conditions"),
+              std::string::npos) << q.problem;
+    EXPECT_NE(q.allowed.find("at most 1000000000 runs"), std::string::npos) << q.allowed;
+  }
+  EXPECT_THROW(LoadWithCounts("one_too_many", 101, 10000000), InputError);
+}
+
+TEST(CampaignFile, TheMaximumRunCountLoadsAndEveryRunIdMapsToItsKappaAndInitialCondition) {
+  const Campaign c = LoadWithCounts("most_runs", 100, 10000000);
+  ASSERT_EQ(c.run_count, kMaxRunCount);
+  ASSERT_EQ(kMaxRunCount, 1000000000);
+  // Run ids count κ slowest, then N (one here), then the initial condition.
+  for (const std::int64_t id : {std::int64_t{0}, std::int64_t{9999999}, std::int64_t{10000000},
+                                std::int64_t{500000000}, std::int64_t{543210987},
+                                kMaxRunCount - 1}) {
+    const RunSpec r = DescribeRun(c, id);
+    EXPECT_EQ(r.kappa_index, static_cast<int>(id / 10000000)) << id;
+    EXPECT_EQ(r.ic_index, static_cast<int>(id % 10000000)) << id;
+    EXPECT_DOUBLE_EQ(r.kappa, 1.0 + 2.0 * static_cast<double>(id / 10000000) / 99.0) << id;
+  }
+}
+
+TEST(Campaign, RunsOfVariantRefusesAProductBeyondInt64InsteadOfWrapping) {
+  Campaign c;
+  c.variants.resize(1);
+  c.variants[0].kappas.assign(std::size_t{1} << 20, 1.0);
+  c.variants[0].steps.assign(std::size_t{1} << 21, 3);
+  c.initial_conditions.count = 1 << 23;  // 2^20 · 2^21 · 2^23 = 2^64 runs, 0 when wrapped
+  EXPECT_THROW(c.RunsOfVariant(0), std::overflow_error);
+  c.initial_conditions.count = 1 << 21;  // 2^62: representable
+  EXPECT_EQ(c.RunsOfVariant(0), std::int64_t{1} << 62);
 }
 
 TEST(CampaignFile, ProblemsAreReportedAllAtOnce) {

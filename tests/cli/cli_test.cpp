@@ -2,6 +2,7 @@
 // End-to-end tests of the icestab command: exit codes, the documented outputs.
 #include <sys/wait.h>
 
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -23,8 +24,8 @@ struct Result {
   std::string out;  // stdout and stderr together
 };
 
-Result RunIcestab(const std::string& args) {
-  const std::string cmd = std::string(ICESTAB_EXE) + " " + args + " 2>&1";
+Result RunShell(const std::string& command) {
+  const std::string cmd = command + " 2>&1";
   FILE* pipe = popen(cmd.c_str(), "r");
   std::string out;
   char buf[4096];
@@ -32,6 +33,8 @@ Result RunIcestab(const std::string& args) {
   const int status = pclose(pipe);
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
 }
+
+Result RunIcestab(const std::string& args) { return RunShell(std::string(ICESTAB_EXE) + " " + args); }
 
 double JsonValue(const std::string& json, const std::string& key) {
   const std::regex re("\"" + key + "\": (-?[0-9.eE+-]+)");
@@ -194,6 +197,39 @@ TEST(Cli, SimulateRefusesANameThatLeavesTheOutputFolder) {
   EXPECT_FALSE(fs::exists(dir / "escaped"));
   EXPECT_FALSE(fs::exists(dir / "absolute"));
   EXPECT_FALSE(fs::exists(dir / "deep" / "er" / "out"));
+}
+
+// Issue 18: plan flew two whole runs per (variant, N) group, so a valid long campaign hung it,
+// and said nothing of a campaign of days or terabytes. It now flies short probes and warns
+// above the documented thresholds (docs/campaign-format.md, "Run count").
+TEST(Cli, PlanOfALongCampaignEstimatesWithoutFlyingItAndWarns) {
+  const fs::path dir = icestab::testing::TempDir() / "icestab_cli_long_plan";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  std::ofstream(dir / "long.toml") << "name = \"long\"\n"
+                                      "aircraft = \"campaigns/aircraft/twin_otter.toml\"\n"
+                                      "[simulation]\nt_end = 100000.0\n"
+                                      "[controller]\ntype = \"ars_lqr\"\nsteps = 3\n"
+                                      "[initial_conditions]\ncount = 1000000\n"
+                                      "h = { distribution = \"uniform\", min = -5.0, max = 5.0 }\n";
+  const auto start = std::chrono::steady_clock::now();
+  // A whole run of 10^5 s takes minutes: the timeout (exit 124) fails a plan that flies one.
+  const Result r = RunShell("timeout 60 " + std::string(ICESTAB_EXE) + " plan " +
+                            (dir / "long.toml").string() + " --threads 2");
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_LT(wall_s, 10.0) << r.out;  // two whole runs took 26 s (Dec 2026)
+  EXPECT_NE(r.out.find("1000000 runs"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("estimate:"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("warning: the campaign would take about"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("warning: the results store would need about"), std::string::npos)
+      << r.out;
+  // The smoke campaign: an estimate and no warning.
+  const Result smoke = RunIcestab("plan campaigns/smoke.toml --threads 2");
+  EXPECT_EQ(smoke.exit_code, 0) << smoke.out;
+  EXPECT_NE(smoke.out.find("estimate:"), std::string::npos) << smoke.out;
+  EXPECT_EQ(smoke.out.find("warning"), std::string::npos) << smoke.out;
 }
 
 }  // namespace

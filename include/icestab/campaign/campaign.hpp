@@ -56,6 +56,11 @@ struct CampaignVariant {
   DispersionSpec dispersions;
 };
 
+/// The most runs a campaign may have (docs/campaign-format.md, "Run count"): 10⁹, so that run
+/// ids, initial-condition and κ indices and the engine's per-run bookkeeping (1 byte a run)
+/// stay far inside their types; LoadCampaign refuses a larger product as bad input.
+inline constexpr std::int64_t kMaxRunCount = 1'000'000'000;
+
 struct Campaign {
   std::filesystem::path path;
   std::string text;            ///< the file as read (copied into the manifest)
@@ -70,6 +75,8 @@ struct Campaign {
   std::vector<std::int64_t> variant_offsets;  ///< first run id of each variant
   std::int64_t run_count = 0;
 
+  /// κ values × N values × initial conditions of variant v. Throws std::overflow_error when
+  /// the product exceeds INT64_MAX (never for a campaign LoadCampaign returned: ≤ kMaxRunCount).
   std::int64_t RunsOfVariant(int v) const;
 };
 
