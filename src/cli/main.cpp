@@ -18,6 +18,7 @@
 #include <csignal>
 #include <cstdlib>
 #include <limits>
+#include <new>
 #include <optional>
 #include <regex>
 #include <vector>
@@ -471,18 +472,36 @@ int RunMerge(const std::vector<std::string>& dirs, const std::string& out, bool 
   return 0;
 }
 
-// Runs `f` and turns what it throws into the exit codes (1 bad input, 2 not done), printing the
-// reason after `prefix`.
+// The exception being handled as its exit code (1 bad input, 2 not done), the reason printed
+// after `prefix`. Memory exhaustion is said in words: std::bad_alloc and std::length_error
+// ("basic_string::_M_create") name nothing the user wrote.
+int ExitForCurrentException(const std::string& prefix) {
+  try {
+    throw;
+  } catch (const icestab::InputError& e) {
+    std::cerr << prefix << "bad input:\n" << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const std::bad_alloc&) {
+    std::cerr << prefix << "out of memory: a count or length in the input or in the results "
+                           "store is larger than this machine can hold\n";
+    return kExitFailed;
+  } catch (const std::length_error&) {
+    std::cerr << prefix << "a count or length in the input or in the results store is larger "
+                           "than this machine can hold\n";
+    return kExitFailed;
+  } catch (const std::exception& e) {
+    std::cerr << prefix << e.what() << "\n";
+    return kExitFailed;
+  }
+}
+
+// Runs `f` and turns what it throws into the exit codes (ExitForCurrentException).
 template <typename F>
 int Guarded(const std::string& prefix, F&& f) {
   try {
     return f();
-  } catch (const icestab::InputError& e) {
-    std::cerr << prefix << "bad input:\n" << e.what() << "\n";
-    return kExitBadInput;
-  } catch (const std::exception& e) {
-    std::cerr << prefix << e.what() << "\n";
-    return kExitFailed;
+  } catch (...) {
+    return ExitForCurrentException(prefix);
   }
 }
 
@@ -685,12 +704,8 @@ int main(int argc, char** argv) {
     if (report->parsed()) return RunReport(report_dir, report_out, tolerance);
     if (plan->parsed()) return RunPlan(plan_file, plan_threads);
     if (export_cmd->parsed()) return RunExport(export_dir, export_out);
-  } catch (const icestab::InputError& e) {
-    std::cerr << "icestab: bad input:\n" << e.what() << "\n";
-    return kExitBadInput;
-  } catch (const std::exception& e) {
-    std::cerr << "icestab: " << e.what() << "\n";
-    return kExitFailed;
+  } catch (...) {
+    return ExitForCurrentException("icestab: ");
   }
   return 0;
 }

@@ -8,6 +8,7 @@
 #include <cerrno>
 #include <cstring>
 #include <limits>
+#include <new>
 #include <optional>
 #include <set>
 #include <stdexcept>
@@ -629,6 +630,14 @@ Hdf5ExportSummary ExportHdf5(const fs::path& results_dir, const fs::path& out) {
     shape = MeasureFrozen(reader);
   } catch (const std::runtime_error& e) {
     Refuse(results_dir, e.what());
+  } catch (const std::bad_alloc&) {  // a length in frozen.idx beyond memory
+    Refuse(results_dir, (results_dir / "frozen.idx").string() +
+                            " gives a run's frozen records a length larger than this machine "
+                            "can hold (a damaged index)");
+  } catch (const std::length_error&) {
+    Refuse(results_dir, (results_dir / "frozen.idx").string() +
+                            " gives a run's frozen records a length larger than this machine "
+                            "can hold (a damaged index)");
   }
 
   if (fs::is_directory(out)) {

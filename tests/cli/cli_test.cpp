@@ -232,4 +232,33 @@ TEST(Cli, PlanOfALongCampaignEstimatesWithoutFlyingItAndWarns) {
   EXPECT_EQ(smoke.out.find("warning"), std::string::npos) << smoke.out;
 }
 
+// Issue 18: "std::bad_alloc" and "basic_string::_M_create" reached the user with no file or key.
+// A frozen.idx claiming a 4.6 EB record makes the reader ask for it; whatever layer refuses it,
+// the user reads words and exit 2, not an exception's name.
+TEST(Cli, AnImpossibleLengthInAStoreIsNotReportedAsAnExceptionName) {
+  const fs::path dir = icestab::testing::TempDir() / "icestab_cli_huge_index";
+  fs::remove_all(dir);
+  const Result run = RunIcestab("run tests/cli/data/export_small.toml --no-report --threads 2 --out " +
+                                (dir / "store").string());
+  ASSERT_EQ(run.exit_code, 0) << run.out;
+  std::ifstream in(dir / "store" / "frozen.idx");
+  std::string header, first, rest, line;
+  std::getline(in, header);
+  std::getline(in, first);
+  while (std::getline(in, line)) rest += line + "\n";
+  in.close();
+  ASSERT_EQ(header, "run_id,offset,bytes");
+  first = first.substr(0, first.rfind(',')) + ",4611686018427387904";  // 2^62 bytes
+  std::ofstream(dir / "store" / "frozen.idx") << header << "\n" << first << "\n" << rest;
+  for (const std::string command : {"report", "export"}) {
+    const Result r = RunIcestab(command + " " + (dir / "store").string() + " --out " +
+                                (dir / ("out_" + command)).string());
+    EXPECT_EQ(r.exit_code, 2) << command << "\n" << r.out;
+    for (const char* raw : {"bad_alloc", "_M_create", "length_error", "basic_string"}) {
+      EXPECT_EQ(r.out.find(raw), std::string::npos) << command << "\n" << r.out;
+    }
+    EXPECT_FALSE(r.out.empty()) << command;
+  }
+}
+
 }  // namespace

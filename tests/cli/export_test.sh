@@ -92,6 +92,17 @@ d=$(damaged duplicated); sed -i '3p' "$d/runs.csv"
 refused "$d" "has 21 rows, manifest.json says 20 runs"
 d=$(damaged short_frozen); truncate -s -100 "$d/frozen.bin"
 refused "$d" "frozen.bin"
+d=$(damaged huge_index); "$python" - "$d/frozen.idx" <<'PY'
+import sys
+lines = open(sys.argv[1]).read().splitlines()
+header, row = lines[0].split(","), lines[1].split(",")
+row[header.index("bytes")] = str(2**62)  # a run's records "4.6 EB" long
+lines[1] = ",".join(row)
+open(sys.argv[1], "w").write("\n".join(lines) + "\n")
+PY
+refused "$d" "frozen.idx"
+if grep -q "bad_alloc\|_M_create\|length_error" "$tmp/refused.log"; then
+  fail "a raw exception name reached the user: $(cat "$tmp/refused.log")"; fi
 d=$(damaged no_manifest); rm "$d/manifest.json"
 refused "$d" "not an icestab results directory"
 refused "$tmp/does_not_exist" "does_not_exist"
