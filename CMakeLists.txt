@@ -44,7 +44,9 @@ target_compile_options(icestab_warnings INTERFACE -Wall -Wextra -Wpedantic
                        # cannot happen (GCC bug 105329/105651): off for GCC only.
                        $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
 if(ICESTAB_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  # Undefined behaviour aborts the test that hits it (the default only prints and goes on).
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

@@ -4,7 +4,8 @@
 /// allocates nothing. The test binary replaces glibc's malloc family (malloc, calloc, realloc,
 /// aligned_alloc, posix_memalign, memalign) with counting forwards to glibc's own, so every
 /// allocation is seen: operator new, std:: containers and Eigen's aligned_malloc alike
-/// (EIGEN_RUNTIME_NO_MALLOC alone checks only in debug builds and only Eigen's own).
+/// (EIGEN_RUNTIME_NO_MALLOC alone checks only in debug builds and only Eigen's own). Under
+/// AddressSanitizer (ICESTAB_SANITIZE) the sanitizer's allocation hook counts instead.
 
 #include <cstddef>
 
