@@ -14,7 +14,13 @@ Loops:
     plant), not the plant/controller composition the C++ code uses.
   * the spinning satellite of Seiler, Packard & Gahinet (2020), a = 10.
 
-Usage: /usr/bin/python3 tools/make_margins_reference.py DUMP.jsonl tests/reference/margins_scipy.txt
+Sampled loops (second output file): the same sample of designs implemented with a zero-order
+hold, L(z) = K (zI - Phi)^-1 Gamma with (Phi, Gamma) = scipy.signal.cont2discrete((Abar, Bbar),
+T, "zoh"), T = 0.02 s; margins on the unit circle z = exp(jwT), w in (0, pi/T], by the same dense
+grid in w (plus the Nyquist point z = -1 itself) and refinement, directly in z (no bilinear map).
+
+Usage: /usr/bin/python3 tools/make_margins_reference.py DUMP.jsonl \
+         tests/reference/margins_scipy.txt tests/reference/margins_discrete_scipy.txt
 """
 import json
 import math
@@ -23,18 +29,37 @@ import sys
 import numpy as np
 import scipy
 import scipy.optimize as so
+import scipy.signal as ss
 
 # rad/s, 4000 points per decade, offset so that no point falls on a pole at a round frequency
 GRID = np.logspace(-10, 4, 14 * 4000 + 1) * (1.0 + math.pi * 1e-7)
 SAMPLE_EVERY = 30                          # every 30th design of the run, and the last
 
 
+SAMPLE_PERIOD = 0.02                      # s, the sampled loops' hold
+# The sample period of the loop being analysed (None: continuous). Set by discrete_margins.
+_T = None
+
+
 def response(A, B, C, D, w):
-    """L(jw) for an array of frequencies: shape (len(w), 2, 2)."""
+    """L(jw) (continuous) or L(exp(jwT)) (sampled, _T set) for an array of frequencies:
+    shape (len(w), 2, 2). z - 1 is formed as expm1(jwT) so that low frequencies keep their
+    digits beside an integrator's eigenvalue at z = 1."""
     n = A.shape[0]
-    M = 1j * w[:, None, None] * np.eye(n)[None] - A[None]
+    if _T is None:
+        M = 1j * w[:, None, None] * np.eye(n)[None] - A[None]
+    else:
+        zm1 = np.expm1(1j * w * _T)
+        M = zm1[:, None, None] * np.eye(n)[None] - (A - np.eye(n))[None]
     X = np.linalg.solve(M, np.broadcast_to(B, (len(w),) + B.shape))
     return C[None] @ X + D[None]
+
+
+def grid():
+    """The frequency grid: the continuous one, or its part below the Nyquist frequency."""
+    if _T is None:
+        return GRID
+    return GRID[GRID < math.pi / _T * (1 - 1e-9)]
 
 
 def channel(L, i):
@@ -54,10 +79,11 @@ def refine_roots(f, w, values):
 def channel_margins(sys_, i):
     A, B, C, D = sys_
     Li = lambda w: channel(response(A, B, C, D, np.atleast_1d(w)), i)
-    l = Li(GRID)
+    G = grid()
+    l = Li(G)
     out = {}
     # Gain crossovers: sign changes of ln|L_i|.
-    wc_all = refine_roots(lambda w: math.log(abs(Li(w)[0])), GRID, np.log(np.abs(l)))
+    wc_all = refine_roots(lambda w: math.log(abs(Li(w)[0])), G, np.log(np.abs(l)))
     pm_best, wc_best, delay = math.inf, math.nan, math.inf
     for w in wc_all:
         v = Li(w)[0]
@@ -69,7 +95,9 @@ def channel_margins(sys_, i):
     out["wc"] = wc_best
     out["delay_margin_s"] = delay
     # Phase crossovers: sign changes of Im L_i / |L_i| where Re L_i < 0.
-    pc = refine_roots(lambda w: (lambda v: v.imag / abs(v))(Li(w)[0]), GRID, l.imag / np.abs(l))
+    pc = refine_roots(lambda w: (lambda v: v.imag / abs(v))(Li(w)[0]), G, l.imag / np.abs(l))
+    if _T is not None:
+        pc.append(math.pi / _T)  # z = -1: L_i is real there
     low, high, w_low, w_high = -math.inf, math.inf, math.nan, math.nan
     for w in pc:
         v = Li(w)[0]
@@ -104,7 +132,8 @@ def disk_margins(sys_):
         L = response(A, B, C, D, np.atleast_1d(w))
         S = np.linalg.inv(np.eye(2)[None] + L)
         return S - 0.5 * np.eye(2)[None]
-    M = M_of(GRID)
+    G = grid()
+    M = M_of(G)
     # On the grid mu is located by the two-block formula's equivalent D-scaling bound
     # evaluated coarsely; the peak itself is then refined with mu_svd.
     fro = (np.abs(M[:, 0, 0]) ** 2 + np.abs(M[:, 1, 1]) ** 2
@@ -119,17 +148,22 @@ def disk_margins(sys_):
     alphas = []
     for grid_values, f in funcs:
         k = int(np.argmax(grid_values))
-        peak, w_peak = grid_values[k], GRID[k]
-        if 0 < k < len(GRID) - 1:
+        peak, w_peak = grid_values[k], G[k]
+        if 0 < k < len(G) - 1:
             r = so.minimize_scalar(lambda x: -f(math.exp(x)),
-                                   bounds=(math.log(GRID[k - 1]), math.log(GRID[k + 1])),
+                                   bounds=(math.log(G[k - 1]), math.log(G[k + 1])),
                                    method="bounded", options={"xatol": 1e-10})
             peak, w_peak = -r.fun, math.exp(r.x)
-        # The limit at s = infinity: S = (I + D)^-1.
-        Minf = np.linalg.inv(np.eye(2) + D) - 0.5 * np.eye(2)
+        if _T is None:
+            # The limit at s = infinity: S = (I + D)^-1.
+            Minf = np.linalg.inv(np.eye(2) + D) - 0.5 * np.eye(2)
+            w_end = math.inf
+        else:
+            Minf = M_of(math.pi / _T)[0]  # z = -1, the end of the unit circle's half
+            w_end = math.pi / _T
         at_inf = [abs(Minf[0, 0]), abs(Minf[1, 1]), mu_svd(Minf)][len(alphas)]
         if at_inf >= peak:
-            peak, w_peak = at_inf, math.inf
+            peak, w_peak = at_inf, w_end
         alphas.append((1.0 / peak, w_peak))
     return alphas
 
@@ -177,7 +211,46 @@ def margins(sys_):
     return res
 
 
-def main(dump, out_path):
+def closed_loop_stable(sys_):
+    A, B, C, D = sys_
+    Acl = A - B @ np.linalg.inv(np.eye(2) + D) @ C
+    e = np.linalg.eigvals(Acl)
+    return bool(np.all(np.abs(e) < 1) if _T is not None else np.all(e.real < 0))
+
+
+def write_discrete(designs, out_path):
+    global _T
+    with open(out_path, "w") as f:
+        f.write("# Sampled-loop robustness margins from tools/make_margins_reference.py "
+                f"(numpy {np.__version__}, scipy {scipy.__version__}). Do not edit.\n"
+                "# Format: 'case <name> dlqr', matrices Abar Bbar K of a frozen full-structure\n"
+                "# design of fig11_climb \"full\" and Phi Gamma = its zero-order hold over T\n"
+                "# (scipy.signal.cont2discrete), then 'expect <key> <value>' lines (T first;\n"
+                "# margins of L(z) = K (zI - Phi)^-1 Gamma, frequencies in rad/s), then 'end'.\n")
+        for d in designs:
+            Abar, Bbar, K, _ = lqr_loop(d)
+            Phi, Gam, _, _, _ = ss.cont2discrete((Abar, Bbar, np.eye(len(Abar)),
+                                                  np.zeros(Bbar.shape)), SAMPLE_PERIOD, "zoh")
+            sys_ = (Phi, Gam, K, np.zeros((2, 2)))
+            _T = SAMPLE_PERIOD
+            if not closed_loop_stable(sys_):
+                _T = None
+                continue
+            res = margins(sys_)
+            _T = None
+            name = f"fig11_full_t{d['t']:g}_zoh"
+            f.write(f"case {name} dlqr\n")
+            for nm, M in (("Abar", Abar), ("Bbar", Bbar), ("K", K), ("Phi", Phi),
+                          ("Gamma", Gam)):
+                write_matrix(f, nm, M)
+            f.write(f"expect T {fmt(SAMPLE_PERIOD)}\n")
+            for k, v in res.items():
+                f.write(f"expect {k} {fmt(v)}\n")
+            f.write("end\n")
+            print(name, {k: (round(v, 6) if math.isfinite(v) else v) for k, v in res.items()})
+
+
+def main(dump, out_path, discrete_path=None):
     designs = [json.loads(l) for l in open(dump)]
     full = [d for d in designs if d["scenario"] == "full" and d["loop"] == "full"]
     sample = full[::SAMPLE_EVERY] + ([full[-1]] if (len(full) - 1) % SAMPLE_EVERY else [])
@@ -207,8 +280,10 @@ def main(dump, out_path):
                 f.write(f"expect {k} {fmt(v)}\n")
             f.write("end\n")
             print(name, {k: (round(v, 6) if math.isfinite(v) else v) for k, v in res.items()})
+    if discrete_path:
+        write_discrete(sample, discrete_path)
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1], sys.argv[2]))
+    sys.exit(main(*sys.argv[1:4]))

@@ -7,6 +7,9 @@
 #include <numbers>
 #include <stdexcept>
 
+#include <Eigen/LU>
+#include <unsupported/Eigen/MatrixFunctions>
+
 namespace icestab {
 namespace {
 
@@ -139,6 +142,8 @@ std::string_view ToString(MarginStatus s) {
       return "ill_posed";
     case MarginStatus::kEigenFailed:
       return "eigen_failed";
+    case MarginStatus::kNyquistPole:
+      return "nyquist_pole";
   }
   return "?";
 }
@@ -152,6 +157,7 @@ std::string MarginOptions::Validate() const {
     return "crossing_tolerance must be in (0, 1e-3)";
   }
   if (max_newton_steps < 1 || max_newton_steps > 1000) return "max_newton_steps must be 1..1000";
+  if (!(pole_gain > 1.0)) return "pole_gain must be > 1";
   if (grid_points_per_decade < 2 || grid_points_per_decade > 100) {
     return "grid_points_per_decade must be 2..100";
   }
@@ -327,6 +333,58 @@ MarginStatus ArsLqrLoop(ServoStructure structure, std::span<const LoopDesign> de
   }
   c.Dc.setZero(2, p);
   return ComposeLoop(Ap, Bp, Cp, Dp, c.Ac, c.Bc, c.Cc, c.Dc, out);
+}
+
+MarginStatus BilinearLoop(const LoopTransfer& d, LoopTransfer* out) {
+  const auto n = d.A.rows();
+  if (d.A.cols() != n || d.B.rows() != n || d.B.cols() != 2 || d.C.rows() != 2 ||
+      d.C.cols() != n) {
+    return MarginStatus::kBadInput;
+  }
+  if (!(d.A.allFinite() && d.B.allFinite() && d.C.allFinite() && d.D.allFinite())) {
+    return MarginStatus::kBadInput;
+  }
+  if (n == 0) {
+    out->A.resize(0, 0);
+    out->B.resize(0, 2);
+    out->C.resize(2, 0);
+    out->D = d.D;
+    return MarginStatus::kOk;
+  }
+  // M = I + Ad; its inverse by LU with partial pivoting. M is singular exactly when Ad has an
+  // eigenvalue at −1; "to working precision" is a reciprocal condition number at rounding
+  // level, where A = I − 2M⁻¹ would carry no correct digit.
+  MarginMatrix M = d.A;
+  M.diagonal().array() += 1.0;
+  const Eigen::PartialPivLU<MarginMatrix> lu(M);
+  if (!(lu.rcond() > 1e3 * kEps)) return MarginStatus::kNyquistPole;
+  const MarginMatrix inv = lu.inverse();
+  constexpr double kSqrt2 = std::numbers::sqrt2;
+  out->A = -2.0 * inv;
+  out->A.diagonal().array() += 1.0;
+  out->B.noalias() = kSqrt2 * (inv * d.B);
+  out->C.noalias() = kSqrt2 * (d.C * inv);
+  out->D = d.D;
+  out->D.noalias() -= d.C * (inv * d.B);
+  return MarginStatus::kOk;
+}
+
+bool ZeroOrderHold(MatrixArg A, MatrixArg B, double T, HoldStateMatrix* Phi,
+                   HoldInputMatrix* Gamma) {
+  const int n = static_cast<int>(A.rows()), m = static_cast<int>(B.cols());
+  if (A.cols() != n || B.rows() != n || n > kMaxHoldOrder || m > kMaxHoldInputs) return false;
+  if (!(std::isfinite(T) && T > 0.0) || !A.allFinite() || !B.allFinite()) return false;
+  using Augmented = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0,
+                                  kMaxHoldOrder + kMaxHoldInputs, kMaxHoldOrder + kMaxHoldInputs>;
+  Augmented Z = Augmented::Zero(n + m, n + m);
+  Z.topLeftCorner(n, n) = A * T;
+  Z.topRightCorner(n, m) = B * T;
+  Augmented E(n + m, n + m);
+  E = Z.exp();
+  if (!E.allFinite()) return false;
+  *Phi = E.topLeftCorner(n, n);
+  *Gamma = E.topRightCorner(n, m);
+  return true;
 }
 
 MarginAnalyzer::MarginAnalyzer(const MarginOptions& options) : options_(options) {
@@ -758,9 +816,15 @@ bool MarginAnalyzer::GainCrossovers(const Hessenberg& siso, ChannelMargins* m) {
       m->pm_deg = pm_deg;
       m->wc = w;
     }
-    m->delay_margin_s = std::min(m->delay_margin_s, (pm >= 0.0 ? pm : pm + 2.0 * kPi) / w);
+    m->delay_margin_s =
+        std::min(m->delay_margin_s, (pm >= 0.0 ? pm : pm + 2.0 * kPi) / PhysicalFrequency(w));
   }
   return true;
+}
+
+double MarginAnalyzer::PhysicalFrequency(double nu) const {
+  if (sample_period_ == 0.0) return nu;
+  return std::isinf(nu) ? kPi / sample_period_ : 2.0 * std::atan(nu) / sample_period_;
 }
 
 void MarginAnalyzer::PvlReduce(int n) {
@@ -980,7 +1044,8 @@ bool MarginAnalyzer::PhaseCrossovers(const Hessenberg& siso, ChannelMargins* m) 
   if (d < 0.0) ConsiderGain(-1.0 / d, kInf, m);  // ω = ∞: L(∞) = d
   if (n == 0) return true;
   Response r;
-  if (EvaluateSiso(siso, 0.0, &r) && r.value.real() < 0.0) {  // ω = 0 (no pole at s = 0)
+  if (EvaluateSiso(siso, 0.0, &r) && r.value.real() < 0.0 &&
+      std::abs(r.value) <= options_.pole_gain) {  // ω = 0 (no pole at s = 0)
     ConsiderGain(-1.0 / r.value.real(), 0.0, m);
     ++m->n_phase_crossovers;
   }
@@ -1153,6 +1218,46 @@ const LoopMargins& MarginAnalyzer::Compute(const LoopTransfer& loop) {
     return fail(MarginStatus::kEigenFailed, "disk margins: a frequency response is singular");
   }
   result_.status = MarginStatus::kOk;
+  return result_;
+}
+
+const LoopMargins& MarginAnalyzer::ComputeDiscrete(const LoopTransfer& discrete_loop, double T) {
+  if (!(std::isfinite(T) && T > 0.0)) {
+    result_ = LoopMargins{};
+    result_.status = MarginStatus::kBadInput;
+    result_.message = "sampled loop: the sample period T must be finite and > 0 s";
+    return result_;
+  }
+  const MarginStatus mapped = BilinearLoop(discrete_loop, &bilinear_);
+  if (mapped != MarginStatus::kOk) {
+    result_ = LoopMargins{};
+    result_.status = mapped;
+    result_.message = mapped == MarginStatus::kNyquistPole
+                          ? "sampled loop: Ad has an eigenvalue at z = -1 (I + Ad singular)"
+                          : "sampled loop: Ad must be N×N, Bd N×2, Cd 2×N, all finite";
+    return result_;
+  }
+  sample_period_ = T;  // delay margins use the physical frequency (GainCrossovers)
+  Compute(bilinear_);
+  sample_period_ = 0.0;
+  if (result_.status != MarginStatus::kOk) return result_;
+  // The closed loop's eigenvalues s on the bilinear axis are z = (1 + s)/(1 − s).
+  double rho = 0.0;
+  for (Eigen::Index i = 0; i < closed_eig_.size(); ++i) {
+    rho = std::max(rho, std::abs((1.0 + closed_eig_[i]) / (1.0 - closed_eig_[i])));
+  }
+  result_.closed_loop_abscissa = std::log(rho) / T;  // −∞ for N = 0
+  const auto to_physical = [this, T](double* w) {
+    if (std::isnan(*w)) return;
+    *w = std::isinf(*w) ? kPi / T : 2.0 * std::atan(*w) / T;
+  };
+  for (ChannelMargins* c : {&result_.e, &result_.t}) {
+    to_physical(&c->wc);
+    to_physical(&c->w_gm_low);
+    to_physical(&c->w_gm_high);
+    to_physical(&c->disk_w);
+  }
+  to_physical(&result_.disk_w);
   return result_;
 }
 

@@ -9,12 +9,15 @@
 
 #include <Eigen/Dense>
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
+#include <complex>
 #include <cstdio>
 #include <fstream>
 #include <limits>
 #include <map>
 #include <numbers>
+#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -465,8 +468,8 @@ struct RefCase {
   std::map<std::string, double> expect;
 };
 
-std::vector<RefCase> LoadReference() {
-  std::ifstream in(std::string(ICESTAB_SOURCE_DIR) + "/tests/reference/margins_scipy.txt");
+std::vector<RefCase> LoadReference(const std::string& file = "margins_scipy.txt") {
+  std::ifstream in(std::string(ICESTAB_SOURCE_DIR) + "/tests/reference/" + file);
   std::vector<RefCase> cases;
   std::string line;
   while (std::getline(in, line)) {
@@ -541,6 +544,28 @@ void ExpectAgrees(const RefCase& rc, const std::string& key, double got, double 
   EXPECT_NEAR(got, want, tol * scale) << rc.name << " " << key;
 }
 
+// Every recorded margin and frequency of `m` against the reference case; `peaks` also compares
+// the per-channel disk-peak frequencies (the satellite's channels have |S_ii − ½| = ½ at every
+// ω: no peak frequency).
+void ExpectReferenceMargins(const RefCase& rc, const LoopMargins& m, bool peaks) {
+  for (const auto& [suffix, ch] :
+       {std::pair<std::string, const ChannelMargins*>{"_e", &m.e}, {"_t", &m.t}}) {
+    ExpectAgrees(rc, "gm_low_db" + suffix, ch->gm_low_db, kRefMarginTol);
+    ExpectAgrees(rc, "gm_high_db" + suffix, ch->gm_high_db, kRefMarginTol);
+    ExpectAgrees(rc, "pm_deg" + suffix, ch->pm_deg, kRefMarginTol);
+    ExpectAgrees(rc, "delay_margin_s" + suffix, ch->delay_margin_s, kRefMarginTol);
+    ExpectAgrees(rc, "disk_alpha" + suffix, ch->disk_alpha, kRefMarginTol);
+    if (peaks) ExpectAgrees(rc, "disk_w" + suffix, ch->disk_w, kRefPeakFrequencyTol);
+    ExpectAgrees(rc, "wc" + suffix, ch->wc, kRefFrequencyTol);
+    ExpectAgrees(rc, "w_gm_low" + suffix, ch->w_gm_low, kRefFrequencyTol);
+    ExpectAgrees(rc, "w_gm_high" + suffix, ch->w_gm_high, kRefFrequencyTol);
+  }
+  ExpectAgrees(rc, "disk_alpha", m.disk_alpha, kRefMarginTol);
+  ExpectAgrees(rc, "disk_w", m.disk_w, kRefPeakFrequencyTol);
+  ExpectAgrees(rc, "disk_gm_db", m.disk_gm_db, kRefMarginTol);
+  ExpectAgrees(rc, "disk_pm_deg", m.disk_pm_deg, kRefMarginTol);
+}
+
 TEST(Margins, AgreesWithScipyReference) {
   const std::vector<RefCase> cases = LoadReference();
   ASSERT_GE(cases.size(), 5u);
@@ -548,28 +573,210 @@ TEST(Margins, AgreesWithScipyReference) {
   for (const RefCase& rc : cases) {
     const LoopMargins& m = analyzer.Compute(ReferenceLoop(rc));
     ASSERT_EQ(m.status, MarginStatus::kOk) << rc.name << ": " << m.message;
-    for (const auto& [suffix, ch] :
-         {std::pair<std::string, const ChannelMargins*>{"_e", &m.e}, {"_t", &m.t}}) {
-      ExpectAgrees(rc, "gm_low_db" + suffix, ch->gm_low_db, kRefMarginTol);
-      ExpectAgrees(rc, "gm_high_db" + suffix, ch->gm_high_db, kRefMarginTol);
-      ExpectAgrees(rc, "pm_deg" + suffix, ch->pm_deg, kRefMarginTol);
-      ExpectAgrees(rc, "delay_margin_s" + suffix, ch->delay_margin_s, kRefMarginTol);
-      ExpectAgrees(rc, "disk_alpha" + suffix, ch->disk_alpha, kRefMarginTol);
-      // (The satellite's channels have |S_ii − ½| = ½ at every ω: no peak frequency.)
-      if (rc.kind == "lqr") ExpectAgrees(rc, "disk_w" + suffix, ch->disk_w, kRefPeakFrequencyTol);
-      ExpectAgrees(rc, "wc" + suffix, ch->wc, kRefFrequencyTol);
-      ExpectAgrees(rc, "w_gm_low" + suffix, ch->w_gm_low, kRefFrequencyTol);
-      ExpectAgrees(rc, "w_gm_high" + suffix, ch->w_gm_high, kRefFrequencyTol);
-    }
-    ExpectAgrees(rc, "disk_alpha", m.disk_alpha, kRefMarginTol);
-    ExpectAgrees(rc, "disk_w", m.disk_w, kRefPeakFrequencyTol);
-    ExpectAgrees(rc, "disk_gm_db", m.disk_gm_db, kRefMarginTol);
-    ExpectAgrees(rc, "disk_pm_deg", m.disk_pm_deg, kRefMarginTol);
+    ExpectReferenceMargins(rc, m, rc.kind == "lqr");
   }
   std::printf(
       "%zu cases; largest relative difference: crossing frequencies %.2g, peak "
       "frequencies %.2g, margins %.2g\n",
       cases.size(), worst_frequency, worst_peak_frequency, worst_margin);
+}
+
+// --- sampled loops ---------------------------------------------------------------------------
+
+// K·z^{−m}/(z − 1): a discrete integrator (x[k+1] = x[k] + K·u[k−m]) behind m whole-sample
+// delays, states [x; d_m; …; d_1] with d_1[k+1] = u[k], d_{i+1}[k+1] = d_i[k].
+LoopTransfer DelayedDiscreteIntegrator(double K, int m) {
+  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(m + 1, m + 1);
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(m + 1);
+  Eigen::RowVectorXd c = Eigen::RowVectorXd::Zero(m + 1);
+  a(0, 0) = 1.0;
+  c[0] = 1.0;
+  if (m == 0) {
+    b[0] = K;
+  } else {
+    a(0, 1) = K;          // x ← d_m
+    for (int i = 1; i < m; ++i) a(i, i + 1) = 1.0;  // d_{m−i+1} ← d_{m−i}
+    b[m] = 1.0;           // d_1 ← u
+  }
+  return Diagonal(a, b, c, 0.0);
+}
+
+// L(z) = Cd (zI − Ad)⁻¹ Bd + Dd evaluated directly on the unit circle.
+Eigen::Matrix2cd DiscreteResponse(const LoopTransfer& L, std::complex<double> z) {
+  const int n = static_cast<int>(L.A.rows());
+  const Eigen::MatrixXcd M = z * Eigen::MatrixXcd::Identity(n, n) - Eigen::MatrixXd(L.A).cast<std::complex<double>>();
+  return Eigen::MatrixXd(L.C).cast<std::complex<double>>() *
+             M.partialPivLu().solve(Eigen::MatrixXd(L.B).cast<std::complex<double>>()) +
+         L.D.cast<std::complex<double>>();
+}
+
+TEST(DiscreteMargins, FirstOrderLoopMatchesClosedForms) {
+  // L(z) = k/(z − a), a = 0.5, k = 0.8, T = 0.1 s. Gain crossover |e^{jθ} − a| = k:
+  // cos θ_c = (1 + a² − k²)/(2a); PM = π − arg(e^{jθ_c} − a). Phase crossover only at z = −1
+  // (ω = π/T): L(−1) = −k/(1 + a), GM_high = (1 + a)/k. S − ½ = (z − a − k)/(2(z − a + k)),
+  // whose modulus on the circle is monotonic in cos θ: the disk peak is at θ = 0 or π.
+  const double a = 0.5, k = 0.8, T = 0.1;
+  const LoopTransfer L = Diagonal(Eigen::MatrixXd::Constant(1, 1, a),
+                                  Eigen::VectorXd::Ones(1), Eigen::RowVectorXd::Constant(1, k), 0.0);
+  MarginAnalyzer analyzer;
+  const LoopMargins& m = analyzer.ComputeDiscrete(L, T);
+  ASSERT_EQ(m.status, MarginStatus::kOk) << m.message;
+  const double theta = std::acos((1.0 + a * a - k * k) / (2.0 * a));
+  const double pm = kPi - std::atan2(std::sin(theta), std::cos(theta) - a);
+  const double b = a + k, c = a - k;
+  const double peak = 0.5 * std::max(std::abs(1.0 - b) / std::abs(1.0 - c),
+                                     std::abs(1.0 + b) / std::abs(1.0 + c));
+  ASSERT_GT(std::abs(1.0 + b) / std::abs(1.0 + c), std::abs(1.0 - b) / std::abs(1.0 - c));
+  for (const ChannelMargins* ch : {&m.e, &m.t}) {
+    EXPECT_NEAR(ch->wc, theta / T, kAnalyticTol * theta / T);
+    EXPECT_NEAR(ch->pm_deg, pm * 180.0 / kPi, kAnalyticTol * 180.0);
+    EXPECT_NEAR(ch->delay_margin_s, pm / (theta / T), kAnalyticTol);
+    EXPECT_NEAR(ch->gm_high_db, Db((1.0 + a) / k), kAnalyticTol);
+    EXPECT_NEAR(ch->w_gm_high, kPi / T, kAnalyticTol * kPi / T);  // the Nyquist frequency
+    EXPECT_EQ(ch->gm_low_db, -kInf);
+    EXPECT_NEAR(ch->disk_alpha, 1.0 / peak, kAnalyticTol);
+    EXPECT_NEAR(ch->disk_w, kPi / T, kAnalyticTol * kPi / T);
+  }
+  EXPECT_NEAR(m.disk_alpha, 1.0 / peak, kAnalyticTol);
+  EXPECT_TRUE(m.closed_loop_stable);
+  // The closed-loop pole z = a − k: the abscissa is ln|a − k|/T.
+  EXPECT_NEAR(m.closed_loop_abscissa, std::log(std::abs(a - k)) / T, kAnalyticTol);
+}
+
+TEST(DiscreteMargins, DelayedIntegratorMatchesClosedFormsAndItsDelayMarginCountsSamples) {
+  // L(z) = K/(z^m (z − 1)): |L| = K/(2 sin(θ/2)) ⇒ θ_c = 2 asin(K/2); arg L = −mθ − π/2 − θ/2
+  // ⇒ PM = π/2 − (m + ½)θ_c, delay margin PM·T/θ_c (s). Phase crossovers where arg L = −π:
+  // θ = (π/2)/(m + ½), GM_high = 2 sin(θ/2)/K. A loop with d more whole-sample delays is the
+  // same loop with m + d: stable exactly while d·T < the delay margin.
+  const double K = 0.3, T = 0.05;
+  const double theta_c = 2.0 * std::asin(0.5 * K);
+  MarginAnalyzer analyzer;
+  double delay_margin_0 = 0.0;
+  for (int m : {0, 1, 2}) {
+    const LoopMargins& r = analyzer.ComputeDiscrete(DelayedDiscreteIntegrator(K, m), T);
+    ASSERT_EQ(r.status, MarginStatus::kOk) << r.message;
+    const double pm = kPi / 2.0 - (m + 0.5) * theta_c;
+    const double theta_p = (kPi / 2.0) / (m + 0.5);
+    EXPECT_NEAR(r.e.wc, theta_c / T, kAnalyticTol * theta_c / T) << m;
+    EXPECT_NEAR(r.e.pm_deg, pm * 180.0 / kPi, kAnalyticTol * 180.0) << m;
+    EXPECT_NEAR(r.e.delay_margin_s, pm * T / theta_c, kAnalyticTol) << m;
+    EXPECT_NEAR(r.e.gm_high_db, Db(2.0 * std::sin(0.5 * theta_p) / K), kAnalyticTol) << m;
+    EXPECT_NEAR(r.e.w_gm_high, theta_p / T, kAnalyticTol * theta_p / T) << m;
+    EXPECT_EQ(r.e.gm_low_db, -kInf) << m;
+    if (m == 0) delay_margin_0 = r.e.delay_margin_s;
+  }
+  // Whole-sample delays d: stable (spectral radius < 1) for d·T below the delay margin.
+  const int d_max = static_cast<int>(std::floor(delay_margin_0 / T));
+  ASSERT_GT(d_max, 1);
+  for (int d : {d_max, d_max + 1}) {
+    const LoopTransfer L = DelayedDiscreteIntegrator(K, d);
+    const Eigen::VectorXcd e = SortedEigenvalues(ClosedLoop(L));
+    const double rho = e.cwiseAbs().maxCoeff();
+    EXPECT_EQ(rho < 1.0, d == d_max) << "d = " << d << ", spectral radius " << rho;
+  }
+}
+
+TEST(DiscreteMargins, BilinearImageMatchesTheUnitCircleResponse) {
+  // A random sampled 2×2 loop of order 6 (fixed seed): L̃(jν) of the bilinear image against
+  // L(e^{jωT}) evaluated directly, ωT = 2 atan ν, and the closed-loop spectra: z of the
+  // sampled closed loop against (1 + s)/(1 − s) of the image's.
+  std::mt19937_64 rng(14);
+  auto random = [&rng](int r, int c, double scale) {  // entries uniform in [−scale, scale)
+    Eigen::MatrixXd M(r, c);
+    for (double& v : M.reshaped()) v = scale * (2.0 * std::ldexp(double(rng() >> 11), -53) - 1.0);
+    return M;
+  };
+  LoopTransfer L;
+  L.A = random(6, 6, 0.4);
+  L.B = random(6, 2, 1.0);
+  L.C = random(2, 6, 1.0);
+  L.D = random(2, 2, 0.3);
+  LoopTransfer image;
+  ASSERT_EQ(BilinearLoop(L, &image), MarginStatus::kOk);
+  for (double nu : {1e-4, 0.05, 0.7, 1.0, 3.0, 40.0, 1e4}) {
+    const std::complex<double> z = std::polar(1.0, 2.0 * std::atan(nu));
+    const Eigen::Matrix2cd direct = DiscreteResponse(L, z);
+    const Eigen::Matrix2cd mapped = Response(image.A, image.B, image.C, image.D, nu);
+    EXPECT_LT((direct - mapped).norm(), 1e-12 * direct.norm()) << "ν = " << nu;
+  }
+  const Eigen::VectorXcd zs = SortedEigenvalues(ClosedLoop(L));
+  Eigen::VectorXcd mapped = SortedEigenvalues(ClosedLoop(image));
+  for (Eigen::Index i = 0; i < mapped.size(); ++i) mapped[i] = (1.0 + mapped[i]) / (1.0 - mapped[i]);
+  std::sort(mapped.data(), mapped.data() + mapped.size(), [](auto a, auto b) {
+    return a.real() != b.real() ? a.real() < b.real() : a.imag() < b.imag();
+  });
+  EXPECT_LT((zs - mapped).norm(), 1e-10 * zs.norm());
+}
+
+TEST(DiscreteMargins, EigenvalueAtMinusOneIsANyquistPole) {
+  LoopTransfer L = Diagonal(Eigen::MatrixXd::Constant(1, 1, -1.0), Eigen::VectorXd::Ones(1),
+                            Eigen::RowVectorXd::Ones(1), 0.0);
+  MarginAnalyzer analyzer;
+  const LoopMargins& m = analyzer.ComputeDiscrete(L, 0.1);
+  EXPECT_EQ(m.status, MarginStatus::kNyquistPole);
+  EXPECT_EQ(ToString(m.status), "nyquist_pole");
+  EXPECT_EQ(m.message, "sampled loop: Ad has an eigenvalue at z = -1 (I + Ad singular)");
+  const LoopMargins& bad = analyzer.ComputeDiscrete(PowerLoop(1.0, 0.5, 1), 0.0);
+  EXPECT_EQ(bad.status, MarginStatus::kBadInput);
+  EXPECT_EQ(bad.message, "sampled loop: the sample period T must be finite and > 0 s");
+}
+
+TEST(DiscreteMargins, ZeroOrderHoldOfAScalarLagIsClosedForm) {
+  // ẋ = −p x + b u over T: Φ = e^{−pT}, Γ = b(1 − e^{−pT})/p; a double integrator: Φ = [[1, T],
+  // [0, 1]], Γ = [T²/2; T].
+  HoldStateMatrix Phi;
+  HoldInputMatrix Gamma;
+  const double p = 3.0, b = 2.0, T = 0.1;
+  ASSERT_TRUE(ZeroOrderHold(Eigen::MatrixXd::Constant(1, 1, -p), Eigen::MatrixXd::Constant(1, 1, b),
+                            T, &Phi, &Gamma));
+  EXPECT_NEAR(Phi(0, 0), std::exp(-p * T), 1e-15);
+  EXPECT_NEAR(Gamma(0, 0), b * -std::expm1(-p * T) / p, 1e-15);
+  Eigen::Matrix2d A;
+  A << 0.0, 1.0, 0.0, 0.0;
+  ASSERT_TRUE(ZeroOrderHold(A, Eigen::Vector2d(0.0, 1.0), T, &Phi, &Gamma));
+  EXPECT_NEAR((Phi - Eigen::Matrix2d(Eigen::Matrix2d{{1.0, T}, {0.0, 1.0}})).norm(), 0.0, 1e-15);
+  EXPECT_NEAR(Gamma(0, 0), 0.5 * T * T, 1e-16);
+  EXPECT_NEAR(Gamma(1, 0), T, 1e-16);
+  EXPECT_FALSE(ZeroOrderHold(A, Eigen::Vector2d(0.0, 1.0), -T, &Phi, &Gamma));
+}
+
+TEST(DiscreteMargins, AgreeWithScipyReference) {
+  // Sampled ARS-LQR loops: the scipy reference's zero-order hold (cont2discrete) against
+  // ZeroOrderHold, and the unit-circle margins of L(z) = K(zI − Φ)⁻¹Γ against ComputeDiscrete.
+  const std::vector<RefCase> cases = LoadReference("margins_discrete_scipy.txt");
+  ASSERT_GE(cases.size(), 5u);
+  worst_frequency = worst_peak_frequency = worst_margin = 0.0;
+  // The hold's entries to 1e-12 of their matrix's largest (expm by Padé on both sides).
+  constexpr double kHoldTol = 1e-12;
+  MarginAnalyzer analyzer;
+  double worst_hold = 0.0;
+  for (const RefCase& rc : cases) {
+    const double T = rc.expect.at("T");
+    HoldStateMatrix Phi;
+    HoldInputMatrix Gamma;
+    ASSERT_TRUE(ZeroOrderHold(rc.matrices.at("Abar"), rc.matrices.at("Bbar"), T, &Phi, &Gamma));
+    const Eigen::MatrixXd& phi_ref = rc.matrices.at("Phi");
+    const Eigen::MatrixXd& gamma_ref = rc.matrices.at("Gamma");
+    const double e_phi = (Eigen::MatrixXd(Phi) - phi_ref).cwiseAbs().maxCoeff() /
+                         phi_ref.cwiseAbs().maxCoeff();
+    const double e_gamma = (Eigen::MatrixXd(Gamma) - gamma_ref).cwiseAbs().maxCoeff() /
+                           gamma_ref.cwiseAbs().maxCoeff();
+    EXPECT_LT(e_phi, kHoldTol) << rc.name;
+    EXPECT_LT(e_gamma, kHoldTol) << rc.name;
+    worst_hold = std::max({worst_hold, e_phi, e_gamma});
+    LoopTransfer L;
+    L.A = Phi;
+    L.B = Gamma;
+    L.C = rc.matrices.at("K");
+    L.D.setZero();
+    const LoopMargins& m = analyzer.ComputeDiscrete(L, T);
+    ASSERT_EQ(m.status, MarginStatus::kOk) << rc.name << ": " << m.message;
+    ExpectReferenceMargins(rc, m, true);
+  }
+  std::printf(
+      "%zu sampled cases; hold %.2g; largest relative difference: crossing frequencies %.2g, "
+      "peak frequencies %.2g, margins %.2g\n",
+      cases.size(), worst_hold, worst_frequency, worst_peak_frequency, worst_margin);
 }
 
 // --- statuses and allocation ---------------------------------------------------------------
@@ -631,13 +838,23 @@ TEST(Margins, AssemblyAndComputeAllocateNothing) {
   LoopTransfer L;
   const LoopTransfer satellite = Satellite();
   const testing::AllocationScope scope;
+  HoldStateMatrix Phi;
+  HoldInputMatrix Gamma;
+  LoopTransfer sampled;
   for (int k = 0; k < 3; ++k) {
     ArsLqrLoop(ServoStructure::kFull, std::span(&c.design(0), 1), p.iced[2].A, p.iced[2].B,
                XdotSignal::kMeasured, &L);
     analyzer.Compute(L);
     analyzer.Compute(satellite);
+    // The sampled loop: its hold and its unit-circle margins.
+    ZeroOrderHold(c.design(0).Abar, c.design(0).Bbar, 0.02, &Phi, &Gamma);
+    sampled.A = Phi;
+    sampled.B = Gamma;
+    sampled.C = c.design(0).K;
+    analyzer.ComputeDiscrete(sampled, 0.02);
   }
   EXPECT_EQ(scope.count(), 0u);
+  EXPECT_EQ(analyzer.ComputeDiscrete(sampled, 0.02).status, MarginStatus::kOk);
 }
 
 }  // namespace

@@ -31,8 +31,9 @@
 
 namespace icestab {
 
-/// Largest order of a loop L(s) (plant states + controller states).
-inline constexpr int kMaxMarginOrder = 12;
+/// Largest order of a loop L(s) (plant states + controller states; AN-NDI's sampled loop with
+/// both actuator lags has 13).
+inline constexpr int kMaxMarginOrder = 14;
 /// Largest number of plant outputs a composed controller reads (ARS-LQR reads [x; ẋ]).
 inline constexpr int kMaxMarginOutputs = 12;
 /// Frequencies of the disk-margin grid (the grid coarsens to fit).
@@ -62,7 +63,10 @@ enum class MarginStatus {
   kOk,
   kBadInput,    ///< sizes out of range or a non-finite entry; message says which
   kIllPosed,    ///< I + D (or 1 + D_jj of the loop closed beside a channel) is singular
-  kEigenFailed  ///< an eigenvalue iteration did not converge (margins not computed)
+  kEigenFailed,  ///< an eigenvalue iteration did not converge (margins not computed)
+  /// ComputeDiscrete: Ad has an eigenvalue at z = −1 (I + Ad singular), where the bilinear
+  /// map z = (1 + s)/(1 − s) has its pole; the margins are not computed
+  kNyquistPole
 };
 std::string_view ToString(MarginStatus s);
 
@@ -82,11 +86,18 @@ struct ChannelMargins {
 };
 
 /// Every margin of one loop. Channel 0 is δe (`e`), channel 1 δt (`t`).
+/// For a sampled loop (MarginAnalyzer::ComputeDiscrete) every frequency is the physical one,
+/// ω ∈ [0, π/T] (rad/s; π/T is z = −1, the Nyquist frequency, where "∞" stands for s = ∞ in
+/// the continuous case), and the closed-loop fields speak of the unit circle (below).
 struct LoopMargins {
   MarginStatus status = MarginStatus::kNotRun;
   std::string_view message;           ///< static text; empty when ok
-  bool closed_loop_stable = false;    ///< every eigenvalue of A − B(I + D)⁻¹C has Re < 0
-  double closed_loop_abscissa = 0.0;  ///< max Re λ of the closed loop
+  /// Continuous: every eigenvalue of A − B(I + D)⁻¹C has Re < 0. Discrete: every eigenvalue
+  /// of Ad − Bd(I + Dd)⁻¹Cd has |z| < 1.
+  bool closed_loop_stable = false;
+  /// Continuous: max Re λ of the closed loop (1/s). Discrete: ln(max |z|)/T, the same
+  /// quantity for the sampled closed loop (its continuous-time equivalent, 1/s).
+  double closed_loop_abscissa = 0.0;
   ChannelMargins e;
   ChannelMargins t;
   /// Simultaneous balanced disk margin: α = 1 / max_ω μ(S(jω) − I/2), Δ = diag(δ1, δ2)
@@ -109,6 +120,11 @@ struct MarginOptions {
   /// phase distance to the real axis in rad for phase crossovers) is below this.
   double crossing_tolerance = 1e-12;
   int max_newton_steps = 30;  ///< Newton steps per crossing before it is dropped
+  /// A real negative L(0) larger than this in modulus is read as a pole at s = 0, not as a
+  /// phase crossover at ω = 0: rounding leaves an integrator's pole some ε off the axis (after
+  /// a zero-order hold and the bilinear map, z = 1 becomes s ≈ ±1e-16), where L(0) ≈ 1e14 of
+  /// either sign would report a lower gain margin near −280 dB. 1e10 is −200 dB.
+  double pole_gain = 1e10;
   /// Points per decade of the disk-margin frequency grid (which also holds every
   /// closed-loop pole's frequency).
   int grid_points_per_decade = 10;
@@ -132,6 +148,36 @@ using MatrixArg = const Eigen::Ref<const Eigen::MatrixXd>&;
 /// @returns kOk, or kBadInput (sizes, non-finite entries) with `out` untouched. No allocation.
 MarginStatus ComposeLoop(MatrixArg A, MatrixArg B, MatrixArg Cp, MatrixArg Dp, MatrixArg Ac,
                          MatrixArg Bc, MatrixArg Cc, MatrixArg Dc, LoopTransfer* out);
+
+/// The bilinear (Tustin, unit-period) image of a sampled loop: with z = (1 + s)/(1 − s), which
+/// maps the unit circle onto the imaginary axis (z = e^{jθ} ↔ s = j·tan(θ/2)) and |z| < 1 onto
+/// Re s < 0, L̃(s) = L((1 + s)/(1 − s)) = Cd (zI − Ad)⁻¹ Bd + Dd is the continuous loop
+///   A = (I + Ad)⁻¹(Ad − I) = I − 2(I + Ad)⁻¹,  B = √2 (I + Ad)⁻¹ Bd,  C = √2 Cd (I + Ad)⁻¹,
+///   D = Dd − Cd (I + Ad)⁻¹ Bd,
+/// whose response on the axis is that of L on the unit circle: L̃(jν) = L(e^{jωT}) with
+/// ωT = 2·atan(ν) (docs/margins.md, "Sampled loops").
+/// @param discrete Ad N×N, Bd N×2, Cd 2×N, Dd 2×2 (as LoopTransfer; N = 0 allowed).
+/// @returns kOk, kBadInput (sizes, non-finite entries) or kNyquistPole (I + Ad singular to
+///   working precision: an eigenvalue at z = −1); `out` untouched unless kOk. No allocation.
+MarginStatus BilinearLoop(const LoopTransfer& discrete, LoopTransfer* out);
+
+/// Largest order of a system discretized by ZeroOrderHold.
+inline constexpr int kMaxHoldOrder = 12;
+/// Largest number of held inputs of ZeroOrderHold.
+inline constexpr int kMaxHoldInputs = 4;
+using HoldStateMatrix =
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxHoldOrder, kMaxHoldOrder>;
+using HoldInputMatrix =
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxHoldOrder, kMaxHoldInputs>;
+
+/// Zero-order-hold discretization of ẋ = A x + B u over one period T with u held:
+///   x[k+1] = Φ x[k] + Γ u[k],  [[Φ, Γ], [0, I]] = exp([[A, B], [0, 0]]·T)
+/// (Van Loan 1978; Padé scaling and squaring, Eigen's MatrixExponential).
+/// @param A n×n, B n×m (n ≤ kMaxHoldOrder, m ≤ kMaxHoldInputs), T > 0 (s).
+/// @returns false (Φ, Γ untouched) for sizes out of range, T ≤ 0 or a non-finite entry or
+///   result. No allocation; thread-safe.
+bool ZeroOrderHold(MatrixArg A, MatrixArg B, double T, HoldStateMatrix* Phi,
+                   HoldInputMatrix* Gamma);
 
 /// Where the ARS-LQR servo's ẋ comes from when the loop is broken at the plant inputs.
 enum class XdotSignal {
@@ -199,6 +245,17 @@ class MarginAnalyzer {
   /// margins are then not meaningful). The reference stays valid until the next call.
   const LoopMargins& Compute(const LoopTransfer& loop);
 
+  /// All margins of the sampled loop L(z) = Cd (zI − Ad)⁻¹ Bd + Dd (`discrete_loop`, signed
+  /// as LoopTransfer) with sample period T: the unit circle z = e^{jωT}, ω ∈ [0, π/T], takes
+  /// the place of the imaginary axis. Computed exactly as Compute of the bilinear image
+  /// (BilinearLoop), whose gain, phase and disk margins are those of L(z); the frequencies
+  /// (wc, w_gm_low, w_gm_high, disk_w) are mapped back, ω = (2/T)·atan(ν) (the Nyquist
+  /// frequency π/T for ν = ∞), and the delay margin is min over gain crossovers of PM/ω with
+  /// the physical ω (s): exact for delays of whole samples, e^{−jωτ} = z^{−τ/T}.
+  /// @param T sample period (s), > 0 and finite (else kBadInput).
+  /// kNyquistPole when Ad has an eigenvalue at z = −1. No allocation.
+  const LoopMargins& ComputeDiscrete(const LoopTransfer& discrete_loop, double T);
+
  private:
   using Complex = std::complex<double>;
   using ComplexMatrix =
@@ -244,6 +301,9 @@ class MarginAnalyzer {
   double RefinePeak(int quantity, double w_lo, double w_mid, double w_hi, double f_mid,
                     double* w_peak);
   void SetDiskMargins(double alpha);
+  /// The physical frequency of a crossing at ν on the analysed axis: ν itself for a
+  /// continuous loop, (2/T)·atan(ν) for a sampled one (sample_period_ = T > 0).
+  double PhysicalFrequency(double nu) const;
 
   MarginOptions options_;
   LoopMargins result_;
@@ -266,6 +326,8 @@ class MarginAnalyzer {
   std::array<double, kMaxSchurOrder> crossings_{};         // refined crossings of one test
   std::array<Complex, kMaxSchurOrder> crossing_values_{};  // L(jω) at each
   int n_crossings_ = 0;
+  double sample_period_ = 0.0;  // T of the loop being analysed; 0: continuous
+  LoopTransfer bilinear_;       // ComputeDiscrete: the bilinear image of the sampled loop
 };
 
 }  // namespace icestab
