@@ -557,10 +557,10 @@ std::vector<CampaignVariant> ReadVariant(TomlSection st, TomlSection root, const
   ReadControllerSection(kind, st, ctl, f, &v, &design_models);
   if (!v.steps.empty()) sc.loop.steps = v.steps.front();
   ReadLoopIntegration(sim, &sc.loop);
-  // [analysis]: what is computed beside the flight (ARS-LQR's frozen-time designs; AN-NDI has
-  // none, so the switches do not apply to it: docs/margins.md).
+  // [analysis]: what is computed beside the flight. Margins: ARS-LQR's frozen-time designs and
+  // AN-NDI's sampled loop at every sample (docs/margins.md, docs/controller.md).
   TomlSection analysis = st.Table("analysis").WithFallback(f.analysis);
-  sc.loop.margins = analysis.Bool("margins", false) && kind == "ars_lqr";
+  sc.loop.margins = analysis.Bool("margins", false) && (kind == "ars_lqr" || kind == "an_ndi");
   // The time-varying closed loop along the run (docs/ltv.md): ARS-LQR's; the window keys are
   // read (and checked) whatever the controller.
   sc.loop.ltv = analysis.Bool("ltv", false) && kind == "ars_lqr";

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "icestab/campaign/scenario_outputs.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -226,6 +227,16 @@ std::string AnNdiCsv(const std::vector<AnNdiDiagnostic>& rows) {
   for (int j = 1; j <= kRbfUnits; ++j) {
     for (int k = 0; k < kRbfInputs; ++k) csv += ",c" + std::to_string(j) + "_" + kInputs[k];
   }
+  // The sampled loop's margins (analysis.margins, docs/controller.md): the columns only when
+  // the run computed them; empty on a row without them (the final row).
+  const bool margins = std::any_of(rows.begin(), rows.end(), [](const AnNdiDiagnostic& d) {
+    return d.margins.status != MarginStatus::kNotRun;
+  });
+  if (margins) {
+    csv += ",margins_status";
+    VisitRecordedMargins(rows.front().margins,
+                         [&csv](const char* name, double) { csv += std::string(",") + name; });
+  }
   csv += '\n';
   for (const AnNdiDiagnostic& d : rows) {
     AppendExact(d.t, &csv);
@@ -246,6 +257,15 @@ std::string AnNdiCsv(const std::vector<AnNdiDiagnostic>& rows) {
     }
     for (int j = 0; j < kRbfUnits; ++j) {
       for (int k = 0; k < kRbfInputs; ++k) put(d.centres(k, j));
+    }
+    if (margins) {
+      const bool has = d.margins.status != MarginStatus::kNotRun;
+      csv += ',';
+      if (has) csv += ToString(d.margins.status);
+      VisitRecordedMargins(d.margins, [&](const char*, double v) {
+        csv += ',';
+        if (has) AppendExact(v, &csv);
+      });
     }
     csv += '\n';
   }
@@ -362,6 +382,17 @@ void ClosedLoopFields(const FlightSpec& scenario, const ClosedLoopSummary& m, Su
   } else {
     j->Text("frozen_time_designs",
             "none: AN-NDI has no frozen-time linear design, so no eigenvalues");
+    // The sampled loop's worst margins over the samples (docs/controller.md); nothing when off.
+    if (scenario.loop.margins) {
+      j->Field("margins", "true");
+      j->Number("min_pm_deg", m.min_pm_deg);
+      j->Number("min_delay_margin_s", m.min_delay_margin_s);
+      j->Number("min_disk_alpha", m.min_disk_alpha);
+      j->Number("min_disk_gm_db", m.min_disk_gm_db);
+      j->Number("min_disk_pm_deg", m.min_disk_pm_deg);
+      j->Number("max_gm_low_db", m.max_gm_low_db);
+      j->Number("margin_failures", m.margin_failures);
+    }
   }
   j->Number("saturated_steps", m.saturated_steps);
   if (lqr) j->Number("max_substeps_used", m.max_substeps_used);

@@ -7,6 +7,90 @@
 #include <sstream>
 
 namespace icestab {
+namespace {
+
+// ---------------------------------------------------------------- the law, once
+
+// Scalar helpers that run in double (the same bits as the plain calls) and under forward AD.
+inline double Hypot(double a, double b) { return std::hypot(a, b); }
+template <typename Der>
+Eigen::AutoDiffScalar<Der> Hypot(const Eigen::AutoDiffScalar<Der>& a,
+                                 const Eigen::AutoDiffScalar<Der>& b) {
+  using std::sqrt;
+  return sqrt(a * a + b * b);
+}
+template <typename T>
+T Clamp(const T& v, double lo, double hi) {  // std::clamp's choice; a bound has no derivative
+  if (v < lo) return T(lo);
+  if (hi < v) return T(hi);
+  return v;
+}
+inline double Value(double v) { return v; }
+template <typename Der>
+double Value(const Eigen::AutoDiffScalar<Der>& v) {
+  return v.value();
+}
+
+template <typename T>
+using Channels = Eigen::Matrix<T, kNdiChannels, 1>;
+
+// What Eq. 31 and its cascade compute at one sample (Sample's record, Law's value).
+template <typename T>
+struct LawValues {
+  T climb_cmd, theta_cmd, q_cmd;
+  Channels<T> x_d, xdot_d;
+  Eigen::Matrix<T, kNumControls, 1> cmd;  ///< unclamped; valid when g_condition is
+  double det = 0.0;
+  double g_condition = 0.0;
+};
+
+// The cascade and Eq. 31 at measured x, observer x_a and estimate d̂ (docs/controller.md).
+template <typename T>
+void EvaluateLaw(const Aircraft& ac, const AnNdiOptions& o, double theta_trim,
+                 const Eigen::Matrix<T, kNumStates, 1>& x, const Channels<T>& x_a,
+                 const Channels<T>& d_hat, double h_ref, double u_ref, LawValues<T>* out) {
+  using std::asin;
+  // The cascade: altitude → pitch → pitch rate, and velocity.
+  const T alpha = detail::Atan2(x[kW], x[kU]);
+  const T v = Hypot(x[kU], x[kW]);
+  const T e_h = h_ref - x[kH];
+  if (o.altitude_law == AltitudeLaw::kClimbRate) {
+    out->climb_cmd = Clamp<T>(o.k_h * e_h, -o.max_climb_rate_mps, o.max_climb_rate_mps);
+    out->theta_cmd = alpha + asin(Clamp<T>(out->climb_cmd / v, -1.0, 1.0));
+  } else {
+    out->climb_cmd = T(0.0);
+    out->theta_cmd = theta_trim + Clamp<T>(o.k_h * e_h, -o.max_pitch_command_rad,
+                                           o.max_pitch_command_rad);
+  }
+  out->q_cmd = o.k_theta * (out->theta_cmd - x[kTheta]);
+  out->x_d << T(u_ref), x[kW], out->q_cmd;
+  out->xdot_d << o.k_u * (u_ref - x[kU]), T(0.0), o.k_q * (out->q_cmd - x[kQ]);
+
+  // The affine split (Eq. 18, NominalAffine) and Eq. 31 on the inverted channels u̇ (row 0)
+  // and q̇ (row 2).
+  using Controls = Eigen::Matrix<T, kNumControls, 1>;
+  const auto f0 = LongitudinalDerivative<T>(ac, ac.aero, x, Controls(T(0.0), T(0.0)));
+  const auto fe = LongitudinalDerivative<T>(ac, ac.aero, x, Controls(T(1.0), T(0.0)));
+  const auto ft = LongitudinalDerivative<T>(ac, ac.aero, x, Controls(T(0.0), T(1.0)));
+  Channels<T> rhs;
+  for (int i = 0; i < kNdiChannels; ++i) {
+    const int s = kChannelState[i];
+    const T& xi = x[s];
+    rhs[i] = out->xdot_d[i] - o.k_a[i] * (xi - x_a[i]) - d_hat[i] - f0[s] -
+             o.k_b[i] * (x_a[i] - out->x_d[i]);
+  }
+  const T g00 = fe[kU] - f0[kU], g01 = ft[kU] - f0[kU];
+  const T g10 = fe[kQ] - f0[kQ], g11 = ft[kQ] - f0[kQ];
+  const T det = g00 * g11 - g01 * g10;
+  out->det = Value(det);
+  const double scale = std::hypot(Value(g00), Value(g01)) * std::hypot(Value(g10), Value(g11));
+  out->g_condition = scale > 0.0 ? std::abs(out->det) / scale : 0.0;
+  const T& r0 = rhs[kChannelU];
+  const T& r1 = rhs[kChannelQ];
+  out->cmd << (g11 * r0 - g01 * r1) / det, (g00 * r1 - g10 * r0) / det;
+}
+
+}  // namespace
 
 std::string_view ChannelName(int channel) {
   switch (channel) {
@@ -156,45 +240,23 @@ bool AnNdiController::Sample(const StateVector& x, const ControlVector& u_prev, 
   kmeans_.Update(z);
   last_.phi = GaussianFeatures(z, kmeans_.centres(), o.widths);
 
-  // The cascade: altitude → pitch → pitch rate, and velocity.
-  const double alpha = AngleOfAttack(x);
-  const double v = Airspeed(x);
-  const double e_h = h_ref - x[kH];
-  if (o.altitude_law == AltitudeLaw::kClimbRate) {
-    last_.climb_cmd = std::clamp(o.k_h * e_h, -o.max_climb_rate_mps, o.max_climb_rate_mps);
-    last_.theta_cmd = alpha + std::asin(std::clamp(last_.climb_cmd / v, -1.0, 1.0));
-  } else {
-    last_.climb_cmd = 0.0;
-    last_.theta_cmd = theta_trim_ + std::clamp(o.k_h * e_h, -o.max_pitch_command_rad,
-                                               o.max_pitch_command_rad);
-  }
-  last_.q_cmd = o.k_theta * (last_.theta_cmd - x[kTheta]);
-  last_.x_d << u_ref, x[kW], last_.q_cmd;
-  last_.xdot_d << o.k_u * (u_ref - x[kU]), 0.0, o.k_q * (last_.q_cmd - x[kQ]);
-
-  // Eq. 31 on the inverted channels u̇ (row 0) and q̇ (row 2).
-  const AffineChannels a = NominalAffine(*ac_, x);
   last_.d_hat = DisturbanceEstimate(state_);
-  ChannelVector rhs;
-  for (int i = 0; i < kNdiChannels; ++i) {
-    const double xi = x[kChannelState[i]];
-    rhs[i] = last_.xdot_d[i] - o.k_a[i] * (xi - state_.x_a[i]) - last_.d_hat[i] - a.f[i] -
-             o.k_b[i] * (state_.x_a[i] - last_.x_d[i]);
-  }
-  const double g00 = a.g(kChannelU, kElevator), g01 = a.g(kChannelU, kThrottle);
-  const double g10 = a.g(kChannelQ, kElevator), g11 = a.g(kChannelQ, kThrottle);
-  const double det = g00 * g11 - g01 * g10;
-  const double scale = std::hypot(g00, g01) * std::hypot(g10, g11);
-  last_.g_condition = scale > 0.0 ? std::abs(det) / scale : 0.0;
-  if (!(last_.g_condition >= o.singular_tolerance) || !std::isfinite(det)) {
+  LawValues<double> law;
+  EvaluateLaw<double>(*ac_, o, theta_trim_, x, state_.x_a, last_.d_hat, h_ref, u_ref, &law);
+  last_.climb_cmd = law.climb_cmd;
+  last_.theta_cmd = law.theta_cmd;
+  last_.q_cmd = law.q_cmd;
+  last_.x_d = law.x_d;
+  last_.xdot_d = law.xdot_d;
+  last_.g_condition = law.g_condition;
+  if (!(last_.g_condition >= o.singular_tolerance) || !std::isfinite(law.det)) {
     std::ostringstream why;
     why << "control matrix g(x) of Eq. 31 singular: |det g| / (|g_u| |g_q|) = "
         << last_.g_condition << " < " << o.singular_tolerance;
     failure_ = why.str();
     return false;
   }
-  const double r0 = rhs[kChannelU], r1 = rhs[kChannelQ];
-  ControlVector cmd((g11 * r0 - g01 * r1) / det, (g00 * r1 - g10 * r0) / det);
+  ControlVector cmd = law.cmd;
   if (!cmd.allFinite()) {
     failure_ = "Eq. 31 gave a non-finite control";
     return false;
@@ -204,6 +266,88 @@ bool AnNdiController::Sample(const StateVector& x, const ControlVector& u_prev, 
   cmd[kThrottle] =
       std::clamp(cmd[kThrottle], ac_->limits.throttle_min, ac_->limits.throttle_max);
   *u = cmd;
+  return true;
+}
+
+bool AnNdiController::Law(const StateVector& x, const ChannelVector& x_a,
+                          const ControlVector& u_prev, double h_ref, double u_ref,
+                          ControlVector* u) const {
+  const AnNdiOptions& o = options_;
+  ChannelVector d_hat = ChannelVector::Zero();
+  if (o.adapt) {
+    RbfInput X;
+    X << x[kU], x[kW], x[kQ], x[kTheta], u_prev[kElevator], u_prev[kThrottle];
+    d_hat = state_.w.transpose() * GaussianFeatures(zscore_.Z(X), kmeans_.centres(), o.widths);
+  }
+  LawValues<double> law;
+  EvaluateLaw<double>(*ac_, o, theta_trim_, x, x_a, d_hat, h_ref, u_ref, &law);
+  if (!(law.g_condition >= o.singular_tolerance) || !std::isfinite(law.det) ||
+      !law.cmd.allFinite()) {
+    return false;
+  }
+  (*u)[kElevator] =
+      std::clamp(law.cmd[kElevator], ac_->limits.elevator_min_rad, ac_->limits.elevator_max_rad);
+  (*u)[kThrottle] =
+      std::clamp(law.cmd[kThrottle], ac_->limits.throttle_min, ac_->limits.throttle_max);
+  return true;
+}
+
+bool AnNdiController::LawJacobian(const StateVector& x, const ChannelVector& x_a,
+                                  const ControlVector& u_prev, double h_ref, double u_ref,
+                                  AnNdiLawJacobian* out) const {
+  // Directions: x (5), x_a (3), u_prev (2), d̂ at fixed Φ (3).
+  constexpr int kN = kNumStates + kNdiChannels + kNumControls + kNdiChannels;
+  constexpr int kDhat = kNumStates + kNdiChannels + kNumControls;
+  using Derivatives = Eigen::Matrix<double, kN, 1>;
+  using Dual = Eigen::AutoDiffScalar<Derivatives>;
+  const AnNdiOptions& o = options_;
+  Eigen::Matrix<Dual, kNumStates, 1> xd;
+  Channels<Dual> ad;
+  Eigen::Matrix<Dual, kNumControls, 1> ud;
+  for (int i = 0; i < kNumStates; ++i) xd[i] = Dual(x[i], kN, i);
+  for (int i = 0; i < kNdiChannels; ++i) ad[i] = Dual(x_a[i], kN, kNumStates + i);
+  for (int j = 0; j < kNumControls; ++j) ud[j] = Dual(u_prev[j], kN, kNumStates + kNdiChannels + j);
+  // d̂ = Ŵᵀ Φ(z(X)) with the statistics and centres held: z_k = (X_k − mean_k)/sd_k.
+  Channels<Dual> d_hat;
+  for (int i = 0; i < kNdiChannels; ++i) d_hat[i] = Dual(0.0, kN, kDhat + i);
+  if (o.adapt) {
+    using std::exp;
+    const Eigen::Matrix<Dual, kRbfInputs, 1> X(
+        (Eigen::Matrix<Dual, kRbfInputs, 1>() << xd[kU], xd[kW], xd[kQ], xd[kTheta],
+         ud[kElevator], ud[kThrottle]).finished());
+    const RbfInput sd = zscore_.StdDev().cwiseMax(RbfInput(o.zscore_floor.data()));
+    Eigen::Matrix<Dual, kRbfInputs, 1> z;
+    for (int k = 0; k < kRbfInputs; ++k) z[k] = (X[k] - zscore_.mean()[k]) / sd[k];
+    for (int j = 0; j < kRbfUnits; ++j) {
+      Dual d2(0.0);
+      for (int k = 0; k < kRbfInputs; ++k) {
+        const Dual e = z[k] - kmeans_.centres()(k, j);
+        d2 += e * e;
+      }
+      const Dual phi = exp(-0.5 * d2 / o.widths[j]);
+      for (int i = 0; i < kNdiChannels; ++i) d_hat[i] += state_.w(j, i) * phi;
+    }
+  }
+  LawValues<Dual> law;
+  EvaluateLaw<Dual>(*ac_, o, theta_trim_, xd, ad, d_hat, h_ref, u_ref, &law);
+  if (!(law.g_condition >= o.singular_tolerance) || !std::isfinite(law.det)) return false;
+  const double lo[kNumControls] = {ac_->limits.elevator_min_rad, ac_->limits.throttle_min};
+  const double hi[kNumControls] = {ac_->limits.elevator_max_rad, ac_->limits.throttle_max};
+  AnNdiLawJacobian j;
+  for (int c = 0; c < kNumControls; ++c) {
+    const double v = law.cmd[c].value();
+    if (!std::isfinite(v) || !law.cmd[c].derivatives().allFinite()) return false;
+    j.u[c] = std::clamp(v, lo[c], hi[c]);
+    j.saturated[c] = v < lo[c] || hi[c] < v;
+    if (j.saturated[c]) continue;  // the rows stay zero
+    const Derivatives& d = law.cmd[c].derivatives();
+    j.K_x.row(c) = d.head<kNumStates>().transpose();
+    j.K_a.row(c) = d.segment<kNdiChannels>(kNumStates).transpose();
+    j.K_u.row(c) = d.segment<kNumControls>(kNumStates + kNdiChannels).transpose();
+    j.K_d.row(c) = d.segment<kNdiChannels>(kDhat).transpose();
+  }
+  j.phi = last_.phi;
+  *out = j;
   return true;
 }
 
@@ -224,6 +368,89 @@ AdaptiveState AnNdiController::Rates(const StateVector& x, const ControlVector& 
     }
   }
   return ds;
+}
+
+}  // namespace icestab
+
+namespace icestab {
+
+MarginStatus AnNdiSampledLoop(const Linearization& plant, const Linearization& nominal,
+                              const AnNdiLawJacobian& law, const AnNdiOptions& options,
+                              const std::array<double, kNumControls>& actuator_tau, double T,
+                              LoopTransfer* out, AnNdiAdaptation adaptation) {
+  if (!(std::isfinite(T) && T > 0.0)) return MarginStatus::kBadInput;
+  if (!(plant.A.allFinite() && plant.B.allFinite() && nominal.A.allFinite() &&
+        nominal.B.allFinite() && law.K_x.allFinite() && law.K_a.allFinite() &&
+        law.K_d.allFinite() && law.K_u.allFinite() && law.phi.allFinite())) {
+    return MarginStatus::kBadInput;
+  }
+  // The inverted channels (the ẇ channel's observer and estimate feed nothing u reads).
+  constexpr std::array<int, 2> kInverted = {kChannelU, kChannelQ};
+  // The continuous part c = [x (5); a (lagged channels); x_a (2); d̂ (2, kLinearized)],
+  // inputs [v (2); u_c (2)].
+  std::array<int, kNumControls> lag{-1, -1};  // index of each channel's lag state in c
+  int n = kNumStates;
+  for (int j = 0; j < kNumControls; ++j) {
+    const double tau = actuator_tau[j];
+    if (!std::isfinite(tau) || tau < 0.0) return MarginStatus::kBadInput;
+    if (tau > 0.0) lag[j] = n++;
+  }
+  const int ia = n;  // first observer state
+  n += 2;
+  const bool estimates = options.adapt && adaptation == AnNdiAdaptation::kLinearized;
+  const int id = n;  // first estimate state
+  if (estimates) n += 2;
+  const int n_prev = options.adapt ? kNumControls : 0;
+  const int N = n + n_prev;
+  HoldStateMatrix Ac = HoldStateMatrix::Zero(n, n);
+  HoldInputMatrix Bc = HoldInputMatrix::Zero(n, 2 * kNumControls);
+  Ac.topLeftCorner<kNumStates, kNumStates>() = plant.A;
+  for (int j = 0; j < kNumControls; ++j) {
+    if (lag[j] >= 0) {
+      Ac.block<kNumStates, 1>(0, lag[j]) = plant.B.col(j);
+      Ac(lag[j], lag[j]) = -1.0 / actuator_tau[j];
+      Bc(lag[j], j) = 1.0 / actuator_tau[j];
+    } else {
+      Bc.block<kNumStates, 1>(0, j) = plant.B.col(j);
+    }
+  }
+  const double phi2 = law.phi.squaredNorm();
+  for (int r = 0; r < 2; ++r) {
+    const int i = kInverted[r];
+    const int s = kChannelState[i];
+    Ac.block<1, kNumStates>(ia + r, 0) = nominal.A.row(s);
+    Ac(ia + r, s) += options.k_a[i];
+    Ac(ia + r, ia + r) = -options.k_a[i];
+    Bc.block<1, kNumControls>(ia + r, kNumControls) = nominal.B.row(s);
+    if (!estimates) continue;
+    Ac(ia + r, id + r) = 1.0;  // + d̂_i in Eq. 23
+    const double gain = options.gamma * options.p[i] * phi2;
+    Ac(id + r, s) = gain;  // Eq. 29 projected on Φ: γP‖Φ‖²(x_i − x_a,i) − γσd̂_i
+    Ac(id + r, ia + r) = -gain;
+    Ac(id + r, id + r) = -options.gamma * options.sigma;
+  }
+  HoldStateMatrix Phi;
+  HoldInputMatrix Gamma;
+  if (!ZeroOrderHold(Ac, Bc, T, &Phi, &Gamma)) return MarginStatus::kBadInput;
+  // K over ξ = [c; u_prev].
+  MarginOutputMatrix K = MarginOutputMatrix::Zero(kNumControls, N);
+  K.leftCols<kNumStates>() = law.K_x;
+  for (int r = 0; r < 2; ++r) {
+    K.col(ia + r) = law.K_a.col(kInverted[r]);
+    if (estimates) K.col(id + r) = law.K_d.col(kInverted[r]);
+  }
+  if (n_prev > 0) K.rightCols<kNumControls>() = law.K_u;
+  out->A.setZero(N, N);
+  out->A.topLeftCorner(n, n) = Phi;
+  out->B.setZero(N, kNumControls);
+  out->B.topRows(n) = Gamma.leftCols<kNumControls>();
+  MarginInputMatrix G = MarginInputMatrix::Zero(N, kNumControls);  // [Γ_u; I]
+  G.topRows(n) = Gamma.rightCols<kNumControls>();
+  if (n_prev > 0) G.bottomRows<kNumControls>().setIdentity();
+  out->A.noalias() += G * K;
+  out->C = -K;
+  out->D.setZero();
+  return MarginStatus::kOk;
 }
 
 }  // namespace icestab

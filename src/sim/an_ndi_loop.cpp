@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <memory>
 
 #include "icestab/sim/rk4.hpp"
 #include "loop_skeleton.hpp"
@@ -99,6 +101,9 @@ AnNdiResult SimulateAnNdi(const Aircraft& ac, const PlantInstance& plant_instanc
   ControlVector mu = ControlVector::Zero();
   detail::LoopSkeleton skeleton(*plant_instance.aircraft, o, x0.head<kNumStates>(), u0, &sum);
   const detail::ControlLimits& lim = skeleton.limits;
+  // The sampled loop's margins at every sample (analysis.margins, docs/controller.md).
+  std::unique_ptr<MarginAnalyzer> margins;
+  LoopMargins sample_margins;  // this sample's (kNotRun when off)
   // The controls the aircraft sees: the actuator positions where there are actuators.
   auto applied = [&](const Y& yy) {
     ControlVector a = u;
@@ -124,6 +129,7 @@ AnNdiResult SimulateAnNdi(const Aircraft& ac, const PlantInstance& plant_instanc
     s.q_cmd = ctl.last().q_cmd;
     loop.samples.push_back(s);
     result.diagnostics.push_back(Diagnose(plant, ac, t, y, applied(y), ctl));
+    result.diagnostics.back().margins = sample_margins;
   };
 
   auto derivative = [&](double tau, const Y& yy) {
@@ -137,6 +143,48 @@ AnNdiResult SimulateAnNdi(const Aircraft& ac, const PlantInstance& plant_instanc
     return dy;
   };
 
+  std::array<double, kNumControls> tau{};
+  if (o.margins) {
+    margins = std::make_unique<MarginAnalyzer>();
+    constexpr double kInf = std::numeric_limits<double>::infinity();
+    sum.min_pm_deg = sum.min_delay_margin_s = sum.min_disk_alpha = kInf;
+    sum.min_disk_gm_db = sum.min_disk_pm_deg = kInf;
+    sum.max_gm_low_db = -kInf;
+    for (int j = 0; j < kNumControls; ++j) tau[j] = plant.actuator_tau(j);
+  }
+  // The loop of the sample just taken at (t, measured x, the previous controls u_prev).
+  auto analyse = [&](double t, const StateVector& x_measured, const ControlVector& u_prev) {
+    sample_margins = LoopMargins{};
+    AnNdiLawJacobian law;
+    Linearization plant_lin, nominal_lin;
+    LoopTransfer loop;
+    MarginStatus built = MarginStatus::kBadInput;
+    if (ctl.LawJacobian(x_measured, ctl.state().x_a, u_prev, o.h_ref_m, o.u_ref_mps, &law)) {
+      plant.Linearize(t, y.head<kNumStates>(), applied(y), &plant_lin);
+      Linearize(ac, ac.aero, x_measured, u, &nominal_lin);
+      built = AnNdiSampledLoop(plant_lin, nominal_lin, law, copt, tau, dt, &loop);
+    }
+    if (built != MarginStatus::kOk) {
+      sample_margins.status = built;
+      sample_margins.message = "the sampled loop could not be built (docs/controller.md)";
+      ++sum.margin_failures;
+      return;
+    }
+    const LoopMargins& m = margins->ComputeDiscrete(loop, dt);
+    sample_margins = m;
+    if (m.status != MarginStatus::kOk) {
+      ++sum.margin_failures;
+      return;
+    }
+    sum.min_pm_deg = std::min({sum.min_pm_deg, m.e.pm_deg, m.t.pm_deg});
+    sum.min_delay_margin_s =
+        std::min({sum.min_delay_margin_s, m.e.delay_margin_s, m.t.delay_margin_s});
+    sum.min_disk_alpha = std::min(sum.min_disk_alpha, m.disk_alpha);
+    sum.min_disk_gm_db = std::min(sum.min_disk_gm_db, m.disk_gm_db);
+    sum.min_disk_pm_deg = std::min(sum.min_disk_pm_deg, m.disk_pm_deg);
+    sum.max_gm_low_db = std::max({sum.max_gm_low_db, m.e.gm_low_db, m.t.gm_low_db});
+  };
+
   sum.lambda_min = sum.lambda_max = 0.0;
   sum.max_cl_abscissa = 0.0;
   sum.min_certificate_margin = 0.0;
@@ -144,14 +192,16 @@ AnNdiResult SimulateAnNdi(const Aircraft& ac, const PlantInstance& plant_instanc
   auto before = [&](int k, double t) {
     if (k > 0) plant.NextStep();
     ControlVector next;
-    if (!ctl.Sample(plant.MeasuredState(y.head<kNumStates>()), u, o.h_ref_m, o.u_ref_mps,
-                    &next)) {
+    const StateVector x_measured = plant.MeasuredState(y.head<kNumStates>());
+    if (!ctl.Sample(x_measured, u, o.h_ref_m, o.u_ref_mps, &next)) {
       skeleton.Stop(FlightStatus::kNdiSingular, t, ctl.failure());
       sampled_ok = false;
       return false;
     }
     mu = (next - u) / dt;
+    const ControlVector u_prev = u;
     u = next;
+    if (margins) analyse(t, x_measured, u_prev);
     record(t);
     return true;
   };
@@ -175,6 +225,7 @@ AnNdiResult SimulateAnNdi(const Aircraft& ac, const PlantInstance& plant_instanc
   // The final sample (the state reached, with the controls last in force).
   if (sampled_ok && y.allFinite()) {
     mu.setZero();
+    sample_margins = LoopMargins{};
     record(t_end);
   }
   skeleton.Finish(t_end);

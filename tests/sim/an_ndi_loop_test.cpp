@@ -1,10 +1,15 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // The AN-NDI loop on the nonlinear aircraft: plain NDI on the clean aircraft, the first-order
 // velocity dynamics the inversion imposes, the RBF's estimate of the icing disturbance, the
-// comparison metrics recomputed from the recorded time series, and no allocation per step.
+// comparison metrics recomputed from the recorded time series, and no allocation per step;
+// the sampled loop's margins (docs/controller.md, "AN-NDI margins"): the held law's Jacobian
+// against central differences, the loop's one-step map against an RK4 integration of the
+// linearized plant and observer, and the records of a flight with margins.
 #include "icestab/sim/an_ndi_loop.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include <gtest/gtest.h>
@@ -151,6 +156,235 @@ TEST(AnNdiLoop, RunAllocatesOnlyItsRecordBuffers) {
   }
   EXPECT_EQ(counts[0], counts[1]);
   EXPECT_LE(counts[1], 8u);
+}
+
+// A controller some samples into an iced climb, with weights that make d̂ depend on x and on
+// u_prev (the Φ path of the law): returns the measured state and previous controls of its
+// last sample.
+struct SampledController {
+  Start s;
+  AnNdiController ctl{TwinOtter(), AnNdiOptions{}, s.trim.x};
+  StateVector x;
+  ControlVector u_prev;
+  double h_ref = 0.0;
+  SampledController() {
+    h_ref = s.trim.x[kH] + 300.0;
+    ControlVector u = s.trim.u;
+    for (int k = 0; k < 6; ++k) {
+      x = s.trim.x;
+      x[kW] += 0.2 * k;
+      x[kQ] += 0.004 * std::sin(k);
+      x[kU] -= 0.1 * k;
+      ctl.state().x_a = ChannelVector(x[kU] - 0.05, x[kW] + 0.1, x[kQ] - 0.002);
+      u_prev = u;
+      EXPECT_TRUE(ctl.Sample(x, u_prev, h_ref, s.trim.x[kU], &u)) << ctl.failure();
+    }
+    for (int i = 0; i < kRbfUnits; ++i) {
+      for (int c = 0; c < kNdiChannels; ++c) ctl.state().w(i, c) = 0.3 * (i + 1) - 0.2 * c;
+    }
+  }
+};
+
+TEST(AnNdiMargins, HeldLawJacobianMatchesCentralDifferences) {
+  SampledController sc;
+  const AnNdiController& ctl = sc.ctl;
+  const double u_ref = sc.s.trim.x[kU];
+  const ChannelVector x_a = ctl.state().x_a;
+  AnNdiLawJacobian J;
+  ASSERT_TRUE(ctl.LawJacobian(sc.x, x_a, sc.u_prev, sc.h_ref, u_ref, &J));
+  ASSERT_FALSE(J.saturated[0] || J.saturated[1]);
+  ControlVector u0;
+  ASSERT_TRUE(ctl.Law(sc.x, x_a, sc.u_prev, sc.h_ref, u_ref, &u0));
+  EXPECT_EQ(J.u, u0);
+  // Fourth-order central differences of Law, step 1e-7 of each argument's scale: Φ's
+  // z-scores magnify θ by 1/std = 1e4 (its floor; θ has not moved), so a narrow unit's
+  // Gaussian varies on 1e-5 rad; truncation O(h⁴) and rounding O(ε/h) both stay below 1e-7
+  // relative. Tolerance 1e-6 of the row's largest entry.
+  constexpr double kFdTol = 1e-6;
+  Eigen::Matrix<double, 2, 10> fd, ad;
+  ad << J.K_x, J.K_a, J.K_u;
+  for (int k = 0; k < 10; ++k) {
+    StateVector x = sc.x;
+    ChannelVector a = x_a;
+    ControlVector up = sc.u_prev;
+    double* v = k < 5 ? &x[k] : k < 8 ? &a[k - 5] : &up[k - 8];
+    const double h = 1e-7 * std::max(1.0, std::abs(*v));
+    const double v0 = *v;
+    ControlVector f[4];
+    const double offsets[4] = {-2.0, -1.0, 1.0, 2.0};
+    for (int i = 0; i < 4; ++i) {
+      *v = v0 + offsets[i] * h;
+      ASSERT_TRUE(ctl.Law(x, a, up, sc.h_ref, u_ref, &f[i]));
+    }
+    fd.col(k) = (f[0] - 8.0 * f[1] + 8.0 * f[2] - f[3]) / (12.0 * h);
+  }
+  for (int r = 0; r < 2; ++r) {
+    const double scale = ad.row(r).cwiseAbs().maxCoeff();
+    ASSERT_GT(scale, 0.0);
+    EXPECT_LT((ad.row(r) - fd.row(r)).cwiseAbs().maxCoeff(), kFdTol * scale)
+        << "row " << r << "\nAD " << ad.row(r) << "\nFD " << fd.row(r);
+  }
+  // ∂u/∂d̂ at fixed Φ: moving Ŵ_i by ε·Φ/‖Φ‖² moves d̂_i by ε and nothing else.
+  AnNdiController moved = ctl;
+  const RbfFeatures phi = J.phi;
+  ASSERT_GT(phi.squaredNorm(), 0.0);
+  for (int i = 0; i < kNdiChannels; ++i) {
+    const double eps = 1e-6;
+    ControlVector plus, minus;
+    moved.state().w.col(i) = ctl.state().w.col(i) + (eps / phi.squaredNorm()) * phi;
+    ASSERT_TRUE(moved.Law(sc.x, x_a, sc.u_prev, sc.h_ref, u_ref, &plus));
+    moved.state().w.col(i) = ctl.state().w.col(i) - (eps / phi.squaredNorm()) * phi;
+    ASSERT_TRUE(moved.Law(sc.x, x_a, sc.u_prev, sc.h_ref, u_ref, &minus));
+    moved.state().w.col(i) = ctl.state().w.col(i);
+    const ControlVector fd_d = (plus - minus) / (2.0 * eps);  // Law is linear in d̂
+    EXPECT_LT((J.K_d.col(i) - fd_d).cwiseAbs().maxCoeff(), 1e-7 * J.K_d.cwiseAbs().maxCoeff())
+        << "channel " << i << ": " << J.K_d.col(i).transpose() << " vs " << fd_d.transpose();
+  }
+  // The Φ path is there: u depends on u_prev (which only Φ reads).
+  EXPECT_GT(J.K_u.cwiseAbs().maxCoeff(), 1e-6 * ad.cwiseAbs().maxCoeff());
+}
+
+TEST(AnNdiMargins, HeldLawAtTheSampleIsWhatTheSampleCommanded) {
+  const Start s;
+  AnNdiController ctl(TwinOtter(), AnNdiOptions{}, s.trim.x);
+  StateVector x = s.trim.x;
+  x[kW] += 0.5;
+  x[kH] -= 10.0;
+  ctl.state().w.setConstant(0.7);
+  ControlVector u, held;
+  ASSERT_TRUE(ctl.Sample(x, s.trim.u, s.trim.x[kH], s.trim.x[kU], &u));
+  ASSERT_TRUE(ctl.Law(x, ctl.state().x_a, s.trim.u, s.trim.x[kH], s.trim.x[kU], &held));
+  EXPECT_NEAR((held - u).norm(), 0.0, 1e-14);
+}
+
+TEST(AnNdiMargins, SampledLoopStepsLikeTheIntegratedLinearization) {
+  // The closed loop of AnNdiSampledLoop (v = u_c: Ad + Bd·K) against one period of the
+  // continuous linearization integrated by RK4 with 2000 sub-steps from each unit state, the
+  // command held: plant ẋ = A x + B a, an elevator lag ȧ = (u_c − a)/τ, on the u̇ and q̇
+  // channels the observer ẋ_a = N_A x + N_B u_c + d̂ + k_a(x_i − x_a) and the estimate
+  // ḋ = γP‖Φ‖²(x_i − x_a) − γσd̂, and u_prev ← u_c; with the weights held, no estimate states.
+  SampledController sc;
+  const AnNdiController& ctl = sc.ctl;
+  AnNdiLawJacobian J;
+  ASSERT_TRUE(ctl.LawJacobian(sc.x, ctl.state().x_a, sc.u_prev, sc.h_ref, sc.s.trim.x[kU], &J));
+  ASSERT_GT(J.phi.squaredNorm(), 1e-3);
+  Linearization plant, nominal;
+  Linearize(TwinOtter(), testing::TwinOtterIce(3.0).At(50.0), sc.x, J.u, &plant);
+  Linearize(TwinOtter(), TwinOtter().aero, sc.x, J.u, &nominal);
+  const std::array<double, kNumControls> tau = {0.05, 0.0};  // an elevator lag only
+  const double T = 0.1;
+  const AnNdiOptions& o = ctl.options();
+  for (const bool linearized : {true, false}) {
+    LoopTransfer L;
+    ASSERT_EQ(AnNdiSampledLoop(plant, nominal, J, o, tau, T, &L,
+                               linearized ? AnNdiAdaptation::kLinearized : AnNdiAdaptation::kHeld),
+              MarginStatus::kOk);
+    const int n = linearized ? 12 : 10;  // [x (5); a_e; x_a (u, q); d̂ (u, q); u_prev (2)]
+    ASSERT_EQ(L.A.rows(), n);
+    const int id = 8, ip = linearized ? 10 : 8;
+    const Eigen::MatrixXd closed =
+        Eigen::MatrixXd(L.A) - Eigen::MatrixXd(L.B) * Eigen::MatrixXd(L.C);
+    const int ch[2] = {kChannelU, kChannelQ};
+    auto command = [&](const Eigen::VectorXd& xi) {
+      Eigen::Vector2d u = J.K_x * xi.head(5) + J.K_u * xi.segment(ip, 2);
+      for (int r = 0; r < 2; ++r) {
+        u += J.K_a.col(ch[r]) * xi[6 + r];
+        if (linearized) u += J.K_d.col(ch[r]) * xi[id + r];
+      }
+      return u;
+    };
+    Eigen::MatrixXd stepped(n, n);
+    for (int c = 0; c < n; ++c) {
+      Eigen::VectorXd xi = Eigen::VectorXd::Unit(n, c);
+      const Eigen::Vector2d uc = command(xi);
+      auto field = [&](const Eigen::VectorXd& z) {
+        Eigen::VectorXd dz = Eigen::VectorXd::Zero(n);
+        const Eigen::Vector2d applied(z[5], uc[1]);
+        dz.head(5) = plant.A * z.head(5) + plant.B * applied;
+        dz[5] = (uc[0] - z[5]) / tau[0];
+        for (int r = 0; r < 2; ++r) {
+          const int st = kChannelState[ch[r]];
+          const double e_a = z[st] - z[6 + r];
+          dz[6 + r] = nominal.A.row(st).dot(z.head(5)) + nominal.B.row(st).dot(uc) +
+                      o.k_a[ch[r]] * e_a;
+          if (!linearized) continue;
+          dz[6 + r] += z[id + r];
+          dz[id + r] = o.gamma * o.p[ch[r]] * J.phi.squaredNorm() * e_a -
+                       o.gamma * o.sigma * z[id + r];
+        }
+        return dz;
+      };
+      const int steps = 2000;
+      const double h = T / steps;
+      for (int k = 0; k < steps; ++k) {
+        const Eigen::VectorXd k1 = field(xi), k2 = field(xi + 0.5 * h * k1),
+                              k3 = field(xi + 0.5 * h * k2), k4 = field(xi + h * k3);
+        xi += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+      }
+      xi.segment(ip, 2) = uc;
+      stepped.col(c) = xi;
+    }
+    EXPECT_LT((closed - stepped).cwiseAbs().maxCoeff(), 1e-9 * stepped.cwiseAbs().maxCoeff())
+        << (linearized ? "linearized" : "held");
+  }
+}
+
+TEST(AnNdiMargins, FlightRecordsEverySampleAndTheWorstOverTheRun) {
+  const Start s;
+  ClosedLoopOptions o;
+  o.h_ref_m = s.trim.x[kH] + 50.0;
+  o.u_ref_mps = s.trim.x[kU];
+  o.simulation.t_end_s = 20.0;
+  const AnNdiResult off = SimulateAnNdi(TwinOtter(), Ice(3.0), s.x0, s.trim.u, AnNdiOptions{}, o);
+  o.margins = true;
+  const AnNdiResult r = SimulateAnNdi(TwinOtter(), Ice(3.0), s.x0, s.trim.u, AnNdiOptions{}, o);
+  ASSERT_EQ(r.loop.summary.status, FlightStatus::kOk) << r.loop.summary.message;
+  // The analysis does not touch the flight.
+  ASSERT_EQ(r.loop.samples.size(), off.loop.samples.size());
+  for (std::size_t k = 0; k < r.loop.samples.size(); ++k) {
+    ASSERT_EQ(r.loop.samples[k].base.h, off.loop.samples[k].base.h);
+    ASSERT_EQ(r.loop.samples[k].delta_e_cmd, off.loop.samples[k].delta_e_cmd);
+  }
+  EXPECT_TRUE(std::isnan(off.loop.summary.min_pm_deg));
+  const ClosedLoopSummary& m = r.loop.summary;
+  EXPECT_EQ(m.margin_failures, 0);
+  double pm = std::numeric_limits<double>::infinity(), alpha = pm, delay = pm;
+  for (std::size_t k = 0; k + 1 < r.diagnostics.size(); ++k) {
+    const LoopMargins& lm = r.diagnostics[k].margins;
+    ASSERT_EQ(lm.status, MarginStatus::kOk) << "row " << k << ": " << lm.message;
+    EXPECT_TRUE(lm.closed_loop_stable) << "row " << k;
+    pm = std::min({pm, lm.e.pm_deg, lm.t.pm_deg});
+    delay = std::min({delay, lm.e.delay_margin_s, lm.t.delay_margin_s});
+    alpha = std::min(alpha, lm.disk_alpha);
+    // Every frequency lies on the half circle [0, π/T].
+    for (double w : {lm.e.wc, lm.t.wc, lm.disk_w}) {
+      if (!std::isnan(w)) EXPECT_LE(w, std::numbers::pi / o.simulation.dt_s * (1 + 1e-12));
+    }
+  }
+  EXPECT_EQ(r.diagnostics.back().margins.status, MarginStatus::kNotRun);  // no sample there
+  EXPECT_EQ(m.min_pm_deg, pm);
+  EXPECT_EQ(m.min_delay_margin_s, delay);
+  EXPECT_EQ(m.min_disk_alpha, alpha);
+  EXPECT_GT(alpha, 0.0);
+  EXPECT_TRUE(std::isfinite(m.min_pm_deg));
+}
+
+TEST(AnNdiMargins, RunWithMarginsAllocatesOnlyItsRecordBuffersAndAnalyzer) {
+  const Start s;
+  std::size_t counts[2];
+  const double t_ends[2] = {10.0, 100.0};
+  for (int i = 0; i < 2; ++i) {
+    ClosedLoopOptions o;
+    o.h_ref_m = 1800.0;
+    o.margins = true;
+    o.simulation.t_end_s = t_ends[i];
+    const testing::AllocationScope scope;
+    const AnNdiResult r = SimulateAnNdi(TwinOtter(), Ice(3.0), s.x0, s.trim.u, AnNdiOptions{}, o);
+    counts[i] = scope.count();
+    ASSERT_EQ(r.loop.summary.status, FlightStatus::kOk);
+  }
+  EXPECT_EQ(counts[0], counts[1]);
+  EXPECT_LE(counts[1], 9u);
 }
 
 TEST(AnNdiLoop, SingularControlMatrixEndsTheRunWithItsStatus) {

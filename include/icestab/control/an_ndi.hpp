@@ -27,6 +27,7 @@
 
 #include <Eigen/Core>
 
+#include "icestab/control/margins.hpp"
 #include "icestab/model/aircraft.hpp"
 #include "icestab/model/dynamics.hpp"
 
@@ -153,6 +154,35 @@ struct AnNdiSample {
   double g_condition = 0.0;  ///< |det g| / (‖g_u‖·‖g_q‖)
 };
 
+/// The sampled control law u[k] = ĝ(x[k], x_a[k], d̂, u[k−1]) of one sample with the
+/// adaptation's slow parts held (docs/controller.md, "AN-NDI margins"): Eq. 31 clamped to the
+/// limits, with d̂ = Ŵᵀ Φ(z(X)), X = [u, w, q, θ, u[k−1]], the centres and the z-score
+/// statistics (mean, std) as they stand after that sample's updates. Its Jacobians:
+struct AnNdiLawJacobian {
+  ControlVector u = ControlVector::Zero();  ///< ĝ at the point (clamped)
+  Eigen::Matrix<double, kNumControls, kNumStates> K_x =
+      Eigen::Matrix<double, kNumControls, kNumStates>::Zero();  ///< ∂u/∂x (measured x)
+  Eigen::Matrix<double, kNumControls, kNdiChannels> K_a =
+      Eigen::Matrix<double, kNumControls, kNdiChannels>::Zero();  ///< ∂u/∂x_a (observer)
+  /// ∂u/∂d̂ at fixed Φ (the estimate's own channel; −g⁻¹ on the inverted channels).
+  Eigen::Matrix<double, kNumControls, kNdiChannels> K_d =
+      Eigen::Matrix<double, kNumControls, kNdiChannels>::Zero();
+  Eigen::Matrix<double, kNumControls, kNumControls> K_u =
+      Eigen::Matrix<double, kNumControls, kNumControls>::Zero();  ///< ∂u/∂u[k−1] (through Φ)
+  RbfFeatures phi = RbfFeatures::Zero();  ///< the sample's Φ (held over the period)
+  /// A channel whose unclamped command is beyond its limit: its rows are zero.
+  std::array<bool, kNumControls> saturated{};
+};
+
+/// What of the adaptation is a state of the analysed loop (docs/controller.md).
+enum class AnNdiAdaptation {
+  /// The estimates d̂_i = Ŵ_iᵀΦ at the sample's Φ are loop states (per inverted channel):
+  /// linearized, Eq. 29 is ḋ_i = γ·P_i·‖Φ‖²·e_a,i − γσ·d̂_i, exact while Φ is held. Default.
+  kLinearized,
+  /// The weights Ŵ are frozen (d̂ changes only through Φ(x)): the frozen-weight loop.
+  kHeld,
+};
+
 class AnNdiController {
  public:
   /// @param x0 the initial state: the observer starts there (e_a(0) = 0) and θ_trim of the
@@ -166,6 +196,17 @@ class AnNdiController {
   /// singular or a value is not finite; failure() says why.
   bool Sample(const StateVector& x, const ControlVector& u_prev, double h_ref, double u_ref,
               ControlVector* u);
+
+  /// The held law ĝ (AnNdiLawJacobian) at measured x, observer state x_a and previous
+  /// controls u_prev: what Sample would command there if its statistics, centres and weights
+  /// did not move. Call after Sample. False (and *u unchanged) when g(x) is singular or the
+  /// value not finite. No allocation; does not change the controller.
+  bool Law(const StateVector& x, const ChannelVector& x_a, const ControlVector& u_prev,
+           double h_ref, double u_ref, ControlVector* u) const;
+  /// ĝ and its exact Jacobians (forward-mode AD, 13 directions) at the same arguments.
+  /// False as Law. No allocation.
+  bool LawJacobian(const StateVector& x, const ChannelVector& x_a, const ControlVector& u_prev,
+                   double h_ref, double u_ref, AnNdiLawJacobian* out) const;
 
   /// ṡ of the adaptive states at measured x with controls u and the sample's Φ held.
   AdaptiveState Rates(const StateVector& x, const ControlVector& u, const AdaptiveState& s) const;
@@ -190,5 +231,30 @@ class AnNdiController {
   AnNdiSample last_;
   std::string failure_;
 };
+
+/// AN-NDI's sampled loop at one sample, broken at the plant inputs (docs/controller.md, "AN-NDI
+/// margins"): the plant ẋ = A x + B a with actuator lags ȧ_j = (v_j − a_j)/τ_j (a_j = v_j
+/// where τ_j = 0); on the inverted channels i ∈ {u̇, q̇} the observer (Eq. 23)
+/// ẋ_a,i = f_i(x) + g_i(x)u_c + d̂_i + k_a,i(x_i − x_a,i) linearized on the nominal model and,
+/// with kLinearized, the estimates ḋ_i = γP_i‖Φ‖²(x_i − x_a,i) − γσd̂_i — all driven over the
+/// period T by the held plant input v and the held command u_c (zero-order hold, exact:
+/// ZeroOrderHold); the previous command u_prev[k+1] = u_c[k] (Φ reads it) when adapting; and
+/// the held law u_c = K_x x + K_a x_a + K_d d̂ + K_u u_prev. (The ẇ channel's observer and
+/// estimate feed nothing the controls read: left out.) L(z) maps v to −u_c:
+///   ξ = [x (5); a (lagged channels); x_a (2); d̂ (2, kLinearized); u_prev (2, adapting)],
+///   Ad = [[Φ, 0], [0, 0]] + [Γ_u; I]·K,  Bd = [Γ_v; 0],  Cd = −K,  Dd = 0.
+/// @param plant the true plant's Jacobians at the sample (true state, applied controls).
+/// @param nominal the controller's nominal model's Jacobians at the measured state and the
+///   new command (what its observer integrates).
+/// @param law the held law's Jacobians at the sample (AnNdiController::LawJacobian).
+/// @param actuator_tau the plant's actuator lags on [δe, δt] (s; 0: none).
+/// @param T the sample period (s, > 0).
+/// @returns kOk, or kBadInput (non-finite entries, T ≤ 0, a negative lag) with `out`
+///   untouched. Order ≤ 13. No allocation.
+MarginStatus AnNdiSampledLoop(const Linearization& plant, const Linearization& nominal,
+                              const AnNdiLawJacobian& law, const AnNdiOptions& options,
+                              const std::array<double, kNumControls>& actuator_tau, double T,
+                              LoopTransfer* out,
+                              AnNdiAdaptation adaptation = AnNdiAdaptation::kLinearized);
 
 }  // namespace icestab

@@ -5,7 +5,10 @@
 /// k-means centres, Φ, Eq. 31); over the step the controls and Φ are held and the aircraft, the
 /// disturbance observer (Eq. 23) and the RBF weights (Eq. 29) are integrated together by RK4.
 /// The run records what an ARS-LQR run records (no frozen-time designs: AN-NDI has none) and
-/// its own diagnostics. A run never throws for numerical trouble.
+/// its own diagnostics. With ClosedLoopOptions::margins every sample's control law is
+/// linearized with its adaptation held and the margins of the sampled loop are computed
+/// (docs/controller.md, "AN-NDI margins"); the summary's worst margins are over the samples.
+/// A run never throws for numerical trouble.
 
 #include <vector>
 
@@ -29,6 +32,10 @@ struct AnNdiDiagnostic {
   double q_cmd = 0.0;
   double climb_cmd = 0.0;
   double g_condition = 0.0;
+  /// With ClosedLoopOptions::margins: the margins of the sampled loop of this sample
+  /// (AnNdiSampledLoop, MarginAnalyzer::ComputeDiscrete); status kNotRun on the final row
+  /// (no sample there) and when off.
+  LoopMargins margins;
 };
 
 struct AnNdiResult {
@@ -39,8 +46,8 @@ struct AnNdiResult {
 /// Runs AN-NDI from x0 with initial controls u0 (normally the trim). Of `options` it uses the
 /// simulation settings, the references, the saturation limit, the settling bands,
 /// alpha_trim_rad and the record switches (steps, control update and the eigenvalue-based RK4
-/// sub-stepping are ARS-LQR's). Each 0.1 s step is integrated with `substeps` equal RK4
-/// sub-steps. Allocates only the record buffers.
+/// sub-stepping are ARS-LQR's) and `margins`. Each 0.1 s step is integrated with `substeps`
+/// equal RK4 sub-steps. Allocates only the record buffers (and, with margins, one analyzer).
 AnNdiResult SimulateAnNdi(const Aircraft& ac, const IcingModel& icing, const FullState& x0,
                           const ControlVector& u0, const AnNdiOptions& controller_options,
                           const ClosedLoopOptions& options, int substeps = 1);
