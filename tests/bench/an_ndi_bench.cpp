@@ -2,7 +2,8 @@
 // AN-NDI benchmarks (docs/performance.md): one controller sample (statistics, k-means, Φ,
 // cascade, Eq. 31), the adaptive-state rates of one RK4 stage, and 100 s closed-loop runs on
 // the fig11 climb and the fig12 cruise at κ = 3 — beside the ARS-LQR run of the same flight,
-// measured in the same program.
+// measured in the same program; the climb again with the sampled loop's margins at every
+// sample (analysis.margins, docs/controller.md).
 #include <benchmark/benchmark.h>
 
 #include "icestab/control/an_ndi.hpp"
@@ -59,6 +60,21 @@ void BM_AnNdi100s(benchmark::State& state) {
 }
 // Args: {climb (1) or cruise (0), records on (1) or off (0)}.
 BENCHMARK(BM_AnNdi100s)->Args({1, 1})->Args({0, 1})->Args({1, 0})->Unit(benchmark::kMillisecond);
+
+void BM_AnNdi100sClimbMargins(benchmark::State& state) {
+  const Setup& s = S();
+  ClosedLoopOptions o;
+  o.h_ref_m = 1800.0;
+  o.margins = true;
+  for (auto _ : state) {
+    const AnNdiResult r = SimulateAnNdi(s.ac, s.icing, s.x0, s.trim.u, PaperClimbAnNdi(), o);
+    if (r.loop.summary.status != FlightStatus::kOk || r.loop.summary.margin_failures != 0) {
+      state.SkipWithError("run failed");
+    }
+    benchmark::DoNotOptimize(r.loop.summary.min_pm_deg);
+  }
+}
+BENCHMARK(BM_AnNdi100sClimbMargins)->Unit(benchmark::kMillisecond);
 
 void BM_ArsLqr100sClimbBeside(benchmark::State& state) {
   const Setup& s = S();

@@ -349,9 +349,13 @@ def check_comparison(results, report, problems):
                      f"{nearest_rank(vals, 0.95):.4g}]")
             lines = [ln for ln in table.splitlines() if ln.startswith(f"| {m} |")]
             cells = [c.strip() for c in lines[0].strip("|").split("|")] if lines else []
-            if len(cells) < 4 or cells[2] != shown or cells[3] != "—":
+            # The variant's margins where it has them (AN-NDI's sampled loop), else "—".
+            vv = sorted(norm.get((pair.split(" vs ", 1)[0], k, m), []))
+            variant = (f"{nearest_rank(vv, 0.5):.4g} [{nearest_rank(vv, 0.05):.4g}, "
+                       f"{nearest_rank(vv, 0.95):.4g}]") if vv else "—"
+            if len(cells) < 4 or cells[2] != shown or cells[3] != variant:
                 problems.append(f"report.md, {heading}: {m} row {cells}, expected the "
-                                f"reference's {shown} and '—' for the variant")
+                                f"reference's {shown} and {variant} for the variant")
     if norm and tables == 0:
         problems.append("report.md's comparison tables show no margins")
     print(f"comparison.csv: {len(norm)} margin rows agree with runs.csv; report.md shows them")
