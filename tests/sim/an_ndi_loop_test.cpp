@@ -369,6 +369,42 @@ TEST(AnNdiMargins, FlightRecordsEverySampleAndTheWorstOverTheRun) {
   EXPECT_TRUE(std::isfinite(m.min_pm_deg));
 }
 
+TEST(AnNdiMargins, ActuatorLagsOnBothChannelsLowerThePhaseMargins) {
+  // The largest sampled loop (order 13: both lags, observer, estimates, u[k−1]) is analysed at
+  // every sample, and the lags cost phase.
+  const Start s;
+  const Aircraft ac = TwinOtter();
+  const IcingModel ice = Ice(3.0);
+  ClosedLoopOptions o;
+  o.h_ref_m = s.trim.x[kH] + 50.0;
+  o.u_ref_mps = s.trim.x[kU];
+  o.simulation.t_end_s = 10.0;
+  o.margins = true;
+  PlantSpec spec;
+  spec.actuators.elevator.tau_s = 0.05;
+  spec.actuators.throttle.tau_s = 1.0;
+  const AnNdiResult lagged =
+      SimulateAnNdi(ac, MakePlant(ac, ice, s.trim.x, spec), s.x0, s.trim.u, AnNdiOptions{}, o);
+  const AnNdiResult plain = SimulateAnNdi(ac, ice, s.x0, s.trim.u, AnNdiOptions{}, o);
+  ASSERT_EQ(lagged.loop.summary.status, FlightStatus::kOk) << lagged.loop.summary.message;
+  EXPECT_EQ(lagged.loop.summary.margin_failures, 0);
+  ASSERT_EQ(lagged.diagnostics.size(), plain.diagnostics.size());
+  for (std::size_t k = 0; k + 1 < lagged.diagnostics.size(); ++k) {
+    const LoopMargins& a = lagged.diagnostics[k].margins;
+    const LoopMargins& b = plain.diagnostics[k].margins;
+    ASSERT_EQ(a.status, MarginStatus::kOk) << "row " << k << ": " << a.message;
+    ASSERT_EQ(b.status, MarginStatus::kOk) << "row " << k << ": " << b.message;
+  }
+  // At t = 0 both loops are linearized at the same trim: the lags cost phase and delay margin
+  // on both channels; over the run the least PM is lower.
+  const LoopMargins& a = lagged.diagnostics.front().margins;
+  const LoopMargins& b = plain.diagnostics.front().margins;
+  EXPECT_LT(a.e.pm_deg, b.e.pm_deg);
+  EXPECT_LT(a.t.pm_deg, b.t.pm_deg);
+  EXPECT_LT(a.e.delay_margin_s, b.e.delay_margin_s);
+  EXPECT_LT(lagged.loop.summary.min_pm_deg, plain.loop.summary.min_pm_deg);
+}
+
 TEST(AnNdiMargins, RunWithMarginsAllocatesOnlyItsRecordBuffersAndAnalyzer) {
   const Start s;
   std::size_t counts[2];
