@@ -36,7 +36,7 @@ void FillRow(const FlightSpec& flight, const FlightResult& r, RunRow* row) {
   row->max_coupled_abscissa = lqr ? m.max_coupled_abscissa : kNaN;
   row->max_true_cl_abscissa = lqr ? m.max_true_cl_abscissa : kNaN;
   row->min_true_certificate_margin = lqr ? m.min_true_certificate_margin : kNaN;
-  row->min_pm_deg = m.min_pm_deg;  // NaN unless ARS-LQR with analysis.margins
+  row->min_pm_deg = m.min_pm_deg;  // NaN unless analysis.margins (ARS-LQR or AN-NDI)
   row->min_delay_margin_s = m.min_delay_margin_s;
   row->min_disk_alpha = m.min_disk_alpha;
   row->min_disk_gm_db = m.min_disk_gm_db;
