@@ -176,13 +176,29 @@ ManifestSummary ReadManifest(const fs::path& dir) {
     m.runs_total = j.at("runs_total").get<std::int64_t>();
     m.runs_done = j.at("runs_done").get<std::int64_t>();
     m.complete = j.at("complete").get<bool>();
-    m.campaign_hash = std::stoull(j.at("campaign_fnv1a64").get<std::string>(), nullptr, 16);
+    const std::string hash = j.at("campaign_fnv1a64").get<std::string>();
+    if (hash.empty() || hash.size() > 16 ||
+        hash.find_first_not_of("0123456789abcdefABCDEF") != std::string::npos) {
+      throw std::runtime_error("campaign_fnv1a64 is \"" + hash +
+                               "\", not a hexadecimal 64-bit hash");
+    }
+    m.campaign_hash = std::stoull(hash, nullptr, 16);
     m.git_commit = j.at("git_commit").get<std::string>();
     m.started_utc = j.at("started_utc").get<std::string>();
     m.ltv_windows_format = j.value("ltv_windows", std::string());
     if (j.contains("shard")) {
       m.shard.index = j.at("shard").at("index").get<int>();
       m.shard.count = j.at("shard").at("count").get<int>();
+    }
+    if (m.runs_total < 0 || m.runs_done < 0 || m.runs_done > m.runs_total) {
+      throw std::runtime_error("runs_done " + std::to_string(m.runs_done) + " of runs_total " +
+                               std::to_string(m.runs_total) +
+                               ": counts must satisfy 0 <= runs_done <= runs_total");
+    }
+    if (m.complete && m.runs_done != m.runs_total) {
+      throw std::runtime_error("complete is true with runs_done " +
+                               std::to_string(m.runs_done) + " of " +
+                               std::to_string(m.runs_total));
     }
   } catch (const std::exception& e) {
     throw std::runtime_error(path.string() + ": not an icestab results manifest: " + e.what());

@@ -229,7 +229,9 @@ TEST(Engine, KilledCampaignWithWindowSeriesResumesToTheUninterruptedBytes) {
     const std::optional<std::vector<LtvWindow>> w = store.LtvWindows(r.run_id);
     ASSERT_TRUE(w.has_value()) << r.run_id;
     // 100 s, 10 s windows every 1 s: starts 0 … 90 s (fewer for a run that stopped early).
-    if (r.status == "ok") EXPECT_EQ(w->size(), 91u) << r.run_id;
+    if (r.status == "ok") {
+      EXPECT_EQ(w->size(), 91u) << r.run_id;
+    }
     EXPECT_LE(w->size(), 91u) << r.run_id;
   }
 }
@@ -710,6 +712,40 @@ TEST(Manifest, CarriesWhatTheFigureScriptNeeds) {
     EXPECT_EQ(back.runs_total, campaign.run_count);
     EXPECT_EQ(back.started_utc, "2000-01-01T00:00:00Z");
     EXPECT_FALSE(back.complete);
+  }
+}
+
+TEST(Engine, ManifestWithImpossibleCountsOrHashIsRefused) {
+  // Issue 18: a manifest's runs_total of −5 printed "16 of -5", and a bad hash "stoull".
+  const Campaign campaign = LoadCampaign(kSource / "campaigns/smoke.toml");
+  const fs::path dir = Fresh("bad_manifest");
+  StoreCounts counts;
+  counts.total = campaign.run_count;
+  WriteManifest(dir, campaign, counts, "2000-01-01T00:00:00Z", "");
+  const nlohmann::json good = nlohmann::json::parse(Slurp(dir / "manifest.json"));
+  ASSERT_NO_THROW(ReadManifest(dir));
+  const std::vector<std::pair<std::string, nlohmann::json>> cases = {
+      {"runs_total", -5},          {"runs_done", -1},
+      {"runs_done", 1'000'000},    {"campaign_fnv1a64", "xyz"},
+      {"campaign_fnv1a64", ""},    {"campaign_fnv1a64", "0123456789abcdef0"},
+      {"complete", true}};
+  for (const auto& [key, value] : cases) {
+    nlohmann::json bad = good;
+    bad[key] = value;
+    std::ofstream(dir / "manifest.json", std::ios::trunc) << bad.dump();
+    try {
+      ReadManifest(dir);
+      ADD_FAILURE() << key << " = " << value.dump() << " was accepted";
+    } catch (const std::runtime_error& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("manifest.json"), std::string::npos) << what;
+      EXPECT_EQ(what.find("stoull"), std::string::npos) << what;
+      EXPECT_NE(what.find(key == "complete" ? "complete" : key == "campaign_fnv1a64"
+                                                                ? "campaign_fnv1a64"
+                                                                : "runs_"),
+                std::string::npos)
+          << what;
+    }
   }
 }
 
