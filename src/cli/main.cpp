@@ -414,6 +414,13 @@ icestab::EngineOptions MakeEngineOptions(const RunArgs& a, const std::string& ou
 }
 
 // Prints the closing summary of a campaign run and writes its report; returns the exit code.
+// The store's files, as written (the window series only with analysis.ltv).
+void PrintResultsLine(const std::string& out) {
+  std::string files = "manifest.json,runs.csv,timings.csv,frozen.bin,frozen.idx";
+  if (fs::exists(fs::path(out) / "ltv_windows.bin")) files += ",ltv_windows.bin,ltv_windows.idx";
+  std::printf("Results: %s/{%s}\n", out.c_str(), files.c_str());
+}
+
 int FinishRunCommand(const icestab::Campaign& c, const RunArgs& a, const std::string& out,
                      const icestab::CampaignOutcome& r) {
   if (isatty(STDERR_FILENO) != 0) std::fprintf(stderr, "\n");
@@ -437,8 +444,7 @@ int FinishRunCommand(const icestab::Campaign& c, const RunArgs& a, const std::st
                 r.ingest_busy_s > 0 ? static_cast<double>(r.ingested_records) / r.ingest_busy_s : 0.0,
                 r.ingest_busy_s > 0 ? mb / r.ingest_busy_s : 0.0);
   }
-  std::printf("Results: %s/{manifest.json,runs.csv,timings.csv,frozen.bin,frozen.idx}\n",
-              out.c_str());
+  PrintResultsLine(out);
   if (r.shard.active()) {
     if (r.complete) {
       std::printf("Shard %s done; with every shard done, `icestab merge DIR_1 ... DIR_%d --out "
@@ -466,8 +472,7 @@ int RunMerge(const std::vector<std::string>& dirs, const std::string& out, bool 
   for (const auto& [status, count] : r.status_counts) {
     std::printf("  %-16s %lld\n", status.c_str(), static_cast<long long>(count));
   }
-  std::printf("Results: %s/{manifest.json,runs.csv,timings.csv,frozen.bin,frozen.idx}\n",
-              out.c_str());
+  PrintResultsLine(out);
   if (report) PrintReport(icestab::WriteReport(out, fs::path(out) / "report"));
   return 0;
 }
