@@ -321,7 +321,8 @@ TEST(AnNdiMargins, SampledLoopStepsLikeTheIntegratedLinearization) {
                               k3 = field(xi + 0.5 * h * k2), k4 = field(xi + h * k3);
         xi += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
       }
-      xi.segment(ip, 2) = uc;
+      xi[ip] = uc[0];  // element-wise: GCC 12 misreads a 2-vector into a segment (-Wstringop-overread)
+      xi[ip + 1] = uc[1];
       stepped.col(c) = xi;
     }
     EXPECT_LT((closed - stepped).cwiseAbs().maxCoeff(), 1e-9 * stepped.cwiseAbs().maxCoeff())
@@ -358,7 +359,9 @@ TEST(AnNdiMargins, FlightRecordsEverySampleAndTheWorstOverTheRun) {
     alpha = std::min(alpha, lm.disk_alpha);
     // Every frequency lies on the half circle [0, π/T].
     for (double w : {lm.e.wc, lm.t.wc, lm.disk_w}) {
-      if (!std::isnan(w)) EXPECT_LE(w, std::numbers::pi / o.simulation.dt_s * (1 + 1e-12));
+      if (!std::isnan(w)) {
+        EXPECT_LE(w, std::numbers::pi / o.simulation.dt_s * (1 + 1e-12));
+      }
     }
   }
   EXPECT_EQ(r.diagnostics.back().margins.status, MarginStatus::kNotRun);  // no sample there
