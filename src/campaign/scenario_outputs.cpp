@@ -304,6 +304,18 @@ class SummaryJson {
   bool first_ = true;
 };
 
+// The worst margins over the run (analysis.margins; docs/margins.md): ARS-LQR's over its
+// frozen-time designs, AN-NDI's over its samples' discrete-time loops.
+void RunMarginFields(const ClosedLoopSummary& m, SummaryJson* j) {
+  j->Number("min_pm_deg", m.min_pm_deg);
+  j->Number("min_delay_margin_s", m.min_delay_margin_s);
+  j->Number("min_disk_alpha", m.min_disk_alpha);
+  j->Number("min_disk_gm_db", m.min_disk_gm_db);
+  j->Number("min_disk_pm_deg", m.min_disk_pm_deg);
+  j->Number("max_gm_low_db", m.max_gm_low_db);
+  j->Number("margin_failures", m.margin_failures);
+}
+
 // The controller's own settings and records.
 void ControllerFields(const FlightSpec& scenario, const ClosedLoopSummary& m, SummaryJson* j) {
   if (const auto* a = std::get_if<ArsLqrSpec>(&scenario.controller)) {
@@ -350,13 +362,7 @@ void ClosedLoopFields(const FlightSpec& scenario, const ClosedLoopSummary& m, Su
     j->Number("min_true_certificate_margin", m.min_true_certificate_margin);
     j->Field("margins", scenario.loop.margins ? "true" : "false");
     if (scenario.loop.margins) {
-      j->Number("min_pm_deg", m.min_pm_deg);
-      j->Number("min_delay_margin_s", m.min_delay_margin_s);
-      j->Number("min_disk_alpha", m.min_disk_alpha);
-      j->Number("min_disk_gm_db", m.min_disk_gm_db);
-      j->Number("min_disk_pm_deg", m.min_disk_pm_deg);
-      j->Number("max_gm_low_db", m.max_gm_low_db);
-      j->Number("margin_failures", m.margin_failures);
+      RunMarginFields(m, j);
     }
     // The time-varying closed loop along the run (analysis.ltv, docs/ltv.md).
     j->Field("ltv", scenario.loop.ltv ? "true" : "false");
@@ -385,13 +391,7 @@ void ClosedLoopFields(const FlightSpec& scenario, const ClosedLoopSummary& m, Su
     // The sampled loop's worst margins over the samples (docs/controller.md); nothing when off.
     if (scenario.loop.margins) {
       j->Field("margins", "true");
-      j->Number("min_pm_deg", m.min_pm_deg);
-      j->Number("min_delay_margin_s", m.min_delay_margin_s);
-      j->Number("min_disk_alpha", m.min_disk_alpha);
-      j->Number("min_disk_gm_db", m.min_disk_gm_db);
-      j->Number("min_disk_pm_deg", m.min_disk_pm_deg);
-      j->Number("max_gm_low_db", m.max_gm_low_db);
-      j->Number("margin_failures", m.margin_failures);
+      RunMarginFields(m, j);
     }
   }
   j->Number("saturated_steps", m.saturated_steps);
