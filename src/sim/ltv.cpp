@@ -9,6 +9,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "icestab/control/dense_kernels.hpp"
+#include "icestab/sim/record_limits.hpp"
 
 namespace icestab {
 namespace {
@@ -74,8 +75,10 @@ LtvAnalyzer::LtvAnalyzer(int n, double dt_s, int max_steps, const LtvOptions& op
   const int capacity = window_steps_ / stride_steps_ + 2;
   active_.resize(static_cast<std::size_t>(capacity));
   for (Active& a : active_) a.phi = LtvMatrix::Identity(n, n);
-  done_.reserve(static_cast<std::size_t>(max_steps / stride_steps_ + 2));
-  log_rho_.reserve(static_cast<std::size_t>(max_steps) + 1);
+  // Capped (issue 18): a run of 10^6 s would reserve 400 MB of ln ρ before its first step;
+  // beyond the cap the records grow as the run goes.
+  done_.reserve(ReservedRecords(static_cast<std::size_t>(max_steps / stride_steps_ + 2)));
+  log_rho_.reserve(ReservedRecords(static_cast<std::size_t>(max_steps) + 1));
   L_ = Linv_t_ = pending_M_ = work_ = work2_ = LtvMatrix::Identity(n, n);
   pending_Linv_t_ = LtvMatrix::Identity(n, n);
   // The window starting at step 0.

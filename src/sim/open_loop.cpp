@@ -4,6 +4,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "icestab/sim/record_limits.hpp"
 #include "icestab/sim/rk4.hpp"
 #include "loop_skeleton.hpp"
 
@@ -96,7 +97,7 @@ OpenLoopResult SimulateOpenLoop(const Aircraft& ac, const IcingModel& icing, con
     return result;
   }
   const int n = options.steps();
-  result.samples.reserve(static_cast<std::size_t>(n) + 1);
+  result.samples.reserve(ReservedRecords(static_cast<std::size_t>(n) + 1));  // issue 18
   FullState x = x0;
   result.samples.push_back(MakeSample(0.0, x, u, icing.Fraction(0.0)));
   for (int k = 0; k < n; ++k) {

@@ -15,6 +15,7 @@
 
 #include "icestab/sim/flight.hpp"
 #include "icestab/sim/ltv.hpp"
+#include "icestab/sim/record_limits.hpp"
 #include "support/test_aircraft.hpp"
 
 namespace icestab {
@@ -260,6 +261,44 @@ TEST(Ltv, TheBoundHoldsForRandomTimeVaryingSystems) {
       EXPECT_LE(win.log_growth, std::log(f.summary.bound_constant) + f.summary.rate_bound * 2.0 + 1e-9);
     }
   }
+}
+
+TEST(Ltv, ALongRunDoesNotReserveItsWholeRecordUpFront) {
+  // Issue 18: the analyzer of a run of t_end = 10^6 s at dt = 0.02 s (5·10^7 steps, 11 states)
+  // reserved ln ρ of every step (400 MB) and every window before the first step.
+  const LtvAnalyzer an(kMaxLtvStates, 0.02, 50'000'000, LtvOptions{});
+  EXPECT_LE(an.log_contraction().capacity(), kMaxReservedRecords);
+  EXPECT_LE(an.windows().capacity(), kMaxReservedRecords);
+}
+
+TEST(Ltv, ARunLongerThanTheReservedRecordKeepsEveryStepAndWindow) {
+  // ẋ = a x, a = −0.5, RK4 at h = 1 ms: every step's map is p(ah) = Σ_{i≤4} (ah)^i/i! exactly,
+  // so ln ρ_k = ln p(ah) and each 2 ms window grows by 2 ln p(ah). kMaxReservedRecords + 1000
+  // steps and as many windows (stride 1 ms): the records grow past what was reserved.
+  const double a = -0.5, h = 1e-3;
+  const int n_steps = static_cast<int>(kMaxReservedRecords) + 1000;
+  LtvOptions o;
+  o.window_s = 2e-3;
+  o.window_stride_s = 1e-3;
+  LtvAnalyzer an(1, h, n_steps, o);
+  const double x = a * h;
+  const double p = 1.0 + x + x * x / 2.0 + x * x * x / 6.0 + x * x * x * x / 24.0;
+  const LtvMatrix A = LtvMatrix::Constant(1, 1, a);
+  const LtvMatrix M = LtvMatrix::Constant(1, 1, p);
+  an.SetMetric(A);
+  for (int k = 0; k < n_steps; ++k) an.Step(M, a * h);
+  const LtvSummary s = an.Finish();  // contracts the last step too
+  const std::vector<double>& log_rho = an.log_contraction();
+  const std::vector<LtvWindow>& windows = an.windows();
+  ASSERT_EQ(log_rho.size(), static_cast<std::size_t>(n_steps));
+  for (double v : log_rho) ASSERT_NEAR(v, std::log(p), 1e-12);
+  ASSERT_EQ(windows.size(), static_cast<std::size_t>(n_steps - 1));
+  for (std::size_t j = 0; j < windows.size(); ++j) {
+    ASSERT_NEAR(windows[j].t_s, static_cast<double>(j) * h, 1e-9) << j;
+    ASSERT_NEAR(windows[j].log_growth, 2.0 * std::log(p), 1e-12) << j;
+  }
+  EXPECT_NEAR(s.growth_exponent, std::log(p) / h, 1e-9);
+  EXPECT_TRUE(s.certified);
 }
 
 TEST(Ltv, OptionsAreValidated) {

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "icestab/model/trim.hpp"
+#include "icestab/sim/record_limits.hpp"
 #include "support/test_aircraft.hpp"
 #include "support/alloc_counter.hpp"
 
@@ -58,6 +59,21 @@ TEST(OpenLoop, IceCostsAltitudeAndMoreIceCostsMore) {
     EXPECT_DOUBLE_EQ(r.samples.back().ice, 1.0);
     EXPECT_DOUBLE_EQ(r.samples[10].ice, 0.0);  // t = 1 s, ice starts
   }
+}
+
+TEST(OpenLoop, ALongRunDoesNotReserveItsWholeRecordUpFront) {
+  // Issue 18: t_end = 10^6 s reserved every sample of the run (10^7) before its first step. A
+  // run of 10^6 s whose first step is outside the envelope (airspeed floor above the trim's
+  // 57 m/s) stops at once: what it reserved is at most the cap.
+  const Fixture f;
+  const IcingModel clean(TwinOtter(), Ice(IcingConfiguration::kNone, 1.0));
+  SimulationOptions o;
+  o.t_end_s = 1e6;
+  o.min_airspeed_mps = 60.0;
+  const OpenLoopResult r = SimulateOpenLoop(TwinOtter(), clean, f.x0, f.trim.u, o);
+  EXPECT_EQ(r.status, FlightStatus::kDiverged) << r.message;
+  EXPECT_EQ(r.samples.size(), 2u);
+  EXPECT_LE(r.samples.capacity(), kMaxReservedRecords);
 }
 
 TEST(OpenLoop, StepDoesNotAllocate) {

@@ -9,7 +9,8 @@
 /// ∫ tr J dt over it, and at each redesign (gain change) the frozen-time Jacobian J of the new
 /// loop, from which it makes the metric P of V = zᵀPz. It knows nothing of aircraft: any linear
 /// time-varying system integrated by the caller fits (the tests use the Markus–Yamabe system).
-/// One per run; allocates in its constructor only.
+/// One per run; allocates in its constructor only (for runs of up to kMaxReservedRecords steps,
+/// sim/record_limits.hpp; a longer run's per-step record grows as it goes).
 
 #include <cmath>
 #include <limits>
@@ -64,7 +65,8 @@ struct LtvSummary {
 class LtvAnalyzer {
  public:
   /// @param n states of the variational system (≤ kMaxLtvStates); @param dt_s the step;
-  /// @param max_steps steps the run may take (reserves the per-step record).
+  /// @param max_steps steps the run may take (reserves the per-step record, at most
+  /// kMaxReservedRecords entries).
   LtvAnalyzer(int n, double dt_s, int max_steps, const LtvOptions& options);
 
   /// A new frozen-time metric from the Jacobian J of the loop in force from the next step on

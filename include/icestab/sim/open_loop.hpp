@@ -2,7 +2,8 @@
 #pragma once
 /// @file Open-loop simulation of the nonlinear aircraft with controls held (paper Fig. 9):
 /// fixed-step RK4 over the five states plus the ground distance, icing evaluated at each RK4
-/// stage time. The step does not allocate; a run allocates only its time-series buffer, once.
+/// stage time. The step does not allocate; a run allocates only its time-series buffer, once
+/// (up to kMaxReservedRecords samples, sim/record_limits.hpp; a longer run grows it as it goes).
 
 #include <numbers>
 #include <string>
