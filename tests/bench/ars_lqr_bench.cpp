@@ -7,6 +7,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <limits>
 #include <memory>
 #include <numbers>
 #include <vector>
@@ -205,9 +207,10 @@ FlightSpec ClimbSpecWith(int effects) {
   return f;
 }
 
-// Flies the spec; counters: the share of warm CARE solves, refinement steps per solve and
-// the largest RK4 sub-step count (where a flight's own behaviour, not a feature's per-step
-// cost, moves the time).
+// Flies the spec; counters: the share of warm CARE solves, refinement steps per solve, the
+// largest RK4 sub-step count, the redesigns whose Λ differs from the previous one's by more
+// than 0.1 and the servo cost Σ dt·(z̄'Qz̄ + μ'Rμ) (where a flight's own behaviour, not a
+// feature's per-step cost, moves the time).
 void FlyClimb(benchmark::State& state, const FlightSpec& spec) {
   FlightResult r;
   for (auto _ : state) {
@@ -215,15 +218,21 @@ void FlyClimb(benchmark::State& state, const FlightSpec& spec) {
     benchmark::DoNotOptimize(r.loop.summary.cost_J);
   }
   if (r.status != FlightStatus::kOk) state.SkipWithError(r.message.c_str());
-  int warm = 0, steps = 0;
+  int warm = 0, steps = 0, jumps = 0;
+  double last_lambda = std::numeric_limits<double>::quiet_NaN();
   for (const FrozenRecord& f : r.loop.frozen) {
     warm += f.design.care_path == CarePath::kWarm;
     steps += f.design.newton_iterations;
+    if (f.loop != 0) continue;
+    jumps += std::abs(f.design.lambda - last_lambda) > 0.1;
+    last_lambda = f.design.lambda;
   }
   const double n = std::max<std::size_t>(r.loop.frozen.size(), 1);
   state.counters["warm_share"] = warm / n;
   state.counters["care_steps"] = steps / n;
   state.counters["max_substeps"] = r.loop.summary.max_substeps_used;
+  state.counters["lambda_jumps"] = jumps;
+  state.counters["cost_lqr"] = r.loop.summary.cost_lqr;
 }
 
 // The baseline: Fly() with defaults (the plant is the design model); against
@@ -274,6 +283,11 @@ BENCHMARK(BM_Fly100sClimbEffect)
     ->Arg(kTurbulence)
     ->Arg(kAllEffects & ~kTurbulence)
     ->Arg(kAllEffects & ~kActuators)
+    ->Arg(kAllEffects & ~kEstimatedIce)
+    ->Arg(kAllEffects & ~kDispersions)
+    ->Arg(kAllEffects & ~kSensorNoise)
+    ->Arg(kActuators | kSensorNoise)
+    ->Arg(kActuators | kTurbulence)
     ->Unit(benchmark::kMillisecond);
 
 }  // namespace
