@@ -276,6 +276,23 @@ ManifestSummary ReadManifest(const fs::path& dir) {
                                  std::to_string(m.shard.RunsOf(m.runs_total)) + " runs");
       }
     }
+    // status_counts: runs per status, non-negative, adding up to runs_done (runs.csv's
+    // statuses are checked against them by ResultsReader).
+    const nlohmann::json& statuses = j.at("status_counts");
+    if (!statuses.is_object()) throw std::runtime_error("status_counts is not an object");
+    std::int64_t counted = 0;
+    for (const auto& [status, value] : statuses.items()) {
+      const std::int64_t n = value.get<std::int64_t>();
+      if (n < 0 || __builtin_add_overflow(counted, n, &counted)) {
+        throw std::runtime_error("status_counts." + status + " is " + value.dump() +
+                                 ", not a count of runs");
+      }
+      if (n > 0) m.status_counts[status] = n;
+    }
+    if (counted != m.runs_done) {
+      throw std::runtime_error("status_counts add up to " + std::to_string(counted) +
+                               " runs, but runs_done is " + std::to_string(m.runs_done));
+    }
     if (m.complete != (m.runs_done == m.runs_total)) {
       throw std::runtime_error(std::string("complete is ") + (m.complete ? "true" : "false") +
                                " with runs_done " + std::to_string(m.runs_done) + " of " +

@@ -76,6 +76,21 @@ void ResultsReader::ReadRuns(const ManifestSummary& manifest) {
                              " rows, but " + manifest_path.string() + " says " +
                              std::to_string(manifest.runs_done) + " runs are done");
   }
+  // The runs per status, as the writer counted them from the same rows (results_store.cpp).
+  std::map<std::string, std::int64_t> statuses;
+  for (const RunRow& r : runs_) ++statuses[r.status];
+  if (statuses != manifest.status_counts) {
+    const auto list = [](const std::map<std::string, std::int64_t>& counts) {
+      std::string out;
+      for (const auto& [status, n] : counts) {
+        out += (out.empty() ? "" : ", ") + status + " " + std::to_string(n);
+      }
+      return out.empty() ? std::string("none") : out;
+    };
+    throw std::runtime_error(manifest_path.string() + ": status_counts say " +
+                             list(manifest.status_counts) + ", but " + path.string() + " has " +
+                             list(statuses) + " (the files disagree)");
+  }
 }
 
 void ResultsReader::OpenFrozen() {

@@ -309,6 +309,39 @@ std::size_t LastRecord(const std::string& blob) {
   return last;
 }
 
+// The manifest's "status_counts" object as (status, count) in the order written; `at` and `end`
+// receive where its entries start and end in `manifest`.
+std::vector<std::pair<std::string, long>> StatusCounts(const std::string& manifest,
+                                                        std::size_t* at, std::size_t* end) {
+  const std::string key = "\"status_counts\": {";
+  *at = manifest.find(key);
+  if (*at == std::string::npos) return {};
+  *at += key.size();
+  *end = manifest.find('}', *at);
+  const std::string body = manifest.substr(*at, *end - *at);
+  std::vector<std::pair<std::string, long>> counts;
+  const std::regex entry("\"([a-z_]+)\": (-?[0-9]+)");
+  for (auto it = std::sregex_iterator(body.begin(), body.end(), entry); it != std::sregex_iterator();
+       ++it) {
+    counts.emplace_back((*it)[1], std::stol((*it)[2]));
+  }
+  return counts;
+}
+
+// Rewrites the manifest's status_counts with `counts` (the writer's layout).
+void SetStatusCounts(const fs::path& d, const std::vector<std::pair<std::string, long>>& counts) {
+  std::string m = Slurp(d / "manifest.json");
+  std::size_t at = 0, end = 0;
+  StatusCounts(m, &at, &end);
+  std::string body = "\n";
+  for (std::size_t i = 0; i < counts.size(); ++i) {
+    body += "    \"" + counts[i].first + "\": " + std::to_string(counts[i].second) +
+            (i + 1 < counts.size() ? ",\n" : "\n");
+  }
+  m.replace(at, end - at, body + "  ");
+  Spit(d / "manifest.json", m);
+}
+
 }  // namespace damaged
 
 TEST(Cli, ReportAndExportRefuseAStoreWhoseFilesDisagree) {
@@ -322,6 +355,10 @@ TEST(Cli, ReportAndExportRefuseAStoreWhoseFilesDisagree) {
   ASSERT_EQ(RunIcestab("report " + store.string() + " --out " + (dir / "ok").string()).exit_code, 0);
   const auto rows = IndexRows(store / "frozen.idx");
   ASSERT_GE(rows.size(), 2u);
+  std::size_t at = 0, end = 0;
+  const auto status_counts = StatusCounts(Slurp(store / "manifest.json"), &at, &end);
+  ASSERT_EQ(status_counts.size(), 2u);  // ok and trim_failed (no_trim's runs)
+  ASSERT_EQ(status_counts[1].first, "trim_failed");
   struct Case {
     std::string name;
     std::function<void(const fs::path&)> damage;
@@ -382,6 +419,39 @@ TEST(Cli, ReportAndExportRefuseAStoreWhoseFilesDisagree) {
          Spit(d / "manifest.json", m);
        },
        "manifest.json", "make 20 runs"},
+      // The manifest's status_counts against runs.csv's statuses (issue 18: a store whose
+      // files disagree is never reported as complete).
+      {"status_counts_moved",  // one run moved from the first status to the second: same total
+       [&status_counts](const fs::path& d) {
+         auto moved = status_counts;
+         --moved[0].second;
+         ++moved[1].second;
+         SetStatusCounts(d, moved);
+       },
+       "manifest.json", "status_counts say"},
+      {"status_counts_total",  // one run more than runs_done
+       [&status_counts](const fs::path& d) {
+         auto more = status_counts;
+         ++more[0].second;
+         SetStatusCounts(d, more);
+       },
+       "manifest.json", "status_counts add up to 21 runs, but runs_done is 20"},
+      {"status_counts_unknown",  // a status runs.csv has no run of
+       [&status_counts](const fs::path& d) {
+         auto other = status_counts;
+         other[1].first = "diverged";
+         SetStatusCounts(d, other);
+       },
+       "manifest.json", "status_counts say"},
+      {"runs_csv_status",  // a trim_failed row relabelled, the manifest unchanged
+       [](const fs::path& d) {
+         std::string runs = Slurp(d / "runs.csv");
+         const std::size_t first = runs.find(",trim_failed,");
+         ASSERT_NE(first, std::string::npos);
+         runs.replace(first, 13, ",diverged,");
+         Spit(d / "runs.csv", runs);
+       },
+       "runs.csv", "has diverged 1"},
   };
   for (const Case& c : cases) {
     const fs::path d = dir / c.name;

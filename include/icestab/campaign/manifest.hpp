@@ -63,13 +63,17 @@ struct ManifestSummary {
   std::string git_commit;           ///< of the icestab that made the runs
   std::string started_utc;
   ShardSpec shard;                  ///< not active() unless the store is a shard
+  /// "status_counts": runs done per runs.csv status (entries of 0 dropped); they add up to
+  /// runs_done (checked here; against runs.csv's rows by ResultsReader).
+  std::map<std::string, std::int64_t> status_counts;
   /// "ltv_windows" (kLtvWindowsFormat); empty for a store without the time-varying analysis
   /// or written before the window series were kept.
   std::string ltv_windows_format;
 };
 
 /// Reads DIR/manifest.json. Throws FileError when it cannot be read (missing() when there is
-/// none), std::runtime_error naming the file when it is not JSON or lacks a key.
+/// none), std::runtime_error naming the file when it is not JSON, lacks a key or its counts are
+/// impossible (docs/results-format.md, "The store's guarantees").
 ManifestSummary ReadManifest(const std::filesystem::path& dir);
 
 /// A campaign hash as the manifest writes it (campaign_fnv1a64): 16 lower-case hex digits.
