@@ -8,6 +8,7 @@
 #include <optional>
 #include <stdexcept>
 #include <system_error>
+#include <vector>
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -53,22 +54,58 @@ bool ParseHeader(const char* b, std::size_t available, JournalScan::Entry* e,
   return true;
 }
 
-// CRC-32 (IEEE 802.3, reflected, as zlib).
-std::uint32_t Crc32(const char* data, std::size_t n) {
+// CRC-32 (IEEE 802.3, reflected, as zlib) as register arithmetic. The CRC of bytes D is
+// Crc32Update(0xFFFFFFFF, D) ^ 0xFFFFFFFF. The update is affine in the register:
+// Crc32Update(r, D) = ShiftCrc(r, |D|) ^ Crc32Update(0, D), where ShiftCrc(r, n) is r after n
+// zero bytes, i.e. r·x^(8n) modulo the polynomial (zlib's crc32_combine is this identity). So
+// the CRC of any range of a file follows from the registers of two prefixes (PrefixCrc).
+constexpr std::uint32_t kCrcPolynomial = 0xEDB88320u;  // reflected: bit 31 is x^0
+
+std::uint32_t Crc32Update(std::uint32_t reg, const char* data, std::size_t n) {
   static const std::array<std::uint32_t, 256> table = [] {
     std::array<std::uint32_t, 256> t{};
     for (std::uint32_t i = 0; i < 256; ++i) {
       std::uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      for (int k = 0; k < 8; ++k) c = (c & 1) ? kCrcPolynomial ^ (c >> 1) : c >> 1;
       t[i] = c;
     }
     return t;
   }();
-  std::uint32_t c = 0xFFFFFFFFu;
   for (std::size_t i = 0; i < n; ++i) {
-    c = table[(c ^ static_cast<unsigned char>(data[i])) & 0xFF] ^ (c >> 8);
+    reg = table[(reg ^ static_cast<unsigned char>(data[i])) & 0xFF] ^ (reg >> 8);
   }
-  return c ^ 0xFFFFFFFFu;
+  return reg;
+}
+
+std::uint32_t Crc32(const char* data, std::size_t n) {
+  return Crc32Update(0xFFFFFFFFu, data, n) ^ 0xFFFFFFFFu;
+}
+
+// a·b modulo the CRC polynomial, both in the reflected order: a's bit 31 − k is the
+// coefficient of x^k, and b is multiplied by x (a right shift, reduced) once per bit.
+std::uint32_t MultiplyModPolynomial(std::uint32_t a, std::uint32_t b) {
+  std::uint32_t product = 0;
+  for (std::uint32_t bit = 1u << 31; bit != 0; bit >>= 1) {
+    if (a & bit) product ^= b;
+    b = (b & 1) ? (b >> 1) ^ kCrcPolynomial : b >> 1;
+  }
+  return product;
+}
+
+// The register `reg` after `bytes` zero bytes: reg·x^(8·bytes), x^(8·bytes) made from the
+// squares x^(2^k) for the bits of 8·bytes.
+std::uint32_t ShiftCrc(std::uint32_t reg, std::uint64_t bytes) {
+  static const std::array<std::uint32_t, 67> x_to_2_to_k = [] {  // x^(2^k), k < 3 + 64
+    std::array<std::uint32_t, 67> t{};
+    t[0] = 1u << 30;  // x^1
+    for (std::size_t k = 1; k < t.size(); ++k) t[k] = MultiplyModPolynomial(t[k - 1], t[k - 1]);
+    return t;
+  }();
+  std::uint32_t power = 1u << 31;  // x^0
+  for (std::size_t k = 3; bytes != 0; bytes >>= 1, ++k) {
+    if (bytes & 1) power = MultiplyModPolynomial(x_to_2_to_k[k], power);
+  }
+  return MultiplyModPolynomial(power, reg);
 }
 
 }  // namespace
@@ -170,23 +207,91 @@ bool ValidRecordAt(const PositionalFile& file, std::uint64_t size, std::uint64_t
   return true;
 }
 
-// The first offset after `from` where a valid record begins (a magic "ISJR" or "ISJ2" whose
-// record checks), or `size` when there is none: where a scan resynchronises after a damaged
-// record. Reads the file in blocks.
+// The raw CRC registers of a file's bytes from `origin` on, R(i) = Crc32Update(0, bytes
+// [origin, i)), kept every kStride bytes as the file is read forward (in chunks, each byte
+// once), so that the CRC of any range after the origin costs at most kStride bytes of CRC and
+// a few multiplications, however long the range: checking many overlapping candidate records
+// (a hostile journal's fake headers, each claiming a record up to the end of the file) reads
+// the file once instead of once per candidate. Memory: 4 bytes per kStride bytes.
+class PrefixCrc {
+ public:
+  PrefixCrc(const PositionalFile& file, std::uint64_t size, std::uint64_t origin)
+      : file_(file), size_(size), origin_(origin), marks_{0} {}
+
+  // R(i), origin ≤ i ≤ size; false when the file cannot be read.
+  bool At(std::uint64_t i, std::uint32_t* reg) {
+    const std::uint64_t j = (i - origin_) / kStride;
+    while (marks_.size() <= j) {  // read forward a chunk of whole strides
+      const std::uint64_t from = origin_ + (marks_.size() - 1) * kStride;
+      const std::uint64_t strides = std::min<std::uint64_t>(kChunk / kStride, (size_ - from) / kStride);
+      if (strides == 0 || !file_.Read(from, static_cast<std::size_t>(strides * kStride), &chunk_)) {
+        return false;
+      }
+      for (std::uint64_t s = 0; s < strides; ++s) {
+        marks_.push_back(Crc32Update(marks_.back(), chunk_.data() + s * kStride, kStride));
+      }
+    }
+    const std::uint64_t base = origin_ + j * kStride;
+    *reg = marks_[j];
+    if (i == base) return true;
+    if (!file_.Read(base, static_cast<std::size_t>(i - base), &chunk_)) return false;
+    *reg = Crc32Update(*reg, chunk_.data(), chunk_.size());
+    return true;
+  }
+
+ private:
+  static constexpr std::uint64_t kStride = 256;
+  static constexpr std::size_t kChunk = 1 << 20;
+  const PositionalFile& file_;
+  std::uint64_t size_, origin_;
+  std::vector<std::uint32_t> marks_;  // R(origin + j·kStride)
+  std::string chunk_;
+};
+
+// Whether the record at `p` whose header `b` parsed as `e` with CRC `crc` checks (its payload
+// whole in the file, CRC-32 of (CRC-32 of the header before the CRC) ‖ payload equal to `crc`),
+// from the prefix registers: CRC = ShiftCrc(u ^ R(s), end − s) ^ R(end) ^ 0xFFFFFFFF, with u
+// the register after the header's CRC bytes and s, end the payload's range. False also when the
+// file cannot be read.
+bool RecordChecks(PrefixCrc* prefix, std::uint64_t size, std::uint64_t p, const char* b,
+                  const JournalScan::Entry& e, std::uint32_t crc) {
+  const std::uint64_t start = p + e.header_len, end = start + e.payload_len();
+  if (end > size) return false;
+  const std::uint32_t header_crc = Crc32(b, e.header_len - 4);
+  char header_crc_bytes[4];
+  std::memcpy(header_crc_bytes, &header_crc, 4);
+  const std::uint32_t after_header = Crc32Update(0xFFFFFFFFu, header_crc_bytes, 4);
+  std::uint32_t at_start = 0, at_end = 0;
+  if (!prefix->At(start, &at_start) || !prefix->At(end, &at_end)) return false;
+  return (ShiftCrc(after_header ^ at_start, end - start) ^ at_end ^ 0xFFFFFFFFu) == crc;
+}
+
+// The first offset at or after `from` where a valid record begins (a magic "ISJR" or "ISJ2"
+// whose record checks), or `size` when there is none: where a scan resynchronises after a
+// damaged record. Each byte is searched once (the file read in blocks, each block's headers
+// parsed from it) and each candidate checked from `prefix` (PrefixCrc, origin ≤ from), so
+// that a region of fake headers costs time linear in the file, not in the sum of the lengths
+// they claim. *e receives the record's entry.
 std::uint64_t NextValidRecord(const PositionalFile& file, std::uint64_t size, std::uint64_t from,
-                              JournalScan::Entry* e, std::string* header, std::string* payload) {
+                              PrefixCrc* prefix, JournalScan::Entry* e) {
   constexpr std::size_t kBlock = 1 << 20;
   std::string block;
   for (std::uint64_t start = from; start + kJournalHeader <= size; start += kBlock) {
-    const std::size_t n =
-        static_cast<std::size_t>(std::min<std::uint64_t>(kBlock + 3, size - start));
+    // The block and, after it, the rest of a header that begins in it.
+    const std::size_t n = static_cast<std::size_t>(
+        std::min<std::uint64_t>(kBlock + kJournalHeader2 - 1, size - start));
     if (!file.Read(start, n, &block)) return size;
-    for (std::size_t i = 0; i + 4 <= n && i < kBlock; ++i) {
+    for (std::size_t i = 0; i + kJournalHeader <= n && i < kBlock; ++i) {
       if (block[i] != 'I' || block[i + 1] != 'S' || block[i + 2] != 'J' ||
           (block[i + 3] != 'R' && block[i + 3] != '2')) {
         continue;
       }
-      if (ValidRecordAt(file, size, start + i, e, header, payload)) return start + i;
+      std::uint32_t crc = 0;
+      if (ParseHeader(block.data() + i, std::min(kJournalHeader2, n - i), e, &crc) &&
+          RecordChecks(prefix, size, start + i, block.data() + i, *e, crc)) {
+        e->offset = start + i + e->header_len;
+        return start + i;
+      }
     }
   }
   return size;
@@ -202,6 +307,7 @@ JournalScan ScanJournal(const fs::path& dir, bool truncate_torn) {
   scan.file_bytes = file->size();
   std::uint64_t p = 0;
   std::string header, payload;
+  std::optional<PrefixCrc> prefix;  // from the first damage on
   while (p < scan.file_bytes) {
     JournalScan::Entry e;
     if (ValidRecordAt(*file, scan.file_bytes, p, &e, &header, &payload)) {
@@ -211,8 +317,8 @@ JournalScan ScanJournal(const fs::path& dir, bool truncate_torn) {
     }
     // A damaged record: resynchronise on the next valid one, whose own CRC vouches for it.
     // None after it: a torn tail (a kill during a write).
-    const std::uint64_t next =
-        NextValidRecord(*file, scan.file_bytes, p + 1, &e, &header, &payload);
+    if (!prefix) prefix.emplace(*file, scan.file_bytes, p + 1);
+    const std::uint64_t next = NextValidRecord(*file, scan.file_bytes, p + 1, &*prefix, &e);
     if (next == scan.file_bytes) break;
     JournalScan::Damage d;
     d.offset = p;
