@@ -625,11 +625,7 @@ ClosedLoopResult SimulateArsLqr(const PlantInstance& plant, const DesignModel& d
                                 ArsLqrController* controller, const ClosedLoopOptions& o) {
   ClosedLoopResult result;
   ClosedLoopSummary& sum = result.summary;
-  std::string problem = o.Validate();
-  if (problem.empty()) problem = plant.spec.Validate();
-  if (problem.empty() && (plant.aircraft == nullptr || plant.icing == nullptr)) {
-    problem = "no plant aircraft";
-  }
+  const std::string problem = detail::ValidatePlantRun(o, plant);
   if (!problem.empty()) {
     sum.status = FlightStatus::kBadInput;
     sum.message = problem;

@@ -25,6 +25,17 @@ inline std::string StopMessage(double t, const std::string& why) {
   return msg.str();
 }
 
+/// What is wrong with a closed loop's options and plant ("" when they are valid): the one
+/// check every loop on a PlantInstance makes before it starts.
+inline std::string ValidatePlantRun(const ClosedLoopOptions& o, const PlantInstance& plant) {
+  std::string problem = o.Validate();
+  if (problem.empty()) problem = plant.spec.Validate();
+  if (problem.empty() && (plant.aircraft == nullptr || plant.icing == nullptr)) {
+    problem = "no plant aircraft";
+  }
+  return problem;
+}
+
 /// The aircraft's control limits, [δe, δt].
 struct ControlLimits {
   explicit ControlLimits(const Aircraft& ac)

@@ -26,11 +26,7 @@ ClosedLoopResult SimulateLtvMpc(const PlantInstance& plant_instance, const Desig
                                 LtvMpcController* ctl, const ClosedLoopOptions& o) {
   ClosedLoopResult result;
   ClosedLoopSummary& sum = result.summary;
-  std::string problem = o.Validate();
-  if (problem.empty()) problem = plant_instance.spec.Validate();
-  if (problem.empty() && (plant_instance.aircraft == nullptr || plant_instance.icing == nullptr)) {
-    problem = "no plant aircraft";
-  }
+  std::string problem = detail::ValidatePlantRun(o, plant_instance);
   const double dt = o.simulation.dt_s;
   const double ratio = ctl->period() / dt;
   const int sample_steps = static_cast<int>(std::lround(ratio));
