@@ -153,20 +153,33 @@ void KktSystem::SolveWithFactor(const double* rhs, double* x) {
 // max_i |residual_i| / (|K|·|x| + |rhs|)_i, the measure LAPACK's refinement uses (it does not
 // let the large entries of inactive bound rows hide errors elsewhere).
 double KktSystem::Residual(const Eigen::VectorXd& x) {
-  residual_ = rhs_;
-  scale_ = rhs_.cwiseAbs();
+  // Raw pointers and one product per entry: the same operations in the same order as the
+  // vector expressions this replaces (so bit-identical), without their reloads.
+  const int* const kp = kp_.data();
+  const int* const ki = ki_.data();
+  const double* const kx = kx_.data();
+  const double* const xv = x.data();
+  const double* const rhs = rhs_.data();
+  double* const residual = residual_.data();
+  double* const scale = scale_.data();
+  for (int i = 0; i < nk_; ++i) {
+    residual[i] = rhs[i];
+    scale[i] = std::abs(rhs[i]);
+  }
   for (int j = 0; j < nk_; ++j) {
-    const double xj = x[j];
-    for (int e = kp_[j]; e < kp_[j + 1]; ++e) {
-      residual_[ki_[e]] -= kx_[e] * xj;
-      scale_[ki_[e]] += std::abs(kx_[e] * xj);
+    const double xj = xv[j];
+    const int end = kp[j + 1];
+    for (int e = kp[j]; e < end; ++e) {
+      const double product = kx[e] * xj;
+      residual[ki[e]] -= product;
+      scale[ki[e]] += std::abs(product);
     }
   }
-  residual_.head(n_) += delta_ * x.head(n_);
-  residual_.tail(nk_ - n_) -= delta_ * x.tail(nk_ - n_);
+  for (int i = 0; i < n_; ++i) residual[i] += delta_ * xv[i];
+  for (int i = n_; i < nk_; ++i) residual[i] -= delta_ * xv[i];
   double error = 0.0;
   for (int i = 0; i < nk_; ++i) {
-    if (scale_[i] > 0.0) error = std::max(error, std::abs(residual_[i]) / scale_[i]);
+    if (scale[i] > 0.0) error = std::max(error, std::abs(residual[i]) / scale[i]);
   }
   return error;
 }
