@@ -50,11 +50,34 @@ void ForEachBlockEntry(const QpProblem& pr, const std::vector<int>& kkt_row, F f
 bool KktSystem::Analyze(const QpProblem& pr, const std::vector<char>& bounded) {
   n_ = static_cast<int>(pr.H.cols());
   p_ = static_cast<int>(pr.A.rows());
-  kkt_row_.assign(bounded.size(), -1);
-  nk_ = n_ + p_;
-  for (std::size_t i = 0; i < bounded.size(); ++i) {
-    if (bounded[i]) kkt_row_[i] = nk_++;
+  const int m = static_cast<int>(bounded.size());
+  // Bounded rows of C with a single stored entry (simple bounds c·z_j) go into z_j's
+  // diagonal; the other bounded rows get a row of K.
+  std::vector<int> row_count(m, 0), row_entry(m, -1), entry_column(pr.C.nonZeros());
+  for (int j = 0; j < n_; ++j) {
+    for (int e = pr.C.outerIndexPtr()[j]; e < pr.C.outerIndexPtr()[j + 1]; ++e) {
+      const int i = pr.C.innerIndexPtr()[e];
+      ++row_count[i];
+      row_entry[i] = e;
+      entry_column[e] = j;
+    }
   }
+  kkt_row_.assign(m, -1);
+  simple_row_.clear();
+  simple_entry_.clear();
+  simple_column_.clear();
+  nk_ = n_ + p_;
+  for (int i = 0; i < m; ++i) {
+    if (!bounded[i]) continue;
+    if (row_count[i] == 1) {
+      simple_row_.push_back(i);
+      simple_entry_.push_back(row_entry[i]);
+      simple_column_.push_back(entry_column[row_entry[i]]);
+    } else {
+      kkt_row_[i] = nk_++;
+    }
+  }
+  simple_value_.assign(simple_row_.size(), 0.0);
   std::vector<Triplet> triplets;
   for (int i = 0; i < nk_; ++i) triplets.emplace_back(i, i, 1.0);
   ForEachBlockEntry(pr, kkt_row_, [&](char, int i, int j) {
@@ -117,6 +140,9 @@ void KktSystem::LoadValues(const QpProblem& pr) {
   load(h_pos_, h_mirror_pos_, pr.H.valuePtr());
   load(a_pos_, a_mirror_pos_, pr.A.valuePtr());
   load(c_pos_, c_mirror_pos_, pr.C.valuePtr());
+  for (std::size_t k = 0; k < simple_row_.size(); ++k) {
+    simple_value_[k] = pr.C.valuePtr()[simple_entry_[k]];
+  }
 }
 
 bool KktSystem::Factor(const Eigen::VectorXd& d) {
@@ -127,6 +153,11 @@ bool KktSystem::Factor(const Eigen::VectorXd& d) {
   }
   for (int i = 0; i < nk_; ++i) {
     kx_[diag_pos_[i]] += i < n_ ? delta_ : -delta_ - d_inverse_[i];
+  }
+  // Simple bounds condensed: d·c² on their variable's diagonal.
+  for (std::size_t k = 0; k < simple_row_.size(); ++k) {
+    const double c = simple_value_[k];
+    kx_[diag_pos_[simple_column_[k]]] += d[simple_row_[k]] * c * c;
   }
   ++numeric_count_;
   const int done = ldl_numeric(nk_, kp_.data(), ki_.data(), kx_.data(), lp_.data(), parent_.data(),
@@ -188,11 +219,15 @@ void KktSystem::Solve(const Eigen::VectorXd& f, const Eigen::VectorXd& e, const 
                       int max_refinement, Eigen::VectorXd* dz, Eigen::VectorXd* dy) {
   // The last block of K·(dz, dy, v) = (f, e, r) reads C_b·dz − v/d = r, so v = d·(C_b·dz − r)
   // and the first block becomes (H + C_b'dC_b)·dz + A'dy = f + C_b'·(d·r): r = −q/d.
+  // A simple bound row c·z_j is condensed: its part of f − C'q, −c·q, goes into row j.
   rhs_.head(n_) = f;
   rhs_.segment(n_, p_) = e;
   for (std::size_t i = 0; i < kkt_row_.size(); ++i) {
     if (kkt_row_[i] >= 0)
       rhs_[kkt_row_[i]] = -q[static_cast<Eigen::Index>(i)] * d_inverse_[kkt_row_[i]];
+  }
+  for (std::size_t k = 0; k < simple_row_.size(); ++k) {
+    rhs_[simple_column_[k]] -= simple_value_[k] * q[simple_row_[k]];
   }
   SolveWithFactor(rhs_.data(), x_.data());
   double last = INFINITY;

@@ -1,18 +1,21 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #pragma once
 /// @file The KKT system of the interior-point QP solver (src/control/qp.cpp), in augmented
-/// form with one row per bounded row of C:
+/// form with one row per bounded row of C that has more than one entry:
 ///
-///     K(d) = [ H + δI   A'    C_b'           ]
-///            [ A       −δI    0              ]
-///            [ C_b      0    −diag(1/d) − δI ]     (n + p + mb)×(n + p + mb),
+///     K(d) = [ H + diag(d_s·c_s²) + δI   A'    C_b'           ]
+///            [ A                        −δI    0              ]
+///            [ C_b                       0    −diag(1/d) − δI ]     (n + p + mb)×(n + p + mb),
 ///
-/// C_b the mb rows of C with a finite bound, d > 0 their weights. Eliminating the last block
-/// gives the condensed matrix H + C_b'·diag(d)·C_b; the augmented form keeps the large weights
-/// of active bounds (d → ∞) out of the sums, where they would cancel. Quasi-definite for δ > 0,
-/// so an L·D·L' factorization exists in any order: SuiteSparse AMD orders it once per pattern,
-/// SuiteSparse LDL factors it (symbolic once per pattern, numeric per call of Factor); solves
-/// refine iteratively against K(d) with δ = 0. Internal to the control library.
+/// C_b the mb bounded rows of C with two or more entries, d > 0 their weights; a bounded row
+/// with a single entry c·z_j (a simple bound) is condensed instead: d·c² on z_j's diagonal.
+/// Eliminating the last block gives the condensed matrix H + C'·diag(d)·C; the augmented form
+/// keeps the large weights of active general rows (d → ∞) out of the sums, where they would
+/// cancel (a simple bound's weight only adds to one diagonal entry, nothing cancels).
+/// Quasi-definite for δ > 0, so an L·D·L' factorization exists in any order: SuiteSparse AMD
+/// orders it once per pattern, SuiteSparse LDL factors it (symbolic once per pattern, numeric
+/// per call of Factor); solves refine iteratively against K(d) with δ = 0. Internal to the
+/// control library.
 
 #include <Eigen/Core>
 #include <vector>
@@ -24,7 +27,8 @@ namespace icestab::qp_detail {
 class KktSystem {
  public:
   /// Builds the pattern of K from those of H (upper triangle), A and the rows of C flagged in
-  /// bounded (m entries), the AMD ordering and the symbolic factorization. Allocates. Returns
+  /// bounded (m entries; those with one entry condensed), the AMD ordering and the symbolic
+  /// factorization. Allocates. Returns
   /// false if AMD rejects the pattern.
   bool Analyze(const QpProblem& problem, const std::vector<char>& bounded);
 
@@ -57,7 +61,11 @@ class KktSystem {
   int p_ = 0;   // equalities
   int nk_ = 0;  // n + p + mb
   double delta_ = 0.0;
-  std::vector<int> kkt_row_;  // row i of C → its index in K (−1: unbounded row)
+  std::vector<int> kkt_row_;  // row i of C → its index in K (−1: unbounded or simple row)
+  // The bounded rows of C with a single stored entry (simple bounds, condensed into the
+  // diagonal): the row, that entry's index in C's values, its column, its value.
+  std::vector<int> simple_row_, simple_entry_, simple_column_;
+  std::vector<double> simple_value_;
   // K in CSC (both triangles): column pointers, row indices, values; the values of H, A, C.
   std::vector<int> kp_, ki_;
   std::vector<double> kx_, kbase_;

@@ -343,6 +343,35 @@ TEST(Qp, BoxClipsTheUnconstrainedMinimizer) {
   EXPECT_LE((r.lambda - (target - clipped)).lpNorm<Eigen::Infinity>(), 1e-9);
 }
 
+TEST(Qp, SimpleBoundRowsWithScaledAndRepeatedEntriesMeetTheirKktConditions) {
+  // Rows of C with one entry are condensed into H's diagonal (d·c²), the others stay rows
+  // of the KKT matrix: both kinds here, non-unit and negative coefficients, two rows on z_0.
+  // min ½‖z − t‖², t = (1, 0, 0.2):
+  //   rows  −2·z_0 ≥ −1 (z_0 ≤ 0.5, inactive),  3·z_0 ≤ 0.9 (z_0 ≤ 0.3, active),
+  //         0.5 ≤ −z_1 ≤ 2 (z_1 = −0.5, at its lower side),  z_1 + z_2 ≥ −1 (inactive).
+  // Stationarity z − t + C'λ = 0 gives λ = (0, 0.7/3, −0.5, 0).
+  QpProblem p;
+  p.H = UpperSparse(MatrixXd::Identity(3, 3));
+  p.g = -Eigen::Vector3d(1.0, 0.0, 0.2);
+  p.A = QpSparseMatrix(0, 3);
+  p.b.resize(0);
+  MatrixXd c = MatrixXd::Zero(4, 3);
+  c(0, 0) = -2.0;
+  c(1, 0) = 3.0;
+  c(2, 1) = -1.0;
+  c(3, 1) = 1.0;
+  c(3, 2) = 1.0;
+  p.C = Sparse(c);
+  p.l = Eigen::Vector4d(-1.0, -kInf, 0.5, -1.0);
+  p.u = Eigen::Vector4d(kInf, 0.9, 2.0, kInf);
+  QpSolver solver;
+  const QpResult& r = solver.Solve(p);
+  ASSERT_EQ(r.status, QpStatus::kSolved);
+  EXPECT_LE((r.z - Eigen::Vector3d(0.3, -0.5, 0.2)).lpNorm<Eigen::Infinity>(), 1e-9);
+  EXPECT_LE((r.lambda - Eigen::Vector4d(0.0, 0.7 / 3.0, -0.5, 0.0)).lpNorm<Eigen::Infinity>(),
+            1e-9);
+}
+
 // ---- failure statuses ------------------------------------------------------------------
 
 QpProblem TwoVariableProblem() {

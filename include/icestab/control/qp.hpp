@@ -6,8 +6,9 @@
 ///
 /// H n×n symmetric ⪰ 0, A p×n (the discretized dynamics), C m×n (bounds on inputs, input rates,
 /// states), l and u with entries −∞/+∞ for absent sides. A primal-dual interior-point method
-/// (Mehrotra predictor–corrector) whose KKT system (augmented form, quasi-definite after a
-/// small regularization) is ordered by SuiteSparse AMD and factored by SuiteSparse LDL: the
+/// (Mehrotra predictor–corrector) whose KKT system (augmented form for general bound rows,
+/// simple bounds condensed into the diagonal, quasi-definite after a small regularization)
+/// is ordered by SuiteSparse AMD and factored by SuiteSparse LDL: the
 /// symbolic analysis once per sparsity pattern, one numeric factorization per iteration,
 /// iterative refinement against the unregularized matrix. Method, statuses, accuracy:
 /// docs/qp.md.
