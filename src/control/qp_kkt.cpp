@@ -184,8 +184,6 @@ void KktSystem::SolveWithFactor(const double* rhs, double* x) {
 // max_i |residual_i| / (|K|·|x| + |rhs|)_i, the measure LAPACK's refinement uses (it does not
 // let the large entries of inactive bound rows hide errors elsewhere).
 double KktSystem::Residual(const Eigen::VectorXd& x) {
-  // Raw pointers and one product per entry: the same operations in the same order as the
-  // vector expressions this replaces (so bit-identical), without their reloads.
   const int* const kp = kp_.data();
   const int* const ki = ki_.data();
   const double* const kx = kx_.data();
@@ -197,14 +195,25 @@ double KktSystem::Residual(const Eigen::VectorXd& x) {
     residual[i] = rhs[i];
     scale[i] = std::abs(rhs[i]);
   }
+  // K is symmetric and stored whole with sorted rows: column j's entries below the diagonal
+  // follow its diagonal entry. Each such entry K_ij serves row i (· x_j) and row j (· x_i).
+  const int* const diag = diag_pos_.data();
   for (int j = 0; j < nk_; ++j) {
     const double xj = xv[j];
+    const double on_diagonal = kx[diag[j]] * xj;
+    double row_j = on_diagonal, scale_j = std::abs(on_diagonal);
     const int end = kp[j + 1];
-    for (int e = kp[j]; e < end; ++e) {
-      const double product = kx[e] * xj;
-      residual[ki[e]] -= product;
-      scale[ki[e]] += std::abs(product);
+    for (int e = diag[j] + 1; e < end; ++e) {
+      const int i = ki[e];
+      const double below = kx[e] * xj;
+      residual[i] -= below;
+      scale[i] += std::abs(below);
+      const double mirror = kx[e] * xv[i];
+      row_j += mirror;
+      scale_j += std::abs(mirror);
     }
+    residual[j] -= row_j;
+    scale[j] += scale_j;
   }
   for (int i = 0; i < n_; ++i) residual[i] += delta_ * xv[i];
   for (int i = n_; i < nk_; ++i) residual[i] -= delta_ * xv[i];
