@@ -101,6 +101,7 @@ AnNdiResult SimulateAnNdi(const Aircraft& ac, const PlantInstance& plant_instanc
   y.segment<kNumControls>(kAct) = u0;  // the actuators start at the command
   ControlVector mu = ControlVector::Zero();
   detail::LoopSkeleton skeleton(*plant_instance.aircraft, o, x0.head<kNumStates>(), u0, &sum);
+  if (o.optimal_bound) skeleton.RecordChargedControls(&loop.charged_controls);
   const detail::ControlLimits& lim = skeleton.limits;
   // The sampled loop's margins at every sample (analysis.margins, docs/controller.md).
   std::unique_ptr<MarginAnalyzer> margins;

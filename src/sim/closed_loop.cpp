@@ -650,6 +650,7 @@ ClosedLoopResult SimulateArsLqr(const PlantInstance& plant, const DesignModel& d
   run.StartRates();
   run.RecordSample(0.0);
   detail::LoopSkeleton loop(*plant.aircraft, o, x0.head<kNumStates>(), u0, &sum);
+  if (o.optimal_bound) loop.RecordChargedControls(&result.charged_controls);
   auto before = [&](int k, double t) {
     run.BeginStep(k);
     if (k > 0 && k % o.steps == 0 && !run.Redesign(t)) {

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "icestab/sim/metrics.hpp"
+#include "icestab/sim/optimal_bound.hpp"
 #include "icestab/model/plant.hpp"
 
 namespace icestab {
@@ -126,6 +127,25 @@ std::string FlightSpec::Validate() const {
       controller);
 }
 
+namespace {
+
+// J* of the run in *loop (docs/controller.md, "Optimal-cost bound") into its summary.
+void ComputeOptimalBound(const PlantInstance& plant, const StateVector& x0,
+                         const ControlVector& u_trim, const ClosedLoopOptions& o, int substeps,
+                         ClosedLoopResult* loop) {
+  ClosedLoopSummary& sum = loop->summary;
+  if (loop->charged_controls.empty()) {
+    sum.optimal_status = "no_steps";
+    return;
+  }
+  const SqpResult r = SolveRunBound(plant, x0, u_trim, o, substeps, loop->charged_controls);
+  sum.optimal_status = std::string(ToString(r.status));
+  sum.optimal_kkt_residual = r.kkt_residual;
+  if (r.status != SqpStatus::kBadInput) sum.optimal_cost_J = r.cost;
+}
+
+}  // namespace
+
 FlightResult Fly(const FlightSpec& spec) {
   FlightResult out;
   // A flight ended before it started: the result and its summary say the same.
@@ -225,6 +245,13 @@ FlightResult Fly(const FlightSpec& spec) {
             out.an_ndi = std::move(r.diagnostics);
           }},
       spec.controller);
+  if (o.optimal_bound && !std::holds_alternative<OpenLoopSpec>(spec.controller)) {
+    // AN-NDI's held controls are integrated with its own sub-steps; the others' with one RK4
+    // step per simulation step (docs/controller.md, "Optimal-cost bound").
+    const AnNdiSpec* an_ndi = std::get_if<AnNdiSpec>(&spec.controller);
+    ComputeOptimalBound(plant, x0.head<kNumStates>(), out.trim.u, o, an_ndi ? an_ndi->substeps : 1,
+                        &out.loop);
+  }
   out.status = out.loop.summary.status;
   out.message = out.loop.summary.message;
   return out;

@@ -11,6 +11,7 @@
 #include <limits>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "icestab/sim/closed_loop.hpp"
 #include "icestab/sim/metrics.hpp"
@@ -110,6 +111,13 @@ class LoopSkeleton {
     return t;
   }
 
+  /// Appends the controls of every counted step's end to `charged` (the controls J charges),
+  /// reserved here for the whole run. Call before Run().
+  void RecordChargedControls(std::vector<ControlVector>* charged) {
+    charged_ = charged;
+    charged_->reserve(static_cast<std::size_t>(o_.simulation.steps()));
+  }
+
   /// Writes the metrics and the time reached into the summary (call once, at the end).
   void Finish(double t_end) {
     sum_->t_end_s = t_end;
@@ -126,6 +134,7 @@ class LoopSkeleton {
     const double eu = e.x[kU] - o_.u_ref_mps;
     const double de = e.u[kElevator] - u0_[kElevator], dth = e.u[kThrottle] - u0_[kThrottle];
     sum_->cost_J += dt * (eh * eh + eu * eu + de * de + dth * dth);
+    if (charged_ != nullptr) charged_->push_back(e.u);
     metrics_.Step(dt, e.x, e.u);
     sum_->max_abs_h_err_m = std::max(sum_->max_abs_h_err_m, std::abs(eh));
     sum_->max_abs_u_err_mps = std::max(sum_->max_abs_u_err_mps, std::abs(eu));
@@ -155,6 +164,7 @@ class LoopSkeleton {
   ClosedLoopSummary* sum_;
   ControlVector u0_;
   double saturated_time_[2] = {0.0, 0.0};
+  std::vector<ControlVector>* charged_ = nullptr;
   MetricsAccumulator metrics_;
 };
 

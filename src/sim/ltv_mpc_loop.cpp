@@ -161,6 +161,7 @@ ClosedLoopResult SimulateLtvMpc(const PlantInstance& plant_instance, const Desig
     return result;
   }
   detail::LoopSkeleton skeleton(*plant_instance.aircraft, o, x0.head<kNumStates>(), u0, &sum);
+  if (o.optimal_bound) skeleton.RecordChargedControls(&result.charged_controls);
   auto before = [&](int k, double t) {
     if (k > 0) plant.NextStep();
     // A failed redesign keeps the previous model (counted); the run goes on.

@@ -15,6 +15,9 @@ icestab_add_benchmark(NAME an_ndi_bench SOURCES an_ndi_bench.cpp
 # LTV-MPC: one step, one redesign, a 100 s climb (docs/performance.md, "LTV-MPC").
 icestab_add_benchmark(NAME ltv_mpc_bench SOURCES ltv_mpc_bench.cpp
                       LIBS icestab_sim icestab_control icestab_model)
+# The optimal-cost bound of a 100 s climb (docs/performance.md, "Optimal-cost bound").
+icestab_add_benchmark(NAME optimal_bound_bench SOURCES optimal_bound_bench.cpp
+                      LIBS icestab_campaign icestab_sim)
 icestab_add_benchmark(NAME campaign_bench SOURCES campaign_bench.cpp LIBS icestab_campaign)
 icestab_add_benchmark(NAME report_bench SOURCES report_bench.cpp LIBS icestab_report)
 foreach(layer IN ITEMS control campaign analysis)

@@ -76,6 +76,10 @@ struct ClosedLoopOptions {
   const std::vector<FrozenRecord>* replay_gains = nullptr;
   bool record_time_series = true;
   bool record_frozen = true;
+  /// The optimal-cost bound of the run (`analysis.optimal_bound`, sim/optimal_bound.hpp): the
+  /// loop records the controls J charges at every step (ClosedLoopResult::charged_controls),
+  /// the start of Fly()'s SQP. Off by default.
+  bool optimal_bound = false;
   std::string Validate() const;
 };
 
@@ -171,6 +175,13 @@ struct ClosedLoopSummary {
   int mpc_max_iterations = 0;
   double mpc_mean_iterations = 0.0;
   int mpc_redesign_failures = 0;
+  /// With ClosedLoopOptions::optimal_bound (Fly() computes it after the flight; docs/
+  /// controller.md, "Optimal-cost bound"): J* of the full-horizon optimal control of the plant
+  /// over the run's counted steps, the KKT residual where the SQP stopped, and its status
+  /// (sim/optimal_bound.hpp's names). NaN, NaN and "" when not computed.
+  double optimal_cost_J = std::numeric_limits<double>::quiet_NaN();
+  double optimal_kkt_residual = std::numeric_limits<double>::quiet_NaN();
+  std::string optimal_status;
 };
 
 struct ClosedLoopResult {
@@ -182,6 +193,9 @@ struct ClosedLoopResult {
   std::vector<LtvWindow> ltv_windows;
   LtvMatrix ltv_transition;
   double ltv_log_scale = 0.0;
+  /// With ClosedLoopOptions::optimal_bound: the controls the aircraft saw at the end of each
+  /// counted step, as J charges them (one per step of J's sum).
+  std::vector<ControlVector> charged_controls;
 };
 
 /// Runs the closed loop from x0 with initial controls u0 (normally the trim).

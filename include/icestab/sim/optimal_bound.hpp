@@ -1,0 +1,149 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#pragma once
+/// @file The optimal-cost bound of a flight (`analysis.optimal_bound`, docs/controller.md,
+/// "Optimal-cost bound"): the full-horizon nonlinear optimal control of the plant, known
+/// exactly (aircraft, ice, gusts), minimizing the cost J that runs report,
+///
+///     J(u) = Σ_{k<K} dt·[(x_{k+1} − x_ref)'Q(x_{k+1} − x_ref) + (u_k − u_ref)'R(u_k − u_ref)]
+///     s.t.   x_{k+1} = F_k(x_k, u_k)   (the simulation's RK4 step, u_k held over the step),
+///            u_min ≤ u_k ≤ u_max       (the aircraft's limits, where every plant clamps),
+///
+/// by sequential quadratic programming on the sparse QP core (control/qp.hpp): Gauss–Newton
+/// Hessian (J's own, exact: J is quadratic in x and u), exact Jacobians of F_k (forward-mode
+/// AD through the RK4 stages), and an Armijo line search on J along the nonlinear rollout, so
+/// that every iterate is a feasible trajectory and J never rises above the start's.
+
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "icestab/control/qp.hpp"
+#include "icestab/model/aircraft.hpp"
+#include "icestab/model/dynamics.hpp"
+#include "icestab/model/icing.hpp"
+
+namespace icestab {
+
+struct PlantInstance;
+
+/// A discrete-time model with held controls: x_{k+1} = F_k(x_k, u_k) and its Jacobians.
+class StepModel {
+ public:
+  virtual ~StepModel() = default;
+  /// x_{k+1} of step k from x, u.
+  virtual StateVector Step(int k, const StateVector& x, const ControlVector& u) const = 0;
+  /// x_{k+1} and the exact Jacobians A = ∂F_k/∂x, B = ∂F_k/∂u at (x, u).
+  virtual StateVector StepWithJacobians(int k, const StateVector& x, const ControlVector& u,
+                                        StateMatrix* A, InputMatrix* B) const = 0;
+};
+
+/// The plant's RK4 step of dt with the controls held (the simulation's `Rk4Step`, ice at each
+/// stage's time, the gust of step k held over it as the plant runtime draws it), `substeps`
+/// equal RK4 sub-steps per step. The aircraft and the icing model must outlive it.
+class AircraftStepModel : public StepModel {
+ public:
+  /// @param gusts one per step (empty: calm air). @param substeps ≥ 1.
+  AircraftStepModel(const Aircraft& aircraft, const IcingModel& icing, double dt_s, int substeps,
+                    std::vector<Gust> gusts = {});
+  StateVector Step(int k, const StateVector& x, const ControlVector& u) const override;
+  StateVector StepWithJacobians(int k, const StateVector& x, const ControlVector& u,
+                                StateMatrix* A, InputMatrix* B) const override;
+
+ private:
+  const Gust& GustOf(int k) const;
+  const Aircraft& ac_;
+  const IcingModel& icing_;
+  double dt_;
+  int substeps_;
+  std::vector<Gust> gusts_;
+};
+
+/// The gust held over each of the first `steps` steps of the plant (the plant runtime's draws
+/// for its noise seed; all zero without turbulence).
+std::vector<Gust> PlantGusts(const PlantInstance& plant, double dt_s, int steps);
+
+/// The tracking cost of J: diagonal weights on the state after each step and on the control
+/// held over it.
+struct TrackingCost {
+  double dt_s = 0.1;
+  StateVector q = StateVector::Zero();    ///< weights of (x_{k+1} − x_ref)², per state
+  StateVector x_ref = StateVector::Zero();
+  ControlVector r = ControlVector::Zero();  ///< weights of (u_k − u_ref)², per control
+  ControlVector u_ref = ControlVector::Zero();
+};
+
+/// J's own weights (sim/closed_loop.hpp, ClosedLoopSummary::cost_J): 1 on h − h_ref, u − u_ref,
+/// δe − δe₀, δt − δt₀.
+TrackingCost RunCost(double dt_s, double h_ref_m, double u_ref_mps, const ControlVector& u_trim);
+
+struct OptimalControlProblem {
+  StateVector x0 = StateVector::Zero();
+  int steps = 0;  ///< K ≥ 1
+  TrackingCost cost;
+  ControlVector u_min = ControlVector::Zero();
+  ControlVector u_max = ControlVector::Zero();
+};
+
+/// The cost J of the trajectory x (x[0] = x0, K + 1 states) under controls u (K).
+double TrajectoryCost(const TrackingCost& cost, const std::vector<StateVector>& x,
+                      const std::vector<ControlVector>& u);
+
+struct SqpOptions {
+  int max_iterations = 100;  ///< QPs solved at most
+  /// Solved when the KKT residual (SqpResult::kkt_residual) is ≤ this. Gauss–Newton converges
+  /// linearly; on the paper's 100 s flights the residual reaches 1e-7…1e-6 before J's
+  /// rounding ends the line search (docs/controller.md, "Optimal-cost bound").
+  double tolerance = 1e-6;
+  double armijo = 1e-4;        ///< sufficient-decrease fraction of the line search
+  double backtrack = 0.5;      ///< step shrink factor
+  int max_backtracks = 40;
+  QpOptions qp;
+};
+
+enum class SqpStatus {
+  kNotRun,
+  kSolved,            ///< KKT residual ≤ tolerance
+  kMaxIterations,     ///< max_iterations QPs solved first
+  kLineSearchFailed,  ///< no step decreased J (at a rounding-level stationary point, typically)
+  kQpFailed,          ///< a step's QP did not end `solved`
+  kBadInput,          ///< sizes, bounds, a non-finite start
+};
+/// "not_run", "solved", "max_iterations", "line_search_failed", "qp_failed", "bad_input".
+std::string_view ToString(SqpStatus s);
+
+/// The outcome. x, u is always a feasible trajectory (the rollout of u from x0) and
+/// cost ≤ start_cost, whatever the status (except kBadInput: empty).
+struct SqpResult {
+  SqpStatus status = SqpStatus::kNotRun;
+  std::string message;
+  std::vector<ControlVector> u;  ///< K
+  std::vector<StateVector> x;    ///< K + 1, x[0] = x0
+  double cost = 0.0;             ///< J(u)
+  double start_cost = 0.0;       ///< J of the start (the rollout of the clamped start controls)
+  /// At the returned point, with the multipliers of the last QP (solved there):
+  /// max(‖∇J + A'y + C'λ‖∞, max_i |λ_i|·slack_i) / max(1, ‖∇J‖∞) — stationarity of the
+  /// Lagrangian and complementarity relative to the gradient's scale; the dynamics hold
+  /// exactly (rollout) and the bounds by construction. NaN if no QP was solved there.
+  double kkt_residual = 0.0;
+  int iterations = 0;     ///< QPs solved
+  int qp_iterations = 0;  ///< interior-point iterations, summed
+};
+
+/// Solves the problem from `u_start` (K controls, clamped into the bounds first). Never throws.
+SqpResult SolveOptimalControl(const StepModel& model, const OptimalControlProblem& problem,
+                              const std::vector<ControlVector>& u_start,
+                              const SqpOptions& options = {});
+
+struct ClosedLoopOptions;
+
+/// The bound of one run (what Fly() computes with ClosedLoopOptions::optimal_bound): the plant
+/// `plant` (its aircraft's limits, its icing, its gusts) from x0 over charged.size() steps of
+/// options.simulation.dt_s, J's weights with options' references and the trim controls
+/// u_trim, started from `charged` (ClosedLoopResult::charged_controls), `substeps` RK4
+/// sub-steps per step.
+SqpResult SolveRunBound(const PlantInstance& plant, const StateVector& x0,
+                        const ControlVector& u_trim, const ClosedLoopOptions& options,
+                        int substeps, const std::vector<ControlVector>& charged,
+                        const SqpOptions& sqp = {});
+
+}  // namespace icestab

@@ -1,0 +1,95 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// The optimal-cost bound (analysis.optimal_bound, docs/controller.md "Optimal-cost bound") on
+// the paper's flights: J* ≤ J of the run for ARS-LQR, AN-NDI and LTV-MPC on the fig11 climb
+// and the fig12 cruise and on a subset of the fig13 campaign's initial conditions, with the
+// KKT residual ≤ 1e-6 wherever the status is `solved`; and the key read from a campaign file.
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "icestab/campaign/campaign.hpp"
+#include "icestab/campaign/scenario.hpp"
+#include "icestab/common/input_error.hpp"
+#include "icestab/sim/flight.hpp"
+#include "support/temp_dir.hpp"
+
+namespace icestab {
+namespace {
+
+namespace fs = std::filesystem;
+const fs::path kPaper = fs::path(ICESTAB_SOURCE_DIR) / "campaigns" / "paper";
+
+// Flies `spec` with the bound and checks J* ≤ J (to J's rounding: the AN-NDI start is the run's
+// own trajectory, recomputed) and the KKT residual of a solved bound.
+void ExpectBoundBelowTheRun(FlightSpec spec, const std::string& label) {
+  spec.loop.optimal_bound = true;
+  spec.loop.record_time_series = false;
+  spec.loop.record_frozen = false;
+  spec.loop.margins = false;
+  spec.loop.ltv = false;
+  const FlightResult r = Fly(spec);
+  const ClosedLoopSummary& m = r.loop.summary;
+  SCOPED_TRACE(label + ": run " + std::string(ToString(r.status)) + " (" + r.message +
+               "), J = " + std::to_string(m.cost_J) + ", J* = " +
+               std::to_string(m.optimal_cost_J) + ", status " + m.optimal_status + ", KKT " +
+               std::to_string(m.optimal_kkt_residual));
+  ASSERT_TRUE(std::isfinite(m.optimal_cost_J));
+  EXPECT_LE(m.optimal_cost_J, m.cost_J * (1.0 + 1e-12));
+  EXPECT_GT(m.optimal_cost_J, 0.0);
+  EXPECT_TRUE(m.optimal_status == "solved" || m.optimal_status == "line_search_failed" ||
+              m.optimal_status == "max_iterations");
+  if (m.optimal_status == "solved") {
+    EXPECT_LE(m.optimal_kkt_residual, 1e-6);
+  }
+  std::printf("[ bound    ] %-28s J = %12.6g  J* = %12.6g  J/J* = %7.4f  %s KKT %.2e\n",
+              label.c_str(), m.cost_J, m.optimal_cost_J, m.cost_J / m.optimal_cost_J,
+              m.optimal_status.c_str(), m.optimal_kkt_residual);
+}
+
+const FlightSpec& Find(const ScenarioFile& f, const std::string& name) {
+  for (const FlightSpec& s : f.scenarios) {
+    if (s.name == name) return s;
+  }
+  throw std::runtime_error("no scenario " + name);
+}
+
+// The scenario's flight with LTV-MPC on ARS-LQR's design (the full structure and its weights).
+FlightSpec AsLtvMpc(const FlightSpec& ars) {
+  FlightSpec f = ars;
+  const ArsLqrSpec& a = std::get<ArsLqrSpec>(ars.controller);
+  LtvMpcSpec m;
+  m.design = a.options;
+  m.weights_preset = a.weights_preset;
+  m.design_model = a.design_model;
+  f.controller = m;
+  return f;
+}
+
+TEST(OptimalBoundCampaign, Fig11ClimbEveryControllerIsAboveTheBound) {
+  const ScenarioFile f = LoadScenarioFile(kPaper / "fig11_climb.toml");
+  for (const FlightSpec& s : f.scenarios) ExpectBoundBelowTheRun(s, "fig11 " + s.name);
+  ExpectBoundBelowTheRun(AsLtvMpc(Find(f, "full")), "fig11 ltv_mpc");
+}
+
+TEST(OptimalBoundCampaign, Fig12CruiseEveryControllerIsAboveTheBound) {
+  const ScenarioFile f = LoadScenarioFile(kPaper / "fig12_cruise.toml");
+  for (const FlightSpec& s : f.scenarios) ExpectBoundBelowTheRun(s, "fig12 " + s.name);
+  ExpectBoundBelowTheRun(AsLtvMpc(Find(f, "full")), "fig12 ltv_mpc");
+}
+
+TEST(OptimalBoundCampaign, Fig13InitialConditionsAreAboveTheBound) {
+  const Campaign c = LoadCampaign(kPaper / "fig13_eigenvalues.toml");
+  // Two of the 100 initial conditions (the full campaign: docs/validation.md), the first also
+  // flown by LTV-MPC.
+  for (const std::int64_t id : {std::int64_t{0}, std::int64_t{50}}) {
+    const FlightSpec spec = FlightForRun(c, DescribeRun(c, id));
+    ExpectBoundBelowTheRun(spec, "fig13 run " + std::to_string(id));
+    if (id == 0) ExpectBoundBelowTheRun(AsLtvMpc(spec), "fig13 run 0 ltv_mpc");
+  }
+}
+
+}  // namespace
+}  // namespace icestab

@@ -1,0 +1,252 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// The optimal-cost bound's SQP (include/icestab/sim/optimal_bound.hpp): the RK4 step's exact
+// Jacobians against central finite differences; on a linear-quadratic problem with no active
+// bound, the SQP's answer against the finite-horizon discrete LQR (an affine Riccati recursion,
+// dynamic programming, nothing shared with the QP); on the aircraft, a climb from the trim
+// controls: solved with KKT ≤ 1e-6, within the limits, a rollout of its controls, and never
+// above the start's cost.
+#include "icestab/sim/optimal_bound.hpp"
+
+#include <cmath>
+#include <vector>
+
+#include <Eigen/Dense>
+#include <gtest/gtest.h>
+
+#include "support/test_aircraft.hpp"
+
+namespace icestab {
+namespace {
+
+using testing::TwinOtter;
+
+// Central differences of the step in x and u, each variable's step scaled to it.
+void FiniteDifferenceJacobians(const StepModel& m, int k, const StateVector& x,
+                               const ControlVector& u, StateMatrix* A, InputMatrix* B) {
+  for (int i = 0; i < kNumStates; ++i) {
+    const double h = 1e-6 * std::max(1.0, std::abs(x[i]));
+    StateVector xp = x, xm = x;
+    xp[i] += h;
+    xm[i] -= h;
+    A->col(i) = (m.Step(k, xp, u) - m.Step(k, xm, u)) / (2.0 * h);
+  }
+  for (int j = 0; j < kNumControls; ++j) {
+    const double h = 1e-6 * std::max(1.0, std::abs(u[j]));
+    ControlVector up = u, um = u;
+    up[j] += h;
+    um[j] -= h;
+    B->col(j) = (m.Step(k, x, up) - m.Step(k, x, um)) / (2.0 * h);
+  }
+}
+
+TEST(OptimalBound, Rk4StepJacobiansEqualFiniteDifferences) {
+  const testing::TrimStart start;
+  const IcingModel ice = testing::TwinOtterIce(3.0);
+  // Off the trim, in growing ice (t = 40 s), in a gust, with one and with three sub-steps.
+  StateVector x = start.trim.x;
+  x[kW] += 1.5;
+  x[kQ] += 0.05;
+  x[kTheta] -= 0.03;
+  x[kU] += 2.0;
+  ControlVector u = start.trim.u;
+  u[kElevator] += 0.04;
+  u[kThrottle] += 0.1;
+  for (int substeps : {1, 3}) {
+    const AircraftStepModel model(TwinOtter(), ice, 0.1, substeps,
+                                  std::vector<Gust>(401, Gust{1.2, -0.8}));
+    StateMatrix A, A_fd;
+    InputMatrix B, B_fd;
+    const StateVector next = model.StepWithJacobians(400, x, u, &A, &B);
+    EXPECT_EQ(next, model.Step(400, x, u)) << "the AD step's value is the double step's";
+    FiniteDifferenceJacobians(model, 400, x, u, &A_fd, &B_fd);
+    // Central differences at h ~ 1e-6 relative: truncation ~ h² and rounding ~ ε/h ≈ 1e-10.
+    EXPECT_LE((A - A_fd).lpNorm<Eigen::Infinity>(), 1e-7 * std::max(1.0, A.lpNorm<Eigen::Infinity>()))
+        << "substeps " << substeps << "\nA\n" << A << "\nfinite differences\n" << A_fd;
+    EXPECT_LE((B - B_fd).lpNorm<Eigen::Infinity>(), 1e-7 * std::max(1.0, B.lpNorm<Eigen::Infinity>()))
+        << "substeps " << substeps << "\nB\n" << B << "\nfinite differences\n" << B_fd;
+    // A is the step's transition, to second order e^{dt·∂f/∂x} ≈ I + dt·F + dt²/2·F², with
+    // F the field's Jacobian at the step's start; not ∂f/∂x itself.
+    Linearization lin;
+    Linearize(TwinOtter(), ice.At(40.0), x, u, Gust{1.2, -0.8}, &lin);
+    const StateMatrix F = 0.1 * lin.A;
+    const StateMatrix second_order = StateMatrix::Identity() + F + 0.5 * F * F;
+    EXPECT_LT((A - second_order).norm(), 0.05 * F.norm()) << "A\n" << A << "\nI + F + F²/2\n" << second_order;
+  }
+}
+
+// x_{k+1} = A x + B u (the model under test) with fixed matrices.
+class LinearStepModel : public StepModel {
+ public:
+  LinearStepModel(StateMatrix a, InputMatrix b) : a_(std::move(a)), b_(std::move(b)) {}
+  StateVector Step(int, const StateVector& x, const ControlVector& u) const override {
+    return a_ * x + b_ * u;
+  }
+  StateVector StepWithJacobians(int k, const StateVector& x, const ControlVector& u,
+                                StateMatrix* A, InputMatrix* B) const override {
+    *A = a_;
+    *B = b_;
+    return Step(k, x, u);
+  }
+
+ private:
+  StateMatrix a_;
+  InputMatrix b_;
+};
+
+// The finite-horizon affine LQR by dynamic programming: V_k(x) = x'P_k x + 2p_k'x + c, V_K = 0;
+// per stage min_u dt·[(y − x̄)'Q(y − x̄) + (u − ū)'R(u − ū)] + V_{k+1}(y), y = Ax + Bu.
+std::vector<ControlVector> DiscreteLqrControls(const StateMatrix& A, const InputMatrix& B,
+                                               const TrackingCost& c, const StateVector& x0,
+                                               int K) {
+  const StateMatrix Q = (c.dt_s * c.q).asDiagonal();
+  const Eigen::Matrix2d R = (c.dt_s * c.r).asDiagonal();
+  std::vector<Eigen::Matrix<double, 2, 5>> gains(K);
+  std::vector<ControlVector> offsets(K);
+  StateMatrix P = StateMatrix::Zero();
+  StateVector p = StateVector::Zero();
+  for (int k = K - 1; k >= 0; --k) {
+    const StateMatrix Pt = Q + P;
+    const StateVector pt = p - Q * c.x_ref;
+    const Eigen::Matrix2d M = B.transpose() * Pt * B + R;
+    const Eigen::Matrix<double, 2, 5> G = M.ldlt().solve(B.transpose() * Pt * A);
+    const ControlVector kappa = M.ldlt().solve(R * c.u_ref - B.transpose() * pt);
+    const StateMatrix Acl = A - B * G;
+    P = Acl.transpose() * Pt * Acl + G.transpose() * R * G;
+    p = Acl.transpose() * (Pt * B * kappa + pt) - G.transpose() * R * (kappa - c.u_ref);
+    gains[k] = G;
+    offsets[k] = kappa;
+  }
+  std::vector<ControlVector> u(K);
+  StateVector x = x0;
+  for (int k = 0; k < K; ++k) {
+    u[k] = -gains[k] * x + offsets[k];
+    x = A * x + B * u[k];
+  }
+  return u;
+}
+
+TEST(OptimalBound, LinearQuadraticProblemEqualsTheDiscreteLqr) {
+  // A lightly damped, partly unstable 5-state system with 2 inputs (fixed numbers).
+  StateMatrix A;
+  A << 1.02, 0.1, 0.0, 0.0, 0.01,  //
+      -0.05, 0.95, 0.08, 0.0, 0.0,  //
+      0.0, -0.1, 0.9, 0.05, 0.0,    //
+      0.0, 0.0, 0.1, 1.0, 0.0,      //
+      0.02, 0.0, 0.0, -0.03, 0.99;
+  InputMatrix B;
+  B << 0.0, 0.05, 0.1, 0.0, 0.0, 0.02, 0.01, 0.0, 0.0, 0.08;
+  const LinearStepModel model(A, B);
+  OptimalControlProblem p;
+  p.steps = 80;
+  p.x0 << 3.0, -1.0, 0.5, 0.2, -2.0;
+  p.cost.dt_s = 0.1;
+  p.cost.q << 1.0, 0.0, 0.3, 0.0, 2.0;
+  p.cost.x_ref << 1.0, 0.0, 0.0, 0.0, 0.5;
+  p.cost.r << 0.5, 1.5;
+  p.cost.u_ref << 0.1, -0.2;
+  p.u_min = ControlVector::Constant(-1e3);  // never active
+  p.u_max = ControlVector::Constant(1e3);
+  const std::vector<ControlVector> start(p.steps, ControlVector::Zero());
+  const SqpResult r = SolveOptimalControl(model, p, start);
+  ASSERT_EQ(r.status, SqpStatus::kSolved) << r.message;
+  EXPECT_LE(r.kkt_residual, 1e-8);
+  EXPECT_LE(r.iterations, 3) << "the QP of a linear-quadratic problem is the problem";
+  const std::vector<ControlVector> lqr = DiscreteLqrControls(A, B, p.cost, p.x0, p.steps);
+  double max_diff = 0.0, max_u = 0.0;
+  for (int k = 0; k < p.steps; ++k) {
+    max_diff = std::max(max_diff, (r.u[k] - lqr[k]).lpNorm<Eigen::Infinity>());
+    max_u = std::max(max_u, lqr[k].lpNorm<Eigen::Infinity>());
+  }
+  EXPECT_LE(max_diff, 1e-6 * max_u) << "largest control " << max_u;
+  std::vector<StateVector> x_lqr(p.steps + 1);
+  x_lqr[0] = p.x0;
+  for (int k = 0; k < p.steps; ++k) x_lqr[k + 1] = A * x_lqr[k] + B * lqr[k];
+  const double j_lqr = TrajectoryCost(p.cost, x_lqr, lqr);
+  EXPECT_NEAR(r.cost, j_lqr, 1e-9 * j_lqr);
+  EXPECT_LT(r.cost, r.start_cost);
+}
+
+TEST(OptimalBound, ActiveBoundsAreHeldAndTheCostStaysBelowTheUnconstrained) {
+  // The same problem with tight bounds: the bounds hold at every step, some are active, and
+  // the cost lies between the unconstrained optimum and the start.
+  StateMatrix A = StateMatrix::Identity();
+  A(0, 1) = 0.1;
+  A(1, 2) = 0.1;
+  InputMatrix B = InputMatrix::Zero();
+  B(2, 0) = 0.1;
+  B(4, 1) = 0.1;
+  const LinearStepModel model(A, B);
+  OptimalControlProblem p;
+  p.steps = 60;
+  p.x0 << 5.0, 0.0, 0.0, 0.0, -3.0;
+  p.cost.dt_s = 0.1;
+  p.cost.q << 1.0, 0.1, 0.0, 0.0, 1.0;
+  p.cost.r << 0.01, 0.01;
+  p.u_min = ControlVector::Constant(-0.5);
+  p.u_max = ControlVector::Constant(0.5);
+  const SqpResult r = SolveOptimalControl(model, p, std::vector<ControlVector>(p.steps, ControlVector::Zero()));
+  ASSERT_EQ(r.status, SqpStatus::kSolved) << r.message;
+  EXPECT_LE(r.kkt_residual, 1e-6);
+  int active = 0;
+  for (const ControlVector& u : r.u) {
+    EXPECT_TRUE((u.array() >= p.u_min.array()).all() && (u.array() <= p.u_max.array()).all());
+    if ((u - p.u_min).minCoeff() < 1e-6 || (p.u_max - u).minCoeff() < 1e-6) ++active;
+  }
+  EXPECT_GT(active, 0) << "the test needs active bounds";
+  OptimalControlProblem free = p;
+  free.u_min = ControlVector::Constant(-1e3);
+  free.u_max = ControlVector::Constant(1e3);
+  const SqpResult unconstrained = SolveOptimalControl(model, free, r.u);
+  ASSERT_EQ(unconstrained.status, SqpStatus::kSolved) << unconstrained.message;
+  EXPECT_LT(unconstrained.cost, r.cost);
+  EXPECT_LT(r.cost, r.start_cost);
+}
+
+TEST(OptimalBound, AircraftClimbFromTheTrimControlsIsSolvedBelowTheStart) {
+  const testing::TrimStart start;
+  const IcingModel ice = testing::TwinOtterIce(3.0);
+  const AircraftStepModel model(TwinOtter(), ice, 0.1, 1);
+  OptimalControlProblem p;
+  p.steps = 200;  // 20 s
+  p.x0 = start.trim.x;
+  p.cost = RunCost(0.1, 1800.0, 57.25, start.trim.u);
+  const Aircraft& ac = TwinOtter();
+  p.u_min << ac.limits.elevator_min_rad, ac.limits.throttle_min;
+  p.u_max << ac.limits.elevator_max_rad, ac.limits.throttle_max;
+  const std::vector<ControlVector> u_start(p.steps, start.trim.u);
+  const SqpResult r = SolveOptimalControl(model, p, u_start);
+  ASSERT_EQ(r.status, SqpStatus::kSolved) << r.message << " KKT " << r.kkt_residual;
+  EXPECT_LE(r.kkt_residual, 1e-6);
+  EXPECT_LT(r.cost, 0.9 * r.start_cost) << "a climb of 87 m does better than the trim's controls";
+  ASSERT_EQ(r.x.size(), static_cast<std::size_t>(p.steps) + 1);
+  StateVector x = p.x0;
+  for (int k = 0; k < p.steps; ++k) {
+    EXPECT_TRUE((r.u[k].array() >= p.u_min.array()).all() && (r.u[k].array() <= p.u_max.array()).all());
+    x = model.Step(k, x, r.u[k]);
+  }
+  EXPECT_EQ(x, r.x.back()) << "the trajectory is the rollout of its controls";
+  EXPECT_DOUBLE_EQ(r.cost, TrajectoryCost(p.cost, r.x, r.u));
+  // From its own answer the method cannot get worse; the throttle saturates in a climb.
+  const SqpResult again = SolveOptimalControl(model, p, r.u);
+  EXPECT_LE(again.cost, r.cost);
+  EXPECT_EQ(again.start_cost, r.cost);
+}
+
+TEST(OptimalBound, BadInputIsAStatus) {
+  const LinearStepModel model(StateMatrix::Identity(), InputMatrix::Identity());
+  OptimalControlProblem p;
+  p.steps = 4;
+  p.cost.r.setOnes();
+  p.u_min = ControlVector::Constant(-1.0);
+  p.u_max = ControlVector::Constant(1.0);
+  SqpResult r = SolveOptimalControl(model, p, std::vector<ControlVector>(3, ControlVector::Zero()));
+  EXPECT_EQ(r.status, SqpStatus::kBadInput);
+  EXPECT_NE(r.message.find("3 controls"), std::string::npos) << r.message;
+  p.u_min[0] = 2.0;
+  r = SolveOptimalControl(model, p, std::vector<ControlVector>(4, ControlVector::Zero()));
+  EXPECT_EQ(r.status, SqpStatus::kBadInput);
+  EXPECT_EQ(ToString(r.status), "bad_input");
+}
+
+}  // namespace
+}  // namespace icestab
