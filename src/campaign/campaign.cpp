@@ -626,6 +626,8 @@ std::vector<CampaignVariant> ReadVariant(TomlSection st, TomlSection root, const
   // The time-varying closed loop along the run (docs/ltv.md): ARS-LQR's; the window keys are
   // read (and checked) whatever the controller.
   sc.loop.ltv = analysis.Bool("ltv", false) && kind == "ars_lqr";
+  // The optimal-cost bound of every closed-loop run (docs/controller.md, "Optimal-cost bound").
+  sc.loop.optimal_bound = analysis.Bool("optimal_bound", false) && kind != "open_loop";
   sc.loop.ltv_options.window_s =
       analysis.Number("ltv_window_s", NumberRule::Positive("s"), sc.loop.ltv_options.window_s);
   sc.loop.ltv_options.window_stride_s = analysis.Number(

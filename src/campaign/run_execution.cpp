@@ -57,6 +57,9 @@ void FillRow(const FlightSpec& flight, const FlightResult& r, RunRow* row) {
   row->ltv_certified = !v.computed ? "" : v.certified ? "true" : "false";
   row->ltv_rate_bound = v.computed ? v.rate_bound : kNaN;
   row->ltv_bound_constant = v.computed ? v.bound_constant : kNaN;
+  row->optimal_cost_J = m.optimal_cost_J;  // NaN, NaN, "" unless analysis.optimal_bound
+  row->optimal_kkt_residual = m.optimal_kkt_residual;
+  row->optimal_status = m.optimal_status;
 }
 
 }  // namespace

@@ -70,6 +70,9 @@ void VisitColumns(Row& r, Visit&& visit) {
   visit("mpc_mean_iterations", r.mpc_mean_iterations);
   visit("mpc_redesign_failures", r.mpc_redesign_failures);
   visit("mpc_max_dare_residual", r.mpc_max_dare_residual);
+  visit("optimal_cost_J", r.optimal_cost_J);
+  visit("optimal_kkt_residual", r.optimal_kkt_residual);
+  visit("optimal_status", r.optimal_status, CsvQuoting::kWhenNeeded);
   VisitDrawnValues(r.dispersion, [&visit](const char* name, auto& v) { visit(name, v); });
 }
 
@@ -98,13 +101,14 @@ struct CellWriter {
 
 // Columns added after the first stores were written (issues 13, 14, 15 and 16): a store written
 // before them lacks them and still reads — its plant was the design model (the true values are
-// the believed ones, the dispersion the identity), it computed no margins and no time-varying
-// analysis (NaN, "").
+// the believed ones, the dispersion the identity), it computed no margins, no time-varying
+// analysis and no optimal-cost bound (NaN, "").
 bool IsLaterColumn(std::string_view name) {
   return name.starts_with("true_") || name == "max_true_cl_abscissa" ||
          name == "min_true_certificate_margin" || name.starts_with("min_pm") ||
          name.starts_with("min_delay") || name.starts_with("min_disk") ||
-         name == "max_gm_low_db" || name.starts_with("ltv_") || name.starts_with("mpc_");
+         name == "max_gm_low_db" || name.starts_with("ltv_") || name.starts_with("mpc_") ||
+         name.starts_with("optimal_");
 }
 
 constexpr std::size_t kAbsent = static_cast<std::size_t>(-1);

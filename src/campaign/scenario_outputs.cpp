@@ -432,6 +432,12 @@ void ClosedLoopFields(const FlightSpec& scenario, const ClosedLoopSummary& m, Su
   j->Number("tv_delta_e_rad", k.tv_e);
   j->Number("tv_delta_t", k.tv_t);
   j->Number("max_alpha_dev_deg", k.max_alpha_dev_deg);
+  // The optimal-cost bound of the run (analysis.optimal_bound, docs/controller.md).
+  if (scenario.loop.optimal_bound) {
+    j->Number("optimal_cost_J", m.optimal_cost_J);
+    j->Number("optimal_kkt_residual", m.optimal_kkt_residual);
+    j->Text("optimal_status", m.optimal_status);
+  }
 }
 
 std::string SummaryText(const FlightSpec& scenario, const FlightResult& result) {

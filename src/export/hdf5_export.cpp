@@ -45,7 +45,8 @@ constexpr float kPad = std::numeric_limits<float>::quiet_NaN();
 // other column is a double. A column added to RunRow later is a double unless listed here (a
 // text cell in it fails the export with the column's name, and the export test).
 const std::set<std::string, std::less<>> kTextColumns = {"variant", "status", "message",
-                                                         "controller", "ltv_certified"};
+                                                         "controller", "ltv_certified",
+                                                         "optimal_status"};
 const std::set<std::string, std::less<>> kIntegerColumns = {
     "run_id", "ic_index", "steps", "saturated_steps", "n_redesigns", "q_sign_changes"};
 

@@ -57,6 +57,12 @@ std::vector<BadCase> Cases() {
        17, "> 0"},
       {"ltv_not_bool", "frozen = \"all\"\n", "frozen = \"all\"\n[analysis]\nltv = \"yes\"\n",
        "analysis.ltv", 17, "true"},
+      // Issue 16 item 3: the optimal-cost bound.
+      {"optimal_bound_not_bool", "frozen = \"all\"\n",
+       "frozen = \"all\"\n[analysis]\noptimal_bound = 1\n", "analysis.optimal_bound", 17, "true"},
+      {"optimal_bound_misspelt", "frozen = \"all\"\n",
+       "frozen = \"all\"\n[analysis]\noptimal_bnd = true\n", "analysis.optimal_bnd", 17,
+       "did you mean \"optimal_bound\""},
       // Issue 18: the name chooses the default store results/<name>: one folder name.
       {"name_absolute", "name = \"t\"\n", "name = \"/tmp/icestab_escape\"\n", "name", 1,
        "one folder name"},

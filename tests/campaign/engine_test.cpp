@@ -915,6 +915,7 @@ TEST(RunsCsv, HeaderIsTheDocumentedOne) {
             "ltv_certified,ltv_rate_bound,ltv_bound_constant,"
             "mpc_qp_solves,mpc_qp_failures,mpc_max_iterations,mpc_mean_iterations,"
             "mpc_redesign_failures,mpc_max_dare_residual,"
+            "optimal_cost_J,optimal_kkt_residual,optimal_status,"
             "true_CX0_factor,true_CX_alpha_factor,true_CX_alpha2_factor,true_CZ0_factor,"
             "true_CZ_alpha_factor,true_CZ_q_factor,true_CZ_de_factor,true_Cm0_factor,"
             "true_Cm_alpha_factor,true_Cm_q_factor,true_Cm_de_factor,true_mass_factor,"
@@ -965,6 +966,9 @@ RunRow DistinctRow() {
   r.mpc_mean_iterations = 5.75;
   r.mpc_redesign_failures = 1;
   r.mpc_max_dare_residual = 2.5e-16;
+  r.optimal_cost_J = 12693.99;
+  r.optimal_kkt_residual = 8.4e-7;
+  r.optimal_status = "solved";
   for (int i = 0; i < kNumAero; ++i) {
     r.dispersion.aero_factor.value[i] = 1.0 + 0.01 * (i + 1);
     r.dispersion.ice_delta_factor.value[i] = 1.0 - 0.02 * (i + 1);
@@ -1024,7 +1028,7 @@ TEST(RunsCsv, MissingColumnIsAnErrorNamingIt) {
 
 TEST(RunsCsv, AStoreWrittenBeforeThePlantAndMarginColumnsStillReads) {
   // runs.csv as written before issues 13 and 14: no true_*, no margin columns (nor the later
-  // ltv_ and mpc_ ones).
+  // ltv_, mpc_ and optimal_ ones).
   const CsvTable full(RunsCsvHeader() + FormatRunRow(DistinctRow()), "full");
   std::string header, row;
   for (std::size_t j = 0; j < full.header().size(); ++j) {
@@ -1032,7 +1036,7 @@ TEST(RunsCsv, AStoreWrittenBeforeThePlantAndMarginColumnsStillReads) {
     if (name.rfind("true_", 0) == 0 || name.find("_true_") != std::string::npos ||
         name.rfind("min_pm", 0) == 0 || name.rfind("min_delay", 0) == 0 ||
         name.rfind("min_disk", 0) == 0 || name == "max_gm_low_db" || name.rfind("ltv_", 0) == 0 ||
-        name.rfind("mpc_", 0) == 0) {
+        name.rfind("mpc_", 0) == 0 || name.rfind("optimal_", 0) == 0) {
       continue;
     }
     header += (header.empty() ? "" : ",") + name;
@@ -1054,6 +1058,9 @@ TEST(RunsCsv, AStoreWrittenBeforeThePlantAndMarginColumnsStillReads) {
   EXPECT_TRUE(r.ltv_certified.empty());
   EXPECT_TRUE(std::isnan(r.mpc_qp_failures));
   EXPECT_TRUE(std::isnan(r.mpc_mean_iterations));
+  EXPECT_TRUE(std::isnan(r.optimal_cost_J));
+  EXPECT_TRUE(std::isnan(r.optimal_kkt_residual));
+  EXPECT_TRUE(r.optimal_status.empty());
 }
 
 TEST(Manifest, CarriesWhatTheFigureScriptNeeds) {

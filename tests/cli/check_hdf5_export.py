@@ -23,7 +23,7 @@ MARGIN_NAMES = [
     "gm_low_db_t", "gm_high_db_t", "pm_deg_t", "wc_t", "delay_margin_s_t",
     "disk_alpha_e", "disk_alpha_t", "disk_alpha", "disk_gm_db", "disk_pm_deg",
 ]
-TEXT_COLUMNS = {"variant", "status", "message", "controller", "ltv_certified"}
+TEXT_COLUMNS = {"variant", "status", "message", "controller", "ltv_certified", "optimal_status"}
 INTEGER_COLUMNS = {"run_id", "ic_index", "steps", "saturated_steps", "n_redesigns",
                    "q_sign_changes"}
 EXTRA_ATTRIBUTES = {"manifest_json", "export_format", "exported_by"}

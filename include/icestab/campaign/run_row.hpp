@@ -63,6 +63,11 @@ struct RunRow {
   double mpc_mean_iterations = 0.0;
   double mpc_redesign_failures = 0.0;
   double mpc_max_dare_residual = 0.0;
+  /// With analysis.optimal_bound (not the open loop): J* of the run's plant, the KKT residual
+  /// and the status of its SQP (docs/controller.md, "Optimal-cost bound"); NaN, NaN, "" else
+  double optimal_cost_J = 0.0;
+  double optimal_kkt_residual = 0.0;
+  std::string optimal_status;
   /// ARS-LQR with analysis.ltv: the time-varying closed loop (docs/ltv.md); NaN and "" else
   double ltv_growth_exponent = 0.0;
   double ltv_mean_trace = 0.0;
