@@ -70,7 +70,10 @@ StepTable ComputeStepTable(const std::vector<RunRow>& runs,
   for (const RunRow& r : runs) groups[{r.variant, r.kappa}][r.steps][r.ic_index] = &r;
   StepTable table;
   table.require_ltv_certificate = require_ltv_certificate;
-  for (const RunRow& r : runs) table.has_ltv = table.has_ltv || !r.ltv_certified.empty();
+  for (const RunRow& r : runs) {
+    table.has_ltv = table.has_ltv || !r.ltv_certified.empty();
+    table.has_optimal = table.has_optimal || !r.optimal_status.empty();
+  }
   for (const auto& [key, by_steps] : groups) {
     // Best N: least mean J.
     int best = 0;
@@ -92,7 +95,7 @@ StepTable ComputeStepTable(const std::vector<RunRow>& runs,
       row.variant = std::get<0>(key);
       row.kappa = std::get<1>(key);
       row.steps = n;
-      std::vector<double> j, to3, tobest, settle;
+      std::vector<double> j, to3, tobest, settle, to_optimal;
       int stable = 0;
       row.worst_margin = std::numeric_limits<double>::infinity();
       row.worst_pm_deg = row.worst_delay_margin_s = row.worst_disk_alpha =
@@ -128,6 +131,9 @@ StepTable ComputeStepTable(const std::vector<RunRow>& runs,
           FoldMax(r->ltv_rate_bound, &row.worst_ltv_rate_bound);
           FoldMax(r->ltv_max_window_growth, &row.worst_ltv_window_growth);
         }
+        if (std::isfinite(r->optimal_cost_J) && r->optimal_cost_J > 0.0) {
+          to_optimal.push_back(r->cost_J / r->optimal_cost_J);
+        }
         row.redesigns_per_run += r->n_redesigns;
         if (const auto w = wall_s.find(r->run_id); w != wall_s.end()) {
           wall += w->second;
@@ -141,6 +147,9 @@ StepTable ComputeStepTable(const std::vector<RunRow>& runs,
       row.j_p95 = Quantile(j, 0.95);
       row.j_over_n3 = n3 != by_steps.end() ? Mean(to3) : std::numeric_limits<double>::quiet_NaN();
       row.j_over_best = Mean(tobest);
+      row.j_over_optimal_mean = Mean(to_optimal);
+      row.j_over_optimal_max = to_optimal.empty() ? std::numeric_limits<double>::quiet_NaN()
+                                                  : *std::max_element(to_optimal.begin(), to_optimal.end());
       if (const auto p = PaperTable9().find(n); p != PaperTable9().end()) {
         row.paper_over_n3 = p->second / PaperTable9().at(3);
       }

@@ -70,6 +70,10 @@ Table StepTableModel(const StepTable& steps, bool with_margins) {
     columns.push_back({"worst_delay_margin_s", "worst delay margin (s)"});
     columns.push_back({"worst_disk_alpha", "worst disk α"});
   }
+  if (steps.has_optimal) {
+    columns.push_back({"J_over_optimal_mean", "J/J* mean"});
+    columns.push_back({"J_over_optimal_max", "J/J* max"});
+  }
   if (steps.has_ltv) {
     columns.push_back({"ltv_certified_fraction", "LTV certified"});
     columns.push_back({"worst_ltv_rate_bound", "worst r (1/s)"});
@@ -89,6 +93,10 @@ Table StepTableModel(const StepTable& steps, bool with_margins) {
       row.push_back(Number(r.worst_pm_deg, 4));
       row.push_back(Number(r.worst_delay_margin_s, 4));
       row.push_back(Number(r.worst_disk_alpha, 4));
+    }
+    if (steps.has_optimal) {
+      row.push_back(Number(r.j_over_optimal_mean, 5));
+      row.push_back(Number(r.j_over_optimal_max, 5));
     }
     if (steps.has_ltv) {
       row.push_back(std::isnan(r.ltv_certified_fraction) ? Number(r.ltv_certified_fraction, 4)

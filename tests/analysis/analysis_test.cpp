@@ -290,6 +290,29 @@ TEST(StepTable, WithoutTheLtvAnalysisItsColumnsAreNaN) {
   EXPECT_EQ(t.recommendations[0].reason.find("time-varying"), std::string::npos);
 }
 
+TEST(StepTable, JOverTheOptimalBoundIsTheMeanAndMaxOfPerRunRatios) {
+  // N = 3: J 100 and 300 against J* 20 and 50 (ratios 5 and 6); N = 10: one run with J*, one
+  // whose bound failed (NaN, skipped). Without any bound the columns are NaN and absent.
+  std::vector<RunRow> rows = {Row(0, 0, 3, 100), Row(1, 1, 3, 300), Row(2, 0, 10, 120),
+                              Row(3, 1, 10, 310)};
+  const double optimal[] = {20.0, 50.0, 20.0, std::nan("")};
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    rows[i].optimal_cost_J = optimal[i];
+    rows[i].optimal_status = std::isnan(optimal[i]) ? "bad_input" : "solved";
+  }
+  const StepTable t = ComputeStepTable(rows, {}, 0.02);
+  EXPECT_TRUE(t.has_optimal);
+  std::map<int, StepRow> by;
+  for (const StepRow& r : t.rows) by[r.steps] = r;
+  EXPECT_DOUBLE_EQ(by[3].j_over_optimal_mean, 5.5);
+  EXPECT_DOUBLE_EQ(by[3].j_over_optimal_max, 6.0);
+  EXPECT_DOUBLE_EQ(by[10].j_over_optimal_mean, 6.0);
+  EXPECT_DOUBLE_EQ(by[10].j_over_optimal_max, 6.0);
+  const StepTable plain = ComputeStepTable({Row(0, 0, 3, 100)}, {}, 0.02);
+  EXPECT_FALSE(plain.has_optimal);
+  EXPECT_TRUE(std::isnan(plain.rows[0].j_over_optimal_mean));
+}
+
 TEST(Report, PartialStoreGivesAReportMarkedPartialWithItsCounts) {
   const fs::path dir = SmokeStore("partial", 6);
   const ReportOutcome r = WriteReport(dir, dir / "report");

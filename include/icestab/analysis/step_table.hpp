@@ -7,7 +7,8 @@
 /// tracking error, redesigns and compute time per run; with margins recorded
 /// (`analysis.margins`), the worst phase, delay and disk margins; with the time-varying analysis
 /// (`analysis.ltv`, docs/ltv.md), the share of runs certified, the worst rate bound and the worst
-/// window growth; and the recommended N.
+/// window growth; with the optimal-cost bound (`analysis.optimal_bound`), J/J* (mean, max);
+/// and the recommended N.
 
 #include <map>
 #include <optional>
@@ -53,6 +54,11 @@ struct StepRow {
   double ltv_certified_fraction = 0.0;
   double worst_ltv_rate_bound = 0.0;
   double worst_ltv_window_growth = 0.0;
+  /// The optimal-cost bound (runs.csv `optimal_cost_J`, `analysis.optimal_bound`,
+  /// docs/controller.md): the mean and the largest over the group's runs of J/J*, runs without
+  /// a finite positive J* skipped; NaN when no run of the group has one.
+  double j_over_optimal_mean = 0.0;
+  double j_over_optimal_max = 0.0;
 };
 
 struct StepRecommendation {
@@ -67,6 +73,8 @@ struct StepTable {
   std::vector<StepRecommendation> recommendations;
   /// Some run has the time-varying analysis (ltv_certified not empty).
   bool has_ltv = false;
+  /// Some run has the optimal-cost bound (optimal_status not empty).
+  bool has_optimal = false;
   /// The recommendation required every run of its N to be ltv-certified.
   bool require_ltv_certificate = false;
 };
