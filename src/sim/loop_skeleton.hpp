@@ -16,6 +16,7 @@
 #include "icestab/sim/closed_loop.hpp"
 #include "icestab/sim/metrics.hpp"
 #include "icestab/sim/open_loop.hpp"
+#include "icestab/sim/record_limits.hpp"
 
 namespace icestab::detail {
 
@@ -112,10 +113,11 @@ class LoopSkeleton {
   }
 
   /// Appends the controls of every counted step's end to `charged` (the controls J charges),
-  /// reserved here for the whole run. Call before Run().
+  /// reserved here for the run (at most kMaxReservedRecords up front, as the records). Call
+  /// before Run().
   void RecordChargedControls(std::vector<ControlVector>* charged) {
     charged_ = charged;
-    charged_->reserve(static_cast<std::size_t>(o_.simulation.steps()));
+    charged_->reserve(ReservedRecords(static_cast<std::size_t>(o_.simulation.steps())));
   }
 
   /// Writes the metrics and the time reached into the summary (call once, at the end).

@@ -347,7 +347,20 @@ SqpResult SolveRunBound(const PlantInstance& plant, const StateVector& x0,
   p.cost = RunCost(dt, options.h_ref_m, options.u_ref_mps, u_trim);
   p.u_min << ac.limits.elevator_min_rad, ac.limits.throttle_min;
   p.u_max << ac.limits.elevator_max_rad, ac.limits.throttle_max;
-  return SolveOptimalControl(model, p, charged, sqp);
+  // A run that diverged may have charged controls whose held rollout leaves the finite
+  // numbers before the run's end (ARS-LQR's and LTV-MPC's controls are not held in flight):
+  // then the SQP starts from the trim controls held, and says so.
+  StateVector x = x0;
+  bool finite = true;
+  for (int k = 0; k < steps && finite; ++k) {
+    x = model.Step(k, x, charged[k].cwiseMax(p.u_min).cwiseMin(p.u_max));
+    finite = x.allFinite();
+  }
+  if (finite) return SolveOptimalControl(model, p, charged, sqp);
+  SqpResult r = SolveOptimalControl(model, p, std::vector<ControlVector>(steps, u_trim), sqp);
+  r.message = "started from the trim controls (the run's controls, held, do not give a finite "
+              "rollout)" + (r.message.empty() ? std::string() : ": " + r.message);
+  return r;
 }
 
 }  // namespace icestab

@@ -140,7 +140,8 @@ struct ClosedLoopOptions;
 /// `plant` (its aircraft's limits, its icing, its gusts) from x0 over charged.size() steps of
 /// options.simulation.dt_s, J's weights with options' references and the trim controls
 /// u_trim, started from `charged` (ClosedLoopResult::charged_controls), `substeps` RK4
-/// sub-steps per step.
+/// sub-steps per step. When the held rollout of `charged` is not finite (a run that diverged),
+/// the SQP starts from u_trim held instead, and its message says so.
 SqpResult SolveRunBound(const PlantInstance& plant, const StateVector& x0,
                         const ControlVector& u_trim, const ClosedLoopOptions& options,
                         int substeps, const std::vector<ControlVector>& charged,
