@@ -316,25 +316,24 @@ void RunMarginFields(const ClosedLoopSummary& m, SummaryJson* j) {
   j->Number("margin_failures", m.margin_failures);
 }
 
+// The weights preset and the design model (ARS-LQR's and LTV-MPC's, the same keys).
+void WeightsAndDesignModel(const std::string& weights, const DesignModelSpec& dm, SummaryJson* j) {
+  j->Text("weights", weights);
+  j->Text("design_ice", ToString(dm.ice));
+  j->Number("design_kappa_factor", dm.kappa_factor);
+  j->Number("design_delay_s", dm.delay_s);
+  j->Text("design_aero", ToString(dm.aero));
+}
+
 // The controller's own settings and records.
 void ControllerFields(const FlightSpec& scenario, const ClosedLoopSummary& m, SummaryJson* j) {
   if (const auto* a = std::get_if<ArsLqrSpec>(&scenario.controller)) {
-    j->Text("weights", a->weights_preset);
-    const DesignModelSpec& dm = a->design_model;
-    j->Text("design_ice", ToString(dm.ice));
-    j->Number("design_kappa_factor", dm.kappa_factor);
-    j->Number("design_delay_s", dm.delay_s);
-    j->Text("design_aero", ToString(dm.aero));
+    WeightsAndDesignModel(a->weights_preset, a->design_model, j);
     j->Text("lambda_mode", ToString(a->options.lambda.mode));
     j->Text("control_update", ToString(scenario.loop.update));
     j->Number("steps", scenario.loop.steps);
   } else if (const auto* mp = std::get_if<LtvMpcSpec>(&scenario.controller)) {
-    j->Text("weights", mp->weights_preset);
-    const DesignModelSpec& dm = mp->design_model;
-    j->Text("design_ice", ToString(dm.ice));
-    j->Number("design_kappa_factor", dm.kappa_factor);
-    j->Number("design_delay_s", dm.delay_s);
-    j->Text("design_aero", ToString(dm.aero));
+    WeightsAndDesignModel(mp->weights_preset, mp->design_model, j);
     j->Text("lambda_mode", ToString(mp->design.lambda.mode));
     j->Number("steps", scenario.loop.steps);
     const LtvMpcOptions& o = mp->options;

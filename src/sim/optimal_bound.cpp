@@ -10,6 +10,7 @@
 #include <unsupported/Eigen/AutoDiff>
 
 #include "icestab/sim/closed_loop.hpp"
+#include "icestab/sim/rk4.hpp"
 #include "plant_runtime.hpp"
 
 namespace icestab {
@@ -29,26 +30,17 @@ using StateOf = Eigen::Matrix<T, kNx, 1>;
 template <typename T>
 using ControlOf = Eigen::Matrix<T, kNu, 1>;
 
-// The simulation's RK4 step (sim/rk4.hpp: the same stages and the same arithmetic) of the
-// aircraft alone with u held, ice at each stage's time, `substeps` equal sub-steps. Templated
-// on the scalar: in Dual, the chain rule through the four stages of every sub-step.
+// The simulation's RK4 step (sim/rk4.hpp's Rk4Step itself) of the aircraft alone with u
+// held, ice at each stage's time, `substeps` equal sub-steps. Templated on the scalar: in
+// Dual, the chain rule through the four stages of every sub-step.
 template <typename T>
 StateOf<T> HeldRk4(const Aircraft& ac, const IcingModel& icing, const Gust& gust, double t0,
                    double dt, int substeps, StateOf<T> x, const ControlOf<T>& u) {
   const double h = dt / substeps;
-  for (int j = 0; j < substeps; ++j) {
-    const double t = t0 + j * h;
-    const AeroCoefficients c_start = icing.At(t);
-    const AeroCoefficients c_mid = icing.At(t + 0.5 * h);
-    const AeroCoefficients c_end = icing.At(t + h);
-    const StateOf<T> k1 = LongitudinalDerivative<T>(ac, c_start, x, u, gust);
-    const StateOf<T> k2 =
-        LongitudinalDerivative<T>(ac, c_mid, StateOf<T>(x + (0.5 * h) * k1), u, gust);
-    const StateOf<T> k3 =
-        LongitudinalDerivative<T>(ac, c_mid, StateOf<T>(x + (0.5 * h) * k2), u, gust);
-    const StateOf<T> k4 = LongitudinalDerivative<T>(ac, c_end, StateOf<T>(x + h * k3), u, gust);
-    x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-  }
+  auto f = [&](double t, const StateOf<T>& xs) {
+    return LongitudinalDerivative<T>(ac, icing.At(t), xs, u, gust);
+  };
+  for (int j = 0; j < substeps; ++j) Rk4Step(f, t0 + j * h, h, &x);
   return x;
 }
 

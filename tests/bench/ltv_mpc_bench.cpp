@@ -26,18 +26,23 @@ struct StepData {
   Linearization iced;
 };
 
+// The 100 s MPC climb at κ = 3 (fig11's h_ref) as a FlightSpec.
+FlightSpec ClimbSpec() {
+  FlightSpec spec;
+  spec.aircraft = std::make_shared<const Aircraft>(TheFlight().ac);
+  spec.icing.kappa = 3.0;
+  spec.loop.h_ref_m = 1800.0;
+  spec.loop.simulation.t_end_s = 100.0;
+  spec.controller = LtvMpcSpec{};
+  return spec;
+}
+
 const StepData& Steps() {
   static const StepData d = [] {
     StepData s;
     const bench::Flight& f = TheFlight();
     Linearize(f.ac, f.icing.AtFraction(1.0), f.trim.x, f.trim.u, &s.iced);
-    FlightSpec spec;
-    spec.aircraft = std::make_shared<const Aircraft>(f.ac);
-    spec.icing.kappa = 3.0;
-    spec.loop.h_ref_m = 1800.0;
-    spec.loop.simulation.t_end_s = 100.0;
-    spec.controller = LtvMpcSpec{};
-    const FlightResult r = Fly(spec);
+    const FlightResult r = Fly(ClimbSpec());
     ArsLqrController servo(ArsLqrOptions{}, f.clean.A, f.clean.B);
     for (std::size_t k = 0; k + 1 < r.loop.samples.size(); ++k) {
       const ClosedLoopSample& c = r.loop.samples[k];
@@ -100,13 +105,7 @@ BENCHMARK(BM_LtvMpcRedesign)->Unit(benchmark::kMicrosecond);
 
 // A whole 100 s MPC climb at κ = 3 through Fly() (1000 QPs, 334 redesigns, records on).
 void BM_Fly100sClimbLtvMpc(benchmark::State& state) {
-  const bench::Flight& f = TheFlight();
-  FlightSpec spec;
-  spec.aircraft = std::make_shared<const Aircraft>(f.ac);
-  spec.icing.kappa = 3.0;
-  spec.loop.h_ref_m = 1800.0;
-  spec.loop.simulation.t_end_s = 100.0;
-  spec.controller = LtvMpcSpec{};
+  const FlightSpec spec = ClimbSpec();
   for (auto _ : state) {
     const FlightResult r = Fly(spec);
     if (r.status != FlightStatus::kOk) state.SkipWithError(r.message.c_str());
