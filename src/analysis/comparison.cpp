@@ -30,7 +30,54 @@ MetricSpread Spread(std::vector<double> v) {
 
 bool Ok(const RunRow& r) { return r.status == "ok"; }
 
+// A bound J/J* can be taken of (the step table's rule): a finite J* > 0.
+bool HasBound(const RunRow& r) { return std::isfinite(r.optimal_cost_J) && r.optimal_cost_J > 0.0; }
+
+// J/J* over the ok runs of `group` with a bound; the runs with J* above J over all of them.
+OptimalGap Gap(const std::vector<const RunRow*>& group) {
+  OptimalGap g;
+  std::vector<double> ratios;
+  for (const RunRow* r : group) {
+    if (BoundAboveRun(*r)) g.above_run_ids.push_back(r->run_id);
+    if (!Ok(*r) || !HasBound(*r)) continue;
+    ++g.bounds;
+    ++g.statuses[r->optimal_status];
+    ratios.push_back(r->cost_J / r->optimal_cost_J);
+  }
+  std::sort(g.above_run_ids.begin(), g.above_run_ids.end());
+  if (ratios.empty()) {
+    g.min = g.median = g.mean = g.max = kNaN;
+    return g;
+  }
+  std::sort(ratios.begin(), ratios.end());
+  g.min = ratios.front();
+  g.max = ratios.back();
+  g.median = Spread(ratios).median;
+  double sum = 0.0;
+  for (double x : ratios) sum += x;
+  g.mean = sum / static_cast<double>(ratios.size());
+  return g;
+}
+
 }  // namespace
+
+int OptimalGap::Solved() const {
+  const auto s = statuses.find("solved");
+  return s == statuses.end() ? 0 : s->second;
+}
+
+bool BoundAboveRun(const RunRow& r) {
+  return std::isfinite(r.optimal_cost_J) &&
+         r.optimal_cost_J > r.cost_J * (1.0 + OptimalGap::kAboveRunTolerance);
+}
+
+std::vector<std::int64_t> RunsWithBoundAboveJ(const std::vector<RunRow>& runs) {
+  std::vector<std::int64_t> ids;
+  for (const RunRow& r : runs) {
+    if (BoundAboveRun(r)) ids.push_back(r.run_id);
+  }
+  return ids;
+}
 
 const std::vector<ComparisonMetric>& ComparedMetrics() {
   static const std::vector<ComparisonMetric> k = {
@@ -122,8 +169,10 @@ std::map<std::string, std::string> References(const ComparedRuns& c) {
 }
 
 // Each metric's spread over the ok runs of variant v at κ (NaN: all κ), and the failures;
-// with `margins`, each margin's spread over the ok runs that have margins.
-VariantSummary Summarize(const ComparedRuns& c, const std::string& v, double k, bool margins) {
+// with `margins`, each margin's spread over the ok runs that have margins; with `optimal`,
+// J/J*.
+VariantSummary Summarize(const ComparedRuns& c, const std::string& v, double k, bool margins,
+                         bool optimal) {
   const auto& metrics = ComparedMetrics();
   const auto& margin_metrics = MarginMetrics();
   VariantSummary s;
@@ -131,8 +180,10 @@ VariantSummary Summarize(const ComparedRuns& c, const std::string& v, double k, 
   s.controller = c.controller_of.at(v);
   s.kappa = k;
   std::vector<std::vector<double>> values(metrics.size()), margin_values(margin_metrics.size());
+  std::vector<const RunRow*> group;
   for (const auto& [key, r] : c.by_key) {
     if (!ComparedRuns::InGroup(key, v, k)) continue;
+    group.push_back(r);
     ++s.runs;
     if (!Ok(*r)) {
       ++s.failures;
@@ -150,6 +201,7 @@ VariantSummary Summarize(const ComparedRuns& c, const std::string& v, double k, 
   if (margins) {
     for (auto& vals : margin_values) s.margins.push_back(Spread(std::move(vals)));
   }
+  if (optimal) s.optimal = Gap(group);
   return s;
 }
 
@@ -202,8 +254,11 @@ ControllerComparison CompareControllers(const std::vector<RunRow>& runs) {
   }
   // Ok runs only: a trim_failed or bad_input row leaves its numbers at 0, not NaN.
   for (const auto& [key, r] : c.by_key) out.has_margins |= Ok(*r) && !std::isnan(r->min_pm_deg);
+  for (const auto& [key, r] : c.by_key) out.has_optimal |= !r->optimal_status.empty();
   for (const std::string& v : c.variants) {
-    for (double k : c.KappaGroups(v)) out.summaries.push_back(Summarize(c, v, k, out.has_margins));
+    for (double k : c.KappaGroups(v)) {
+      out.summaries.push_back(Summarize(c, v, k, out.has_margins, out.has_optimal));
+    }
   }
   for (const std::string& v : c.variants) {
     const auto ref = reference_of.find(v);

@@ -35,6 +35,9 @@ struct Analyses {
   std::vector<RunRow> lqr_runs;  ///< the step table and stability map are about ARS-LQR designs
   StepTable steps;
   ControllerComparison comparison;
+  /// Runs whose optimal-cost bound lies above their J (a bug, named at the top of the report;
+  /// empty, and the report as it was, otherwise).
+  std::vector<std::int64_t> bound_above_run;
   std::vector<GroupCloud> clouds;
   std::vector<StabilityHull> stability;
   std::map<std::string, int> statuses;
@@ -99,6 +102,7 @@ Analyses Analyse(const ResultsReader& store, const fs::path& results, double ste
     a.ltv_windows_absent = a.ltv_windows.empty();
   }
   a.comparison = CompareControllers(store.runs());
+  a.bound_above_run = RunsWithBoundAboveJ(store.runs());
   // The run length, for the cloud time windows: the last frozen time plus one redesign interval.
   double t_end = 0.0;
   for (const GroupEnvelope& g : a.envelopes) {
@@ -190,6 +194,8 @@ void WriteTables(const Analyses& a, const std::vector<RunRow>& runs, const fs::p
                 out);
   WriteOrRemove(!a.ltv_windows.empty(),
                 {{"ltv_window_envelope.csv", report::LtvWindowEnvelopeTable(a.ltv_windows)}}, out);
+  WriteOrRemove(a.comparison.applies() && a.comparison.has_optimal,
+                {{"comparison_optimal.csv", report::OptimalGapTable(a.comparison)}}, out);
   const char* comparison_files[] = {"comparison.csv", "comparison_pairs.csv",
                                     "comparison_timeseries.csv"};
   if (!a.comparison.applies()) {
@@ -212,6 +218,33 @@ std::string PairCounts(const PairedDifference& p, const std::string& variant_lab
          std::to_string(p.variant_only_failed) + ", both " + std::to_string(p.both_failed) + ".";
 }
 
+// The comparison's J/J* (a store with the optimal-cost bound): what the table shows.
+constexpr const char* kOptimalGapText =
+    "Each ok run's cost J over J*, the cost of the optimal control of its own plant known "
+    "exactly (aircraft, ice, gusts) from the same start (analysis.optimal_bound; "
+    "docs/controller.md, \"Optimal-cost bound\"): min, median (nearest rank), mean and max "
+    "over the ok runs with a bound. A bound not solved (max_iterations, line_search_failed, "
+    "qp_failed) stopped at a trajectory the plant can fly short of a KKT point: its J* lies "
+    "above the optimum, so its J/J* understates the gap; such runs are in the ratios and "
+    "counted by status. J* > J: runs of the group (any status) whose bound lies above their "
+    "J, a bug. comparison_optimal.csv has every number.";
+
+// "BUG: the optimal-cost bound lies above … (run id …)", or "" when no run has J* above J.
+std::string BoundAboveRunText(const std::vector<std::int64_t>& ids) {
+  if (ids.empty()) return "";
+  constexpr std::size_t kListed = 20;
+  std::string list;
+  for (std::size_t i = 0; i < ids.size() && i < kListed; ++i) {
+    list += (i ? ", " : "") + std::to_string(ids[i]);
+  }
+  if (ids.size() > kListed) list += " and " + std::to_string(ids.size() - kListed) + " more";
+  // No asterisk (J*) in it: it is set in bold in report.md.
+  return "BUG: the optimal-cost bound lies above the run's own cost J in " +
+         std::to_string(ids.size()) + (ids.size() == 1 ? " run" : " runs") + " (run id " + list +
+         "): the bound must lie below every controller's J (docs/controller.md, "
+         "\"Optimal-cost bound\"; runs.csv optimal_cost_J against cost_J).";
+}
+
 // report.md's controller comparison section: one table per variant and κ.
 std::string ComparisonMarkdown(const ControllerComparison& c) {
   std::string md =
@@ -231,6 +264,10 @@ std::string ComparisonMarkdown(const ControllerComparison& c) {
           "median [5th, 95th percentile] over each side's ok runs; \"—\" for a variant without "
           "them (AN-NDI has no frozen-time linear design), so there is no paired difference.\n";
   }
+  if (c.has_optimal) {
+    md += "\n### J/J*: each run against its optimal-cost bound\n\n" + std::string(kOptimalGapText) +
+          "\n\n" + report::OptimalGapTable(c).Markdown();
+  }
   for (const PairedDifference& p : c.pairs) {
     md += "\n### " + p.variant + " vs " + p.reference + ", κ = " + KappaLabel(p.kappa) + "\n\n" +
           PairCounts(p, p.variant) + "\n\n" + report::PairTable(c, p).Markdown();
@@ -248,6 +285,10 @@ std::string ComparisonHtml(const ControllerComparison& c) {
       "). Paired difference (variant − reference): median [5th, 95th percentile] over the "
       "pairs where both runs are ok; \"reference better\": the share of pairs where the "
       "reference is lower. Every κ: report.md and comparison_pairs.csv.</p>\n";
+  if (c.has_optimal) {
+    h += "<h3>J/J*: each run against its optimal-cost bound</h3>\n<p>" +
+         HtmlEscape(kOptimalGapText) + "</p>\n" + report::OptimalGapTable(c).Html();
+  }
   for (const PairedDifference& p : c.pairs) {
     const bool only_kappa =
         std::count_if(c.pairs.begin(), c.pairs.end(),
@@ -481,6 +522,7 @@ std::string MarkdownReport(const fs::path& results, const ReportOutcome& outcome
   }
   md << "Run statuses:";
   for (const auto& [s, n] : a.statuses) md << " " << s << " " << n << ";";
+  if (!a.bound_above_run.empty()) md << "\n\n**" << BoundAboveRunText(a.bound_above_run) << "**";
   md << "\n\n## Relinearization step (paper Table 9 generalised)\n\n"
      << "J over initial conditions; J/J(3) and J/J(best) are means of per-initial-condition "
         "ratios (paired). The paper's column is its Table 9 normalized to N = 3.\n\n"
@@ -559,7 +601,11 @@ std::string HtmlPage(const fs::path& results, const fs::path& out, const ReportO
   }
   h << "<p>Run statuses:";
   for (const auto& [k, v] : a.statuses) h << " " << HtmlEscape(k) << " " << v << ";";
-  h << "</p>\n<h2>Beside the paper</h2>\n<p>Relinearization step N (paper Table 9: J normalized "
+  h << "</p>\n";
+  if (!a.bound_above_run.empty()) {
+    h << "<p class=\"partial\">" << HtmlEscape(BoundAboveRunText(a.bound_above_run)) << "</p>\n";
+  }
+  h << "<h2>Beside the paper</h2>\n<p>Relinearization step N (paper Table 9: J normalized "
        "to N = 3; icestab: mean over initial conditions of J(N)/J(3), paired).</p>\n"
     << report::StepTableModel(a.steps, a.has_margins).Html() << "<ul>";
   for (const StepRecommendation& r : a.steps.recommendations) {
@@ -577,7 +623,9 @@ std::string HtmlPage(const fs::path& results, const fs::path& out, const ReportO
   h << "<h2>Tables</h2><p>Every table is beside this page as CSV: step_table.csv, "
        "recommendations.csv, envelopes.csv, groups.csv, hulls.csv, hull_summary.csv, "
        "clouds.csv, alpha_shapes.csv, ic_points.csv, stability_hulls.csv (and, with several "
-       "controllers, comparison.csv, comparison_pairs.csv, comparison_timeseries.csv).";
+       "controllers, comparison.csv, comparison_pairs.csv, comparison_timeseries.csv"
+    << (a.comparison.applies() && a.comparison.has_optimal ? ", comparison_optimal.csv" : "")
+    << ").";
   if (a.has_true_loop) {
     h << " The true loop: true_vs_believed.csv, believed_holds_true_fails.csv, "
          "true_envelopes.csv, true_groups.csv, true_hulls.csv, true_hull_summary.csv, "

@@ -308,6 +308,50 @@ ComparisonTables MakeComparisonTables(const ControllerComparison& c,
   return t;
 }
 
+Table OptimalGapTable(const ControllerComparison& c) {
+  using S = Shown;
+  Table t({{"variant", "variant"},
+           {"controller", "controller"},
+           {"kappa", "κ"},
+           {"runs", "", S::kCsvOnly},
+           {"failures", "", S::kCsvOnly},
+           {"bound_runs", "bounds / ok runs"},
+           {"J_over_optimal_min", "J/J* min"},
+           {"J_over_optimal_median", "J/J* median"},
+           {"J_over_optimal_mean", "J/J* mean"},
+           {"J_over_optimal_max", "J/J* max"},
+           {"", "bound status", S::kDisplayOnly},
+           {"bound_solved", "", S::kCsvOnly},
+           {"bound_not_solved", "", S::kCsvOnly},
+           {"bound_max_iterations", "", S::kCsvOnly},
+           {"bound_line_search_failed", "", S::kCsvOnly},
+           {"bound_qp_failed", "", S::kCsvOnly},
+           {"bound_above_J", "J* > J (runs)"}});
+  for (const VariantSummary& s : c.summaries) {
+    const OptimalGap& g = s.optimal;
+    auto count = [&g](const char* status) {
+      const auto n = g.statuses.find(status);
+      return Integer(n == g.statuses.end() ? 0 : n->second);
+    };
+    // "9 solved, 1 max_iterations": the bounds of the ratio by status, solved first.
+    std::string by_status;
+    if (g.Solved() > 0) by_status = std::to_string(g.Solved()) + " solved";
+    for (const auto& [status, n] : g.statuses) {
+      if (status == "solved") continue;
+      by_status += (by_status.empty() ? "" : ", ") + std::to_string(n) + " " + status;
+    }
+    const int ok_runs = s.runs - s.failures;
+    t.Add({Text(s.variant), Word(s.controller), Word(KappaLabel(s.kappa)), Integer(s.runs),
+           Integer(s.failures),
+           Cell{std::to_string(g.bounds), std::to_string(g.bounds) + "/" + std::to_string(ok_runs)},
+           Number(g.min, 4), Number(g.median, 4), Number(g.mean, 4), Number(g.max, 4),
+           Cell{"", by_status.empty() ? "—" : by_status}, Integer(g.Solved()),
+           Integer(g.NotSolved()), count("max_iterations"), count("line_search_failed"),
+           count("qp_failed"), Integer(static_cast<std::int64_t>(g.above_run_ids.size()))});
+  }
+  return t;
+}
+
 Table PairTable(const ControllerComparison& c, const PairedDifference& p) {
   const auto& metrics = ComparedMetrics();
   auto median_of = [&c](const std::string& variant, double kappa, std::size_t m) {

@@ -50,6 +50,10 @@ struct ComparisonTables {
 ComparisonTables MakeComparisonTables(const ControllerComparison& c,
                                       const std::vector<RunRow>& runs,
                                       const std::filesystem::path& results);
+/// comparison_optimal.csv and its displayed table (a store with the optimal-cost bound): per
+/// variant and κ the ok runs with a bound, J/J* min, median, mean and max over them, their
+/// bounds by status, and the runs whose bound lies above their J (a bug).
+Table OptimalGapTable(const ControllerComparison& c);
 /// The displayed table of one paired difference: per metric the two medians, the difference
 /// median [p05, p95] and the share of pairs where the reference is better.
 Table PairTable(const ControllerComparison& c, const PairedDifference& p);

@@ -3,6 +3,7 @@
 // the step table's normalization (on a hand-made store), and the partial report.
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -502,6 +503,177 @@ TEST(Report, ComparisonSectionAndTablesWithSeveralControllers) {
   int rows = -1;
   while (std::getline(ts, line)) ++rows;
   EXPECT_EQ(rows, 4);
+}
+
+// One hand-made run of a comparison with the optimal-cost bound J* (runs.csv optimal_cost_J).
+RunRow BoundRow(std::int64_t id, const char* variant, const char* controller, double kappa,
+                int ic, double cost_J, double optimal_cost_J, const char* optimal_status,
+                const char* status = "ok") {
+  RunRow r;
+  r.run_id = id;
+  r.variant = variant;
+  r.controller = controller;
+  r.kappa = kappa;
+  r.ic_index = ic;
+  r.steps = 3;
+  r.status = status;
+  r.cost_J = cost_J;
+  r.optimal_cost_J = optimal_cost_J;
+  r.optimal_status = optimal_status;
+  return r;
+}
+
+const VariantSummary& SummaryOf(const ControllerComparison& c, const std::string& variant,
+                                double kappa) {
+  for (const VariantSummary& s : c.summaries) {
+    if (s.variant == variant && (s.kappa == kappa || (std::isnan(s.kappa) && std::isnan(kappa)))) {
+      return s;
+    }
+  }
+  throw std::runtime_error("no summary of " + variant);
+}
+
+// J/J* per variant and κ (issue 16 item 3), on rows whose ratios are chosen: ARS-LQR at κ = 3
+// has J/J* = 7, 2, 3 (ICs 0–2; IC 2's bound stopped at max_iterations) and a failed run whose
+// J* is above its J; LTV-MPC at κ = 3 has 1.2, 3 (line_search_failed) and 0.5 — a J* above an
+// ok run's J, in the ratio and flagged — and a run without a bound (no_steps, J* NaN); at κ = 1
+// one run each, 5 and exactly 1 (J* = J: not above).
+TEST(Comparison, JOverOptimalPerVariantAndKappaFromHandMadeRows) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const std::vector<RunRow> rows = {
+      BoundRow(0, "lqr", "ars_lqr", 1.0, 0, 50.0, 10.0, "solved"),
+      BoundRow(1, "lqr", "ars_lqr", 3.0, 0, 70.0, 10.0, "solved"),
+      BoundRow(2, "lqr", "ars_lqr", 3.0, 1, 20.0, 10.0, "solved"),
+      BoundRow(3, "lqr", "ars_lqr", 3.0, 2, 30.0, 10.0, "max_iterations"),
+      BoundRow(4, "lqr", "ars_lqr", 3.0, 3, 5.0, 8.0, "solved", "stalled"),
+      BoundRow(5, "mpc", "ltv_mpc", 1.0, 0, 10.0, 10.0, "solved"),
+      BoundRow(6, "mpc", "ltv_mpc", 3.0, 0, 12.0, 10.0, "solved"),
+      BoundRow(7, "mpc", "ltv_mpc", 3.0, 1, 18.0, 6.0, "line_search_failed"),
+      BoundRow(8, "mpc", "ltv_mpc", 3.0, 2, 4.0, 8.0, "solved"),
+      BoundRow(9, "mpc", "ltv_mpc", 3.0, 3, 9.0, nan, "no_steps"),
+  };
+  const ControllerComparison c = CompareControllers(rows);
+  ASSERT_TRUE(c.applies());
+  EXPECT_TRUE(c.has_optimal);
+
+  const OptimalGap& lqr3 = SummaryOf(c, "lqr", 3.0).optimal;
+  EXPECT_EQ(lqr3.bounds, 3);  // the stalled run is not in the ratio
+  EXPECT_DOUBLE_EQ(lqr3.min, 2.0);
+  EXPECT_DOUBLE_EQ(lqr3.median, 3.0);
+  EXPECT_DOUBLE_EQ(lqr3.mean, 4.0);
+  EXPECT_DOUBLE_EQ(lqr3.max, 7.0);
+  EXPECT_EQ(lqr3.Solved(), 2);
+  EXPECT_EQ(lqr3.NotSolved(), 1);
+  EXPECT_EQ(lqr3.statuses, (std::map<std::string, int>{{"max_iterations", 1}, {"solved", 2}}));
+  EXPECT_EQ(lqr3.above_run_ids, std::vector<std::int64_t>{4});  // failed, still a bug
+
+  const OptimalGap& mpc3 = SummaryOf(c, "mpc", 3.0).optimal;
+  EXPECT_EQ(mpc3.bounds, 3);  // run 9 has no bound
+  EXPECT_DOUBLE_EQ(mpc3.min, 0.5);
+  EXPECT_DOUBLE_EQ(mpc3.median, 1.2);
+  EXPECT_DOUBLE_EQ(mpc3.mean, (0.5 + 1.2 + 3.0) / 3.0);
+  EXPECT_DOUBLE_EQ(mpc3.max, 3.0);
+  EXPECT_EQ(mpc3.statuses,
+            (std::map<std::string, int>{{"line_search_failed", 1}, {"solved", 2}}));
+  EXPECT_EQ(mpc3.above_run_ids, std::vector<std::int64_t>{8});
+
+  // All κ: ARS-LQR 2, 3, 5, 7 (median the 2nd smallest: nearest rank ⌈4/2⌉), LTV-MPC 0.5, 1,
+  // 1.2, 3.
+  const OptimalGap& lqr_all = SummaryOf(c, "lqr", nan).optimal;
+  EXPECT_EQ(lqr_all.bounds, 4);
+  EXPECT_DOUBLE_EQ(lqr_all.median, 3.0);
+  EXPECT_DOUBLE_EQ(lqr_all.mean, 17.0 / 4.0);
+  const OptimalGap& mpc_all = SummaryOf(c, "mpc", nan).optimal;
+  EXPECT_DOUBLE_EQ(mpc_all.median, 1.0);
+  EXPECT_DOUBLE_EQ(mpc_all.min, 0.5);
+  EXPECT_TRUE(SummaryOf(c, "mpc", 1.0).optimal.above_run_ids.empty());  // J* = J
+
+  EXPECT_EQ(RunsWithBoundAboveJ(rows), (std::vector<std::int64_t>{4, 8}));
+}
+
+TEST(Comparison, BoundAboveRunAllowsJsRoundingOnly) {
+  RunRow r = BoundRow(0, "a", "an_ndi", 1.0, 0, 1e5, 1e5 * (1.0 + 1e-13), "solved");
+  EXPECT_FALSE(BoundAboveRun(r));
+  r.optimal_cost_J = 1e5 * (1.0 + 1e-9);
+  EXPECT_TRUE(BoundAboveRun(r));
+  r.optimal_cost_J = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(BoundAboveRun(r));
+}
+
+TEST(Comparison, WithoutTheBoundNoJOverOptimal) {
+  std::vector<RunRow> rows;
+  for (int v = 0; v < 2; ++v) {
+    RunRow r = BoundRow(v, v == 0 ? "lqr" : "ndi", v == 0 ? "ars_lqr" : "an_ndi", 3.0, 0,
+                        10.0, std::numeric_limits<double>::quiet_NaN(), "");
+    rows.push_back(r);
+  }
+  const ControllerComparison c = CompareControllers(rows);
+  ASSERT_TRUE(c.applies());
+  EXPECT_FALSE(c.has_optimal);
+  for (const VariantSummary& s : c.summaries) EXPECT_EQ(s.optimal.bounds, 0);
+}
+
+// The part of `md` from the line `from` to the next line starting with `until` (or the end).
+std::string Section(const std::string& md, const std::string& from, const std::string& until) {
+  const std::size_t a = md.find(from);
+  if (a == std::string::npos) return "";
+  const std::size_t b = md.find("\n" + until, a + from.size());
+  return md.substr(a, b == std::string::npos ? std::string::npos : b + 1 - a);
+}
+
+// A store written without the bound gets the controller comparison it had before J/J*: the same
+// campaign flown with analysis.optimal_bound = true (the flights do not change: the bound is
+// computed after each) gives the same comparison CSVs and the same comparison section once its
+// J/J* part is taken out, and the store without it has no J/J* anywhere.
+TEST(Report, WithoutTheBoundTheComparisonIsTheBoundStoresWithoutJOverOptimal) {
+  const fs::path plain = ComparisonStore("comparison_without_bound");
+  const fs::path bound = Root() / "comparison_with_bound";
+  fs::remove_all(bound);
+  std::string toml = ReadFile(kSource / "campaigns/smoke_comparison.toml");
+  const std::size_t record = toml.find("\n[record]");
+  ASSERT_NE(record, std::string::npos);
+  toml.insert(record, "\n[analysis]\noptimal_bound = true\n");
+  const fs::path toml_path = Root() / "smoke_comparison_bound.toml";
+  std::ofstream(toml_path) << toml;
+  EngineOptions o;
+  o.out = bound;
+  o.threads = 2;
+  RunCampaign(LoadCampaign(toml_path), o);
+  {
+    // Without the figures (seconds each; the tables and report.md are what is compared).
+    const char* python = std::getenv("ICESTAB_PYTHON");
+    const std::string saved = python != nullptr ? python : "";
+    ::setenv("ICESTAB_PYTHON", "/bin/false", 1);
+    WriteReport(plain, plain / "report");
+    WriteReport(bound, bound / "report");
+    if (python != nullptr) {
+      ::setenv("ICESTAB_PYTHON", saved.c_str(), 1);
+    } else {
+      ::unsetenv("ICESTAB_PYTHON");
+    }
+  }
+
+  for (const char* f : {"comparison.csv", "comparison_pairs.csv", "comparison_timeseries.csv"}) {
+    EXPECT_EQ(ReadFile(plain / "report" / f), ReadFile(bound / "report" / f)) << f;
+  }
+  EXPECT_FALSE(fs::exists(plain / "report" / "comparison_optimal.csv"));
+  ASSERT_TRUE(fs::exists(bound / "report" / "comparison_optimal.csv"));
+
+  const std::string plain_md = ReadFile(plain / "report" / "report.md");
+  const std::string bound_md = ReadFile(bound / "report" / "report.md");
+  const std::string gap = Section(bound_md, "### J/J*: each run against its optimal-cost bound",
+                                  "### ");
+  ASSERT_FALSE(gap.empty());
+  EXPECT_NE(gap.find("| an_ndi | an_ndi | all | 8/8 |"), std::string::npos) << gap;
+  std::string bound_comparison = Section(bound_md, "## Controller comparison", "## ");
+  bound_comparison.erase(bound_comparison.find(gap), gap.size());
+  const std::string plain_comparison = Section(plain_md, "## Controller comparison", "## ");
+  ASSERT_FALSE(plain_comparison.empty());
+  EXPECT_EQ(plain_comparison, bound_comparison);
+  for (const std::string& text : {plain_md, ReadFile(plain / "report" / "index.html")}) {
+    EXPECT_EQ(text.find("J/J*"), std::string::npos);
+    EXPECT_EQ(text.find("optimal"), std::string::npos);
+  }
 }
 
 TEST(Report, NotAResultsDirectoryIsAnError) {

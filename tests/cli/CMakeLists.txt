@@ -36,3 +36,11 @@ endif()
 add_test(NAME Cli.ExportHdf5AgreesWithTheStore
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/export_test.sh" "$<TARGET_FILE:icestab>"
   WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
+
+# The controller comparison's J/J* (issue 16 item 3) through icestab run and report: on
+# tests/cli/data/optimal_gap_small.toml (ARS-LQR, LTV-MPC, AN-NDI with analysis.optimal_bound)
+# comparison_optimal.csv against runs.csv, the tables of report.md and index.html; a run whose
+# J* is above its J named as a bug.
+icestab_add_test(NAME optimal_gap_report_test SOURCES optimal_gap_report_test.cpp LIBS icestab_common)
+target_compile_definitions(optimal_gap_report_test PRIVATE ICESTAB_EXE="$<TARGET_FILE:icestab>")
+add_dependencies(optimal_gap_report_test icestab)
