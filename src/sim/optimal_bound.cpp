@@ -7,6 +7,7 @@
 #include <sstream>
 #include <utility>
 
+#include <Eigen/Eigenvalues>
 #include <unsupported/Eigen/AutoDiff>
 
 #include "icestab/sim/closed_loop.hpp"
@@ -14,6 +15,11 @@
 #include "plant_runtime.hpp"
 
 namespace icestab {
+
+// Derivatives with respect to [x (5), u (2)].
+using Derivatives = Eigen::Matrix<double, kNumStates + kNumControls, 1>;
+using Dual = Eigen::AutoDiffScalar<Derivatives>;
+
 namespace {
 
 constexpr int kNx = kNumStates;
@@ -21,10 +27,10 @@ constexpr int kNu = kNumControls;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // Relative size of J's rounding over a rollout of K steps (a few ulps per term, summed).
 constexpr double kRoundingLevel = 64.0 * std::numeric_limits<double>::epsilon();
+// Full steps taken at J's rounding level (SolveOptimalControl), at most: J may rise by its
+// rounding at each, so by ≤ kMaxRoundingSteps·kRoundingLevel·J over the solve.
+constexpr int kMaxRoundingSteps = 10;
 
-// Derivatives with respect to [x (5), u (2)].
-using Derivatives = Eigen::Matrix<double, kNx + kNu, 1>;
-using Dual = Eigen::AutoDiffScalar<Derivatives>;
 template <typename T>
 using StateOf = Eigen::Matrix<T, kNx, 1>;
 template <typename T>
@@ -90,16 +96,48 @@ std::string ProblemError(const OptimalControlProblem& p, std::size_t n_start) {
 // The step's QP in δz = [δu_0, δx_1, …, δu_{K−1}, δx_K] (control/qp.hpp's MPC layout) at the
 // feasible trajectory `tr` with Jacobians A[k], B[k]: min ½δz'Hδz + ∇J'δz s.t. the linearized
 // dynamics δx_{k+1} = A_k δx_k + B_k δu_k (δx_0 = 0), u_min − u_k ≤ δu_k ≤ u_max − u_k.
+// H is J's Hessian (Gauss–Newton), plus, when `curvature` is given, the dynamics' curvature
+// −Σ_i y_{k,i}∇²F_{k,i} of every step in its variables (x_k, u_k), each stage's 7×7 sum
+// projected onto the positive semidefinite matrices (its negative eigenvalues set to 0) so
+// that the QP stays convex. H stores every entry of the stage blocks (zeros included): one
+// sparsity pattern in either mode.
 void BuildStepQp(const OptimalControlProblem& p, const Trajectory& tr,
                  const std::vector<StateMatrix>& A, const std::vector<InputMatrix>& B,
-                 QpProblem* qp) {
+                 const std::vector<StageMatrix>* curvature, QpProblem* qp) {
   const int K = p.steps;
   const int n = K * (kNx + kNu);
   const double dt = p.cost.dt_s;
+  constexpr int kNv = kNx + kNu;
   std::vector<Eigen::Triplet<double, int>> h_entries, a_entries, c_entries;
-  h_entries.reserve(n);
+  h_entries.reserve(static_cast<std::size_t>(K + 1) * kNv * (kNv + 1) / 2);
   a_entries.reserve(static_cast<std::size_t>(K) * kNx * (1 + kNx + kNu));
   c_entries.reserve(static_cast<std::size_t>(K) * kNu);
+  Eigen::SelfAdjointEigenSolver<StageMatrix> eigen;
+  for (int k = 0; k <= K; ++k) {
+    // Stage k's variables: x_k (k ≥ 1) then u_k (k < K); their indices in δz.
+    int index[kNv];
+    const int first = k == 0 ? kNx : 0;
+    const int last = k == K ? kNx : kNv;
+    for (int a = first; a < last; ++a) {
+      index[a] = a < kNx ? MpcStateIndex(k, kNx, kNu) + a : MpcInputIndex(k, kNx, kNu) + a - kNx;
+    }
+    StageMatrix m = StageMatrix::Zero();
+    for (int i = 0; i < kNx; ++i) m(i, i) = 2.0 * dt * p.cost.q[i];
+    for (int j = 0; j < kNu; ++j) m(kNx + j, kNx + j) = 2.0 * dt * p.cost.r[j];
+    if (curvature != nullptr && k < K) {
+      m -= (*curvature)[k];
+      if (k == 0) {  // x_0 is fixed: u_0's block alone
+        m.topRows<kNx>().setZero();
+        m.leftCols<kNx>().setZero();
+      }
+      eigen.compute(m);
+      m = eigen.eigenvectors() * eigen.eigenvalues().cwiseMax(0.0).asDiagonal() *
+          eigen.eigenvectors().transpose();
+    }
+    for (int a = first; a < last; ++a) {
+      for (int b = a; b < last; ++b) h_entries.emplace_back(index[a], index[b], m(a, b));
+    }
+  }
   qp->g.resize(n);
   qp->b = Eigen::VectorXd::Zero(K * kNx);
   qp->l.resize(K * kNu);
@@ -108,14 +146,12 @@ void BuildStepQp(const OptimalControlProblem& p, const Trajectory& tr,
     const int iu = MpcInputIndex(k, kNx, kNu);
     const int ix = MpcStateIndex(k + 1, kNx, kNu);
     for (int j = 0; j < kNu; ++j) {
-      h_entries.emplace_back(iu + j, iu + j, 2.0 * dt * p.cost.r[j]);
       qp->g[iu + j] = 2.0 * dt * p.cost.r[j] * (tr.u[k][j] - p.cost.u_ref[j]);
       c_entries.emplace_back(k * kNu + j, iu + j, 1.0);
       qp->l[k * kNu + j] = p.u_min[j] - tr.u[k][j];
       qp->u[k * kNu + j] = p.u_max[j] - tr.u[k][j];
     }
     for (int i = 0; i < kNx; ++i) {
-      if (p.cost.q[i] != 0.0) h_entries.emplace_back(ix + i, ix + i, 2.0 * dt * p.cost.q[i]);
       qp->g[ix + i] = 2.0 * dt * p.cost.q[i] * (tr.x[k + 1][i] - p.cost.x_ref[i]);
     }
     for (int i = 0; i < kNx; ++i) {
@@ -182,6 +218,36 @@ StateVector AircraftStepModel::StepWithJacobians(int k, const StateVector& x,
     B->row(i) = next[i].derivatives().tail<kNu>().transpose();
   }
   return out;
+}
+
+bool StepModel::WeightedCurvature(int, const StateVector&, const ControlVector&,
+                                  const StateVector&, StageMatrix*) const {
+  return false;
+}
+
+bool AircraftStepModel::WeightedCurvature(int k, const StateVector& x, const ControlVector& u,
+                                          const StateVector& y, StageMatrix* curvature) const {
+  // Column a is ∂/∂v_a of the gradient [A B]'y of y'F, by central differences of the exact
+  // (AD) Jacobians with the step ε^(1/3)·max(1, |v_a|): truncation and rounding both
+  // ~1e-10 relative.
+  constexpr double kStep = 6e-6;
+  StateMatrix a_plus, a_minus;
+  InputMatrix b_plus, b_minus;
+  for (int a = 0; a < kNx + kNu; ++a) {
+    StateVector xp = x, xm = x;
+    ControlVector up = u, um = u;
+    double& vp = a < kNx ? xp[a] : up[a - kNx];
+    double& vm = a < kNx ? xm[a] : um[a - kNx];
+    const double h = kStep * std::max(1.0, std::abs(vp));
+    vp += h;
+    vm -= h;
+    StepWithJacobians(k, xp, up, &a_plus, &b_plus);
+    StepWithJacobians(k, xm, um, &a_minus, &b_minus);
+    curvature->col(a).head<kNx>() = (a_plus - a_minus).transpose() * y / (2.0 * h);
+    curvature->col(a).tail<kNu>() = (b_plus - b_minus).transpose() * y / (2.0 * h);
+  }
+  *curvature = (0.5 * (*curvature + curvature->transpose())).eval();
+  return curvature->allFinite();
 }
 
 std::vector<Gust> PlantGusts(const PlantInstance& plant, double dt_s, int steps) {
@@ -270,11 +336,19 @@ SqpResult SolveOptimalControl(const StepModel& model, const OptimalControlProble
 
   std::vector<StateMatrix> A(K);
   std::vector<InputMatrix> B(K);
+  std::vector<StageMatrix> curvature(K);
+  Eigen::VectorXd y;  // the dynamics rows' multipliers of the last QP (empty before the first)
   QpProblem qp;
   QpSolver solver(options.qp);
   for (int iter = 0;; ++iter) {
     for (int k = 0; k < K; ++k) model.StepWithJacobians(k, current.x[k], current.u[k], &A[k], &B[k]);
-    BuildStepQp(p, current, A, B, &qp);
+    bool exact = options.exact_curvature && y.size() == K * kNx;
+    for (int k = 0; k < K && exact; ++k) {
+      exact = model.WeightedCurvature(k, current.x[k], current.u[k], y.segment<kNx>(k * kNx),
+                                      &curvature[k]);
+    }
+    if (exact) ++result.exact_curvature_iterations;
+    BuildStepQp(p, current, A, B, exact ? &curvature : nullptr, &qp);
     const QpResult& r = solver.SolveWarm(qp);
     ++result.iterations;
     result.qp_iterations += r.iterations;
@@ -285,6 +359,7 @@ SqpResult SolveOptimalControl(const StepModel& model, const OptimalControlProble
                         std::string(ToString(r.status)) + ": " + r.message);
     }
     result.kkt_residual = KktResidual(qp, r);
+    y = r.y;
     if (result.kkt_residual <= options.tolerance) return finish(SqpStatus::kSolved, "");
     if (result.iterations >= options.max_iterations) {
       return finish(SqpStatus::kMaxIterations,
@@ -292,9 +367,21 @@ SqpResult SolveOptimalControl(const StepModel& model, const OptimalControlProble
     }
     // Armijo backtracking on J along the rollout of u + α·δu (feasible by construction).
     // A predicted decrease below J's rounding cannot be measured along the rollout: the point
-    // is stationary to working precision, but not to the tolerance.
+    // is stationary to working precision, but not to the tolerance. Then the full step is
+    // taken if J does not rise by more than its rounding, at most kMaxRoundingSteps times.
     const double slope = qp.g.dot(r.z);
     const double rounding = kRoundingLevel * std::max(1.0, current.cost);
+    if (std::abs(slope) <= rounding && result.rounding_steps < kMaxRoundingSteps) {
+      for (int k = 0; k < K; ++k) {
+        trial.u[k] = Clamp(current.u[k] + r.z.segment<kNu>(MpcInputIndex(k, kNx, kNu)), p);
+      }
+      Rollout(model, p, &trial);
+      if (trial.cost <= current.cost + rounding) {
+        ++result.rounding_steps;
+        std::swap(current, trial);
+        continue;
+      }
+    }
     if (!(slope < 0.0) || -slope <= rounding) {
       std::ostringstream m;
       m << "the step's predicted decrease " << -slope << " is at J's rounding level (J = "

@@ -23,8 +23,10 @@ namespace fs = std::filesystem;
 const fs::path kPaper = fs::path(ICESTAB_SOURCE_DIR) / "campaigns" / "paper";
 
 // Flies `spec` with the bound and checks J* ≤ J (to J's rounding: the AN-NDI start is the run's
-// own trajectory, recomputed) and the KKT residual of a solved bound.
-void ExpectBoundBelowTheRun(FlightSpec spec, const std::string& label) {
+// own trajectory, recomputed) and the KKT residual of a solved bound (and that it is solved,
+// if required).
+void ExpectBoundBelowTheRun(FlightSpec spec, const std::string& label,
+                            bool require_solved = false) {
   spec.loop.optimal_bound = true;
   spec.loop.record_time_series = false;
   spec.loop.record_frozen = false;
@@ -41,6 +43,9 @@ void ExpectBoundBelowTheRun(FlightSpec spec, const std::string& label) {
   EXPECT_GT(m.optimal_cost_J, 0.0);
   EXPECT_TRUE(m.optimal_status == "solved" || m.optimal_status == "line_search_failed" ||
               m.optimal_status == "max_iterations");
+  if (require_solved) {
+    EXPECT_EQ(m.optimal_status, "solved");
+  }
   if (m.optimal_status == "solved") {
     EXPECT_LE(m.optimal_kkt_residual, 1e-6);
   }
@@ -88,6 +93,16 @@ TEST(OptimalBoundCampaign, Fig13InitialConditionsAreAboveTheBound) {
     const FlightSpec spec = FlightForRun(c, DescribeRun(c, id));
     ExpectBoundBelowTheRun(spec, "fig13 run " + std::to_string(id));
     if (id == 0) ExpectBoundBelowTheRun(AsLtvMpc(spec), "fig13 run 0 ltv_mpc");
+  }
+}
+
+// Initial conditions whose bound Gauss–Newton alone left at the 100-QP limit (KKT 2.2e-3 for
+// run 37, 2.6e-6 for run 4, at b4f8a4d): with the dynamics' curvature, solved to ≤ 1e-6.
+TEST(OptimalBoundCampaign, Fig13HardInitialConditionsReachTheKktTolerance) {
+  const Campaign c = LoadCampaign(kPaper / "fig13_eigenvalues.toml");
+  for (const std::int64_t id : {std::int64_t{37}, std::int64_t{4}}) {
+    FlightSpec spec = FlightForRun(c, DescribeRun(c, id));
+    ExpectBoundBelowTheRun(spec, "fig13 run " + std::to_string(id), /*require_solved=*/true);
   }
 }
 

@@ -125,6 +125,63 @@ std::vector<ControlVector> DiscreteLqrControls(const StateMatrix& A, const Input
   return u;
 }
 
+// y'F's Hessian by second central differences of the double step (nothing of the AD or of the
+// curvature's own differences): ∂²/∂v_a∂v_b ≈ [φ(+a+b) − φ(+a−b) − φ(−a+b) + φ(−a−b)]/(4 h_a h_b).
+TEST(OptimalBound, WeightedCurvatureEqualsSecondDifferencesOfTheStep) {
+  const testing::TrimStart start;
+  const IcingModel ice = testing::TwinOtterIce(3.0);
+  StateVector x = start.trim.x;
+  x[kW] += 1.5;
+  x[kQ] += 0.05;
+  x[kU] += 2.0;
+  ControlVector u = start.trim.u;
+  u[kElevator] += 0.04;
+  u[kThrottle] += 0.1;
+  StateVector y;
+  y << 0.7, -1.3, 25.0, -4.0, 0.02;  // multipliers of the five dynamics rows
+  const AircraftStepModel model(TwinOtter(), ice, 0.1, 2, std::vector<Gust>(401, Gust{1.2, -0.8}));
+  StageMatrix w;
+  ASSERT_TRUE(model.WeightedCurvature(400, x, u, y, &w));
+  EXPECT_EQ(w, w.transpose());
+  constexpr int kNv = kNumStates + kNumControls;
+  auto phi = [&](const Eigen::Matrix<double, kNv, 1>& v) {
+    return y.dot(model.Step(400, v.head<kNumStates>(), v.tail<kNumControls>()));
+  };
+  Eigen::Matrix<double, kNv, 1> v;
+  v << x, u;
+  StageMatrix w_fd;
+  for (int a = 0; a < kNv; ++a) {
+    for (int b = 0; b < kNv; ++b) {
+      const double ha = 1e-4 * std::max(1.0, std::abs(v[a]));
+      const double hb = 1e-4 * std::max(1.0, std::abs(v[b]));
+      auto at = [&](double sa, double sb) {
+        Eigen::Matrix<double, kNv, 1> p = v;
+        p[a] += sa * ha;
+        p[b] += sb * hb;
+        return phi(p);
+      };
+      w_fd(a, b) = (at(1, 1) - at(1, -1) - at(-1, 1) + at(-1, -1)) / (4.0 * ha * hb);
+    }
+  }
+  // Second differences at h ~ 1e-4 relative: truncation ~ h², rounding ~ ε·|φ|/h² ≈ 1e-5·|φ|.
+  const double tol = 1e-4 * std::max(1.0, w.lpNorm<Eigen::Infinity>());
+  EXPECT_LE((w - w_fd).lpNorm<Eigen::Infinity>(), tol) << "curvature\n" << w << "\nsecond differences\n" << w_fd;
+  // Not trivially small: the step is nonlinear in every direction tested.
+  EXPECT_GT(w.lpNorm<Eigen::Infinity>(), 1e-3);
+  // The default of StepModel: not provided.
+  class Plain : public StepModel {
+   public:
+    StateVector Step(int, const StateVector& s, const ControlVector&) const override { return s; }
+    StateVector StepWithJacobians(int, const StateVector& s, const ControlVector&, StateMatrix* A,
+                                  InputMatrix* B) const override {
+      A->setIdentity();
+      B->setZero();
+      return s;
+    }
+  } plain;
+  EXPECT_FALSE(plain.WeightedCurvature(0, x, u, y, &w));
+}
+
 TEST(OptimalBound, LinearQuadraticProblemEqualsTheDiscreteLqr) {
   // A lightly damped, partly unstable 5-state system with 2 inputs (fixed numbers).
   StateMatrix A;

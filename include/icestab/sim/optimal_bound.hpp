@@ -26,6 +26,9 @@ namespace icestab {
 
 struct PlantInstance;
 
+/// A matrix in the variables [x (5), u (2)] of one step.
+using StageMatrix = Eigen::Matrix<double, kNumStates + kNumControls, kNumStates + kNumControls>;
+
 /// A discrete-time model with held controls: x_{k+1} = F_k(x_k, u_k) and its Jacobians.
 class StepModel {
  public:
@@ -35,6 +38,11 @@ class StepModel {
   /// x_{k+1} and the exact Jacobians A = ∂F_k/∂x, B = ∂F_k/∂u at (x, u).
   virtual StateVector StepWithJacobians(int k, const StateVector& x, const ControlVector& u,
                                         StateMatrix* A, InputMatrix* B) const = 0;
+  /// The curvature Σ_i y_i ∇²F_{k,i}(x, u) of step k weighted by y (the dynamics rows'
+  /// multipliers), in the variables [x, u]: 7×7, symmetric. Returns false when the model
+  /// does not provide it (the SQP then stays Gauss–Newton); the default.
+  virtual bool WeightedCurvature(int k, const StateVector& x, const ControlVector& u,
+                                 const StateVector& y, StageMatrix* curvature) const;
 };
 
 /// The plant's RK4 step of dt with the controls held (the simulation's `Rk4Step`, ice at each
@@ -48,6 +56,9 @@ class AircraftStepModel : public StepModel {
   StateVector Step(int k, const StateVector& x, const ControlVector& u) const override;
   StateVector StepWithJacobians(int k, const StateVector& x, const ControlVector& u,
                                 StateMatrix* A, InputMatrix* B) const override;
+  /// By central differences of the exact (AD) Jacobians.
+  bool WeightedCurvature(int k, const StateVector& x, const ControlVector& u,
+                         const StateVector& y, StageMatrix* curvature) const override;
 
  private:
   const Gust& GustOf(int k) const;
@@ -90,13 +101,19 @@ double TrajectoryCost(const TrackingCost& cost, const std::vector<StateVector>& 
 
 struct SqpOptions {
   int max_iterations = 100;  ///< QPs solved at most
-  /// Solved when the KKT residual (SqpResult::kkt_residual) is ≤ this. Gauss–Newton converges
-  /// linearly; on the paper's 100 s flights the residual reaches 1e-7…1e-6 before J's
-  /// rounding ends the line search (docs/controller.md, "Optimal-cost bound").
+  /// Solved when the KKT residual (SqpResult::kkt_residual) is ≤ this. Convergence is linear
+  /// (ratio ~0.5 per QP with exact_curvature, up to 0.997 without, on the paper's 100 s
+  /// flights); near 1e-6 the predicted decrease reaches J's rounding (docs/controller.md,
+  /// "Optimal-cost bound").
   double tolerance = 1e-6;
   double armijo = 1e-4;        ///< sufficient-decrease fraction of the line search
   double backtrack = 0.5;      ///< step shrink factor
   int max_backtracks = 40;
+  /// From the second QP on, add the dynamics' curvature weighted by the last QP's multipliers
+  /// (StepModel::WeightedCurvature; each stage's block made positive semidefinite) to the
+  /// Gauss–Newton Hessian: Newton-like convergence where Gauss–Newton's is slow. false: pure
+  /// Gauss–Newton.
+  bool exact_curvature = true;
   QpOptions qp;
 };
 
@@ -127,6 +144,10 @@ struct SqpResult {
   double kkt_residual = 0.0;
   int iterations = 0;     ///< QPs solved
   int qp_iterations = 0;  ///< interior-point iterations, summed
+  int exact_curvature_iterations = 0;  ///< QPs whose Hessian had the dynamics' curvature
+  /// Full steps taken where the predicted decrease was below J's rounding (≤ 10; J may rise
+  /// by its rounding, 64ε·J, at each).
+  int rounding_steps = 0;
 };
 
 /// Solves the problem from `u_start` (K controls, clamped into the bounds first). Never throws.
