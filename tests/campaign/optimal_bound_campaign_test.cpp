@@ -1,9 +1,16 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // The optimal-cost bound (analysis.optimal_bound, docs/controller.md "Optimal-cost bound") on
 // the paper's flights: J* ≤ J of the run for ARS-LQR, AN-NDI and LTV-MPC on the fig11 climb
-// and the fig12 cruise and on a subset of the fig13 campaign's initial conditions, with the
-// KKT residual ≤ 1e-6 wherever the status is `solved`; and the key read from a campaign file.
+// and the fig12 cruise and on the fig13 campaign's initial conditions (a few for every
+// controller, all 100 for ARS-LQR), with the KKT residual ≤ 1e-6 wherever the status is
+// `solved`, and solved in every fig13 run.
+#include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <cstdio>
+#include <limits>
+#include <thread>
+#include <vector>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -104,6 +111,47 @@ TEST(OptimalBoundCampaign, Fig13HardInitialConditionsReachTheKktTolerance) {
     FlightSpec spec = FlightForRun(c, DescribeRun(c, id));
     ExpectBoundBelowTheRun(spec, "fig13 run " + std::to_string(id), /*require_solved=*/true);
   }
+}
+
+// The whole fig13 campaign (100 initial conditions, κ = 3, N = 3): J* ≤ J and the bound solved
+// to KKT ≤ 1e-6 in every run (docs/validation.md; ~90 s of CPU, on two threads).
+TEST(OptimalBoundCampaign, Fig13WholeCampaignIsAboveTheBoundAndSolved) {
+  const Campaign c = LoadCampaign(kPaper / "fig13_eigenvalues.toml");
+  constexpr int kRuns = 100;
+  std::vector<ClosedLoopSummary> summaries(kRuns);
+  std::vector<std::string> statuses(kRuns);
+  std::atomic<int> next{0};
+  auto worker = [&] {
+    for (int id = next++; id < kRuns; id = next++) {
+      FlightSpec spec = FlightForRun(c, DescribeRun(c, id));
+      spec.loop.optimal_bound = true;
+      spec.loop.record_time_series = false;
+      spec.loop.record_frozen = false;
+      spec.loop.margins = false;
+      spec.loop.ltv = false;
+      const FlightResult r = Fly(spec);
+      summaries[id] = r.loop.summary;
+      statuses[id] = std::string(ToString(r.status));
+    }
+  };
+  std::thread other(worker);
+  worker();
+  other.join();
+  double worst_kkt = 0.0, smallest_ratio = std::numeric_limits<double>::infinity();
+  for (int id = 0; id < kRuns; ++id) {
+    const ClosedLoopSummary& m = summaries[id];
+    SCOPED_TRACE("run " + std::to_string(id) + " (" + statuses[id] + "): J = " +
+                 std::to_string(m.cost_J) + ", J* = " + std::to_string(m.optimal_cost_J) +
+                 ", " + m.optimal_status + ", KKT " + std::to_string(m.optimal_kkt_residual));
+    EXPECT_EQ(statuses[id], "ok");
+    EXPECT_EQ(m.optimal_status, "solved");
+    EXPECT_LE(m.optimal_kkt_residual, 1e-6);
+    EXPECT_LE(m.optimal_cost_J, m.cost_J * (1.0 + 1e-12));
+    worst_kkt = std::max(worst_kkt, m.optimal_kkt_residual);
+    smallest_ratio = std::min(smallest_ratio, m.cost_J / m.optimal_cost_J);
+  }
+  std::printf("[ bound    ] fig13, %d runs: worst KKT %.3g, smallest J/J* %.4g\n", kRuns, worst_kkt,
+              smallest_ratio);
 }
 
 }  // namespace
