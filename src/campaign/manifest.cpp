@@ -91,37 +91,37 @@ Json VariantManifest(const CampaignVariant& v, std::int64_t first_run_id) {
   j["icing_law"] = Str(ToString(sc.icing.law));
   j["icing_t1_s"] = sc.icing.start_s;
   j["icing_duration_s"] = sc.icing.duration_s;
-  if (const auto* a = std::get_if<ArsLqrSpec>(&sc.controller)) {
-    const ArsLqrOptions& o = a->options;
+  // The design keys ARS-LQR and LTV-MPC share (LTV-MPC designs with ARS-LQR's options).
+  auto design = [&](const ArsLqrOptions& o, const std::string& weights_preset) {
     j["structure"] = Str(ToString(o.structure));
-    j["weights"] = a->weights_preset;
+    j["weights"] = weights_preset;
     j["Q"] = Json(std::vector<double>(o.weights.q.begin(), o.weights.q.end()));
     j["R"] = Json(std::vector<double>(o.weights.r.begin(), o.weights.r.end()));
     j["lambda_mode"] = Str(ToString(o.lambda.mode));
     j["lambda_gain"] = o.lambda.gain;
     j["lambda_floor"] = o.lambda.floor;
-    j["control_update"] = Str(ToString(sc.loop.update));
+  };
+  auto references = [&] {
     j["h_ref_m"] = sc.loop.h_ref_m;
     j["u_ref_mps"] = sc.loop.u_ref_mps;
-    const DesignModelSpec& dm = a->design_model;
-    j["design_model"] = {{"ice", Str(ToString(dm.ice))},
-                         {"kappa_factor", dm.kappa_factor},
-                         {"delay_s", dm.delay_s},
-                         {"aero", Str(ToString(dm.aero))},
-                         {"actuators", dm.actuators}};
+  };
+  auto design_model = [](const DesignModelSpec& dm) {
+    return Json{{"ice", Str(ToString(dm.ice))},
+                {"kappa_factor", dm.kappa_factor},
+                {"delay_s", dm.delay_s},
+                {"aero", Str(ToString(dm.aero))},
+                {"actuators", dm.actuators}};
+  };
+  if (const auto* a = std::get_if<ArsLqrSpec>(&sc.controller)) {
+    design(a->options, a->weights_preset);
+    j["control_update"] = Str(ToString(sc.loop.update));
+    references();
+    j["design_model"] = design_model(a->design_model);
   } else if (const auto* n = std::get_if<AnNdiSpec>(&sc.controller)) {
     j["design_model"] = {{"aero", Str(ToString(n->nominal_aero))}};
   } else if (const auto* m = std::get_if<LtvMpcSpec>(&sc.controller)) {
-    const ArsLqrOptions& o = m->design;
-    j["structure"] = Str(ToString(o.structure));
-    j["weights"] = m->weights_preset;
-    j["Q"] = Json(std::vector<double>(o.weights.q.begin(), o.weights.q.end()));
-    j["R"] = Json(std::vector<double>(o.weights.r.begin(), o.weights.r.end()));
-    j["lambda_mode"] = Str(ToString(o.lambda.mode));
-    j["lambda_gain"] = o.lambda.gain;
-    j["lambda_floor"] = o.lambda.floor;
-    j["h_ref_m"] = sc.loop.h_ref_m;
-    j["u_ref_mps"] = sc.loop.u_ref_mps;
+    design(m->design, m->weights_preset);
+    references();
     const LtvMpcOptions& p = m->options;
     auto limit = [](double v) { return std::isnan(v) ? Json(nullptr) : Json(v); };
     j["mpc"] = {{"horizon_steps", p.horizon_steps},
@@ -132,18 +132,14 @@ Json VariantManifest(const CampaignVariant& v, std::int64_t first_run_id) {
                 {"elevator_max_rad", limit(p.elevator_max_rad)},
                 {"throttle_min", limit(p.throttle_min)},
                 {"throttle_max", limit(p.throttle_max)}};
-    const DesignModelSpec& dm = m->design_model;
-    j["design_model"] = {{"ice", Str(ToString(dm.ice))},
-                         {"kappa_factor", dm.kappa_factor},
-                         {"delay_s", dm.delay_s},
-                         {"aero", Str(ToString(dm.aero))},
-                         {"actuators", dm.actuators}};
+    j["design_model"] = design_model(m->design_model);
   }
   j["plant"] = PlantManifest(sc.plant, v.dispersions);
   j["analysis"] = {{"margins", sc.loop.margins},
                    {"ltv", sc.loop.ltv},
                    {"ltv_window_s", sc.loop.ltv_options.window_s},
-                   {"ltv_window_stride_s", sc.loop.ltv_options.window_stride_s}};
+                   {"ltv_window_stride_s", sc.loop.ltv_options.window_stride_s},
+                   {"optimal_bound", sc.loop.optimal_bound}};
   j["first_run_id"] = first_run_id;
   j["kappas"] = v.kappas;
   j["steps"] = v.steps;
