@@ -115,12 +115,8 @@ std::string FlightSpec::Validate() const {
                    if (p.empty() && m.design_model.actuators && !plant.actuators.any()) {
                      p = "design_model.actuators = true needs plant actuators to model";
                    }
-                   const double dt = loop.simulation.dt_s;
-                   const double ratio = m.options.sample_s / dt;
-                   if (p.empty() && m.options.sample_s > 0.0 &&
-                       (std::lround(ratio) < 1 ||
-                        std::abs(ratio - std::lround(ratio)) > 1e-9 * ratio)) {
-                     p = "sample_s must be a whole number >= 1 of simulation steps";
+                   if (p.empty() && m.options.sample_s > 0.0) {
+                     p = MpcSamplePeriodProblem(m.options.sample_s, loop.simulation.dt_s);
                    }
                    return p.empty() ? p : "ltv_mpc: " + p;
                  }},

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <sstream>
 
 #include "icestab/sim/record_limits.hpp"
 #include "icestab/sim/rk4.hpp"
@@ -21,6 +22,24 @@ using Y = Eigen::Matrix<double, kNy, 1>;
 
 }  // namespace
 
+int MpcSampleSteps(double sample_s, double dt_s) {
+  if (!(sample_s > 0.0) || !(dt_s > 0.0)) return 0;
+  const double ratio = sample_s / dt_s;
+  if (!std::isfinite(ratio) || ratio > 1e9) return 0;
+  const long steps = std::lround(ratio);
+  return steps >= 1 && std::abs(ratio - static_cast<double>(steps)) <= 1e-9 * ratio
+             ? static_cast<int>(steps)
+             : 0;
+}
+
+std::string MpcSamplePeriodProblem(double sample_s, double dt_s) {
+  if (MpcSampleSteps(sample_s, dt_s) > 0) return "";
+  std::ostringstream m;
+  m << "sample_s must be a whole number >= 1 of simulation steps (given " << sample_s
+    << " s at dt = " << dt_s << " s)";
+  return m.str();
+}
+
 ClosedLoopResult SimulateLtvMpc(const PlantInstance& plant_instance, const DesignModel& design,
                                 const FullState& x0, const ControlVector& u0,
                                 LtvMpcController* ctl, const ClosedLoopOptions& o) {
@@ -28,11 +47,8 @@ ClosedLoopResult SimulateLtvMpc(const PlantInstance& plant_instance, const Desig
   ClosedLoopSummary& sum = result.summary;
   std::string problem = detail::ValidatePlantRun(o, plant_instance);
   const double dt = o.simulation.dt_s;
-  const double ratio = ctl->period() / dt;
-  const int sample_steps = static_cast<int>(std::lround(ratio));
-  if (problem.empty() && (sample_steps < 1 || std::abs(ratio - sample_steps) > 1e-9 * ratio)) {
-    problem = "the MPC sample period must be a whole number >= 1 of simulation steps";
-  }
+  if (problem.empty()) problem = MpcSamplePeriodProblem(ctl->period(), dt);
+  const int sample_steps = MpcSampleSteps(ctl->period(), dt);
   if (!problem.empty()) {
     sum.status = FlightStatus::kBadInput;
     sum.message = problem;

@@ -118,6 +118,21 @@ TEST(LtvMpcLoop, FailingQpsAreARecordedStatusAndTheFallbackKeepsTheLimits) {
   ExpectWithinLimits(r, ResolveMpcLimits(m.options, TwinOtter().limits), "fallback");
 }
 
+TEST(LtvMpcLoop, SamplePeriodInSimulationSteps) {
+  EXPECT_EQ(MpcSampleSteps(0.1, 0.1), 1);
+  EXPECT_EQ(MpcSampleSteps(0.3, 0.1), 3);  // 2.9999999999999996 in doubles
+  EXPECT_EQ(MpcSampleSteps(1.0, 0.01), 100);
+  EXPECT_EQ(MpcSampleSteps(0.15, 0.1), 0);
+  EXPECT_EQ(MpcSampleSteps(0.05, 0.1), 0);  // shorter than a step
+  EXPECT_EQ(MpcSampleSteps(0.0, 0.1), 0);
+  EXPECT_EQ(MpcSampleSteps(-0.2, 0.1), 0);
+  EXPECT_EQ(MpcSampleSteps(std::nan(""), 0.1), 0);
+  EXPECT_EQ(MpcSampleSteps(1e300, 0.1), 0);  // no overflow into a count
+  EXPECT_EQ(MpcSamplePeriodProblem(0.3, 0.1), "");
+  EXPECT_EQ(MpcSamplePeriodProblem(0.15, 0.1),
+            "sample_s must be a whole number >= 1 of simulation steps (given 0.15 s at dt = 0.1 s)");
+}
+
 TEST(LtvMpcLoop, BadMpcOptionsAreBadInput) {
   FlightSpec f = MpcClimb(1.0, 10.0);
   std::get<LtvMpcSpec>(f.controller).options.sample_s = 0.15;  // 1.5 steps

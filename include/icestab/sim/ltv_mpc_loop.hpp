@@ -11,11 +11,21 @@
 /// a run that would have ended `ok` ends `mpc_fallback`. A run never throws for numerical
 /// trouble.
 
+#include <string>
+
 #include "icestab/control/ltv_mpc.hpp"
 #include "icestab/model/plant.hpp"
 #include "icestab/sim/closed_loop.hpp"
 
 namespace icestab {
+
+/// The MPC sample period in simulation steps of dt_s: sample_s / dt_s when that is a whole
+/// number ≥ 1 (to 1e-9 relative), else 0.
+int MpcSampleSteps(double sample_s, double dt_s);
+
+/// "" when sample_s is a whole number ≥ 1 of simulation steps of dt_s, else what is wrong
+/// (values included). Checked by FlightSpec::Validate and by SimulateLtvMpc.
+std::string MpcSamplePeriodProblem(double sample_s, double dt_s);
 
 /// Runs the LTV-MPC loop from x0 with initial controls u0 (normally the trim).
 /// @param controller built with the design model's clean trim and the sample period, which
