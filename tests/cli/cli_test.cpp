@@ -16,26 +16,14 @@
 
 #include <gtest/gtest.h>
 
+#include "support/shell.hpp"
 #include "support/temp_dir.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
-
-struct Result {
-  int exit_code;
-  std::string out;  // stdout and stderr together
-};
-
-Result RunShell(const std::string& command) {
-  const std::string cmd = command + " 2>&1";
-  FILE* pipe = popen(cmd.c_str(), "r");
-  std::string out;
-  char buf[4096];
-  while (std::size_t n = std::fread(buf, 1, sizeof buf, pipe)) out.append(buf, n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
+using Result = icestab::testing::ShellResult;
+using icestab::testing::RunShell;
 
 Result RunIcestab(const std::string& args) { return RunShell(std::string(ICESTAB_EXE) + " " + args); }
 

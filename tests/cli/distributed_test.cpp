@@ -23,34 +23,19 @@
 
 #include "icestab/campaign/engine.hpp"
 #include "icestab/campaign/results_store.hpp"
+#include "support/shell.hpp"
 #include "support/temp_dir.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
+using Result = icestab::testing::ShellResult;
+using icestab::testing::Slurp;
 const fs::path kSource(ICESTAB_SOURCE_DIR);
 const std::string kSmoke = (kSource / "campaigns/smoke.toml").string();
 
-struct Result {
-  int exit_code;
-  std::string out;  // stdout and stderr together
-};
-
 Result RunIcestab(const std::string& args) {
-  const std::string cmd = std::string(ICESTAB_EXE) + " " + args + " 2>&1";
-  FILE* pipe = popen(cmd.c_str(), "r");
-  std::string out;
-  char buf[4096];
-  while (std::size_t n = std::fread(buf, 1, sizeof buf, pipe)) out.append(buf, n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
-
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
+  return icestab::testing::RunShell(std::string(ICESTAB_EXE) + " " + args);
 }
 
 // manifest.json with the values of started_utc and finished_utc blanked: "the same bytes less

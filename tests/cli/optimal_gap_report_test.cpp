@@ -20,35 +20,22 @@
 #include <gtest/gtest.h>
 
 #include "icestab/common/csv.hpp"
+#include "support/shell.hpp"
 #include "support/temp_dir.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
+using Result = icestab::testing::ShellResult;
+using icestab::testing::Slurp;
 using icestab::CsvNumber;
 using icestab::CsvTable;
-
-struct Result {
-  int exit_code;
-  std::string out;  // stdout and stderr together
-};
 
 // icestab with `args`, without the figures (ICESTAB_PYTHON=/bin/false: the tables and pages
 // are what is checked, and the figure script would take seconds).
 Result RunIcestab(const std::string& args) {
-  const std::string cmd =
-      "ICESTAB_PYTHON=/bin/false " + std::string(ICESTAB_EXE) + " " + args + " 2>&1";
-  FILE* pipe = popen(cmd.c_str(), "r");
-  std::string out;
-  char buf[4096];
-  while (std::size_t n = std::fread(buf, 1, sizeof buf, pipe)) out.append(buf, n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
-
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  return icestab::testing::RunShell("ICESTAB_PYTHON=/bin/false " + std::string(ICESTAB_EXE) + " " +
+                                    args);
 }
 
 // The campaign's store, flown once for the tests of this file.
