@@ -147,6 +147,16 @@ std::string_view ToString(QpStatus s) {
   return "unknown";
 }
 
+std::string_view ToString(QpKktForm f) {
+  switch (f) {
+    case QpKktForm::kAugmented:
+      return "augmented";
+    case QpKktForm::kNormalEquations:
+      return "normal_equations";
+  }
+  return "unknown";
+}
+
 std::string QpOptions::Validate() const {
   if (max_iterations < 1) return "max_iterations must be >= 1";
   if (!(tolerance > 0.0 && tolerance < 1.0)) return "tolerance must be in (0, 1)";
@@ -154,6 +164,9 @@ std::string QpOptions::Validate() const {
     return "infeasibility_tolerance must be in (0, 1)";
   }
   if (!(regularization > 0.0 && regularization < 1.0)) return "regularization must be in (0, 1)";
+  if (!(primal_regularization > 0.0 && primal_regularization < 1.0)) {
+    return "primal_regularization must be in (0, 1)";
+  }
   if (max_regularization_retries < 0) return "max_regularization_retries must be >= 0";
   if (!(regularization_growth > 1.0 && std::isfinite(regularization_growth))) {
     return "regularization_growth must be > 1 and finite";
@@ -162,6 +175,9 @@ std::string QpOptions::Validate() const {
   if (!(step_fraction > 0.0 && step_fraction < 1.0)) return "step_fraction must be in (0, 1)";
   if (!(warm_start_floor > 0.0 && std::isfinite(warm_start_floor))) {
     return "warm_start_floor must be > 0 and finite";
+  }
+  if (kkt_form != QpKktForm::kAugmented && kkt_form != QpKktForm::kNormalEquations) {
+    return "kkt_form must be augmented or normal_equations";
   }
   return "";
 }
@@ -192,7 +208,8 @@ struct QpSolver::Workspace {
 
   bool Matches(const QpProblem& pr) const;
   bool Analyze(const QpProblem& pr);
-  void LoadData(const QpProblem& pr, double regularization);
+  void LoadData(const QpProblem& pr);
+  void SetRegularization(double growth);
   void GMultiply(const VectorXd& x, VectorXd* out);
   void SideSumsToRows(const VectorXd& v);
   void GTransposeAdd(const VectorXd& v, VectorXd* out);
@@ -251,11 +268,11 @@ bool QpSolver::Workspace::Analyze(const QpProblem& pr) {
   has_solution = false;
   std::vector<char> bounded(m);
   for (int i = 0; i < m; ++i) bounded[i] = lower_finite[i] || upper_finite[i];
-  analyzed = kkt.Analyze(pr, bounded);
+  analyzed = kkt.Analyze(pr, bounded, options->kkt_form);
   return analyzed;
 }
 
-void QpSolver::Workspace::LoadData(const QpProblem& pr, double regularization) {
+void QpSolver::Workspace::LoadData(const QpProblem& pr) {
   problem = &pr;
   for (int k = 0; k < mi; ++k) {
     const int i = side_row[k];
@@ -265,7 +282,15 @@ void QpSolver::Workspace::LoadData(const QpProblem& pr, double regularization) {
   g_norm = pr.g.lpNorm<Eigen::Infinity>();
   h_norm = h_side.lpNorm<Eigen::Infinity>();
   kkt.LoadValues(pr);
-  kkt.SetRegularization(regularization);
+  SetRegularization(1.0);
+}
+
+// The regularization of the factorizations that follow, `growth` times the options': the
+// augmented form's ±δ on both blocks; the normal equations' δ_p on Φ and δ on E.
+void QpSolver::Workspace::SetRegularization(double growth) {
+  const double delta = options->regularization * growth;
+  const bool normal = kkt.form() == QpKktForm::kNormalEquations;
+  kkt.SetRegularization(normal ? options->primal_regularization * growth : delta, delta);
 }
 
 // out = G·x (mi), through C·x (m).
@@ -483,7 +508,7 @@ const QpResult& QpSolver::Run(const QpProblem& problem, bool warm) {
     r.y.setZero(ws.p);
     r.lambda.setZero(ws.m);
   }
-  ws.LoadData(problem, options_.regularization);
+  ws.LoadData(problem);
   ws.kkt.ResetCount();
   r.warm_started = warm && ws.has_solution;
   ws.has_solution = false;
@@ -495,6 +520,7 @@ const QpResult& QpSolver::Run(const QpProblem& problem, bool warm) {
     r.message = "zero pivot in the KKT factorization of the start point";
     return r;
   }
+  r.kkt_form = ws.kkt.form();
   r.status = Iterate(&ws, &r);
   r.factorizations.numeric = ws.kkt.numeric_count();
   ws.Report(&r);
@@ -507,11 +533,11 @@ const QpResult& QpSolver::Run(const QpProblem& problem, bool warm) {
 // times. Refinement works against δ = 0 whatever δ the factor has. Each try is one
 // ldl_numeric call and counts as one numeric factorization.
 bool QpSolver::FactorWithRetries(Workspace* ws) const {
-  double delta = options_.regularization;
+  double growth = 1.0;
   for (int attempt = 0; attempt <= options_.max_regularization_retries; ++attempt) {
-    ws->kkt.SetRegularization(delta);
+    ws->SetRegularization(growth);
     if (ws->kkt.Factor(ws->d_row)) return true;
-    delta *= options_.regularization_growth;
+    growth *= options_.regularization_growth;
   }
   return false;
 }

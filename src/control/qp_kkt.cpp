@@ -47,7 +47,7 @@ void ForEachBlockEntry(const QpProblem& pr, const std::vector<int>& kkt_row, F f
 
 }  // namespace
 
-bool KktSystem::Analyze(const QpProblem& pr, const std::vector<char>& bounded) {
+bool KktSystem::Analyze(const QpProblem& pr, const std::vector<char>& bounded, QpKktForm form) {
   n_ = static_cast<int>(pr.H.cols());
   p_ = static_cast<int>(pr.A.rows());
   const int m = static_cast<int>(bounded.size());
@@ -105,7 +105,15 @@ bool KktSystem::Analyze(const QpProblem& pr, const std::vector<char>& bounded) {
   });
   diag_pos_.resize(nk_);
   for (int i = 0; i < nk_; ++i) diag_pos_[i] = Find(kp_, ki_, i, i);
+  for (Eigen::VectorXd* v : {&d_inverse_, &rhs_, &x_, &residual_, &scale_, &correction_})
+    v->setZero(nk_);
 
+  form_ = QpKktForm::kAugmented;
+  if (form == QpKktForm::kNormalEquations &&
+      normal_.Analyze(n_, nk_, kp_, ki_, kMaxNormalEquationsBlock)) {
+    form_ = QpKktForm::kNormalEquations;
+    return true;
+  }
   perm_.assign(nk_, 0);
   perm_inv_.assign(nk_, 0);
   double control[AMD_CONTROL];
@@ -123,8 +131,6 @@ bool KktSystem::Analyze(const QpProblem& pr, const std::vector<char>& bounded) {
   lx_.assign(std::max(lp_[nk_], 1), 0.0);
   diag_.assign(nk_, 0.0);
   work_.assign(nk_, 0.0);
-  for (Eigen::VectorXd* v : {&d_inverse_, &rhs_, &x_, &residual_, &scale_, &correction_})
-    v->setZero(nk_);
   return true;
 }
 
@@ -152,7 +158,7 @@ bool KktSystem::Factor(const Eigen::VectorXd& d) {
     if (kkt_row_[i] >= 0) d_inverse_[kkt_row_[i]] = 1.0 / d[static_cast<Eigen::Index>(i)];
   }
   for (int i = 0; i < nk_; ++i) {
-    kx_[diag_pos_[i]] += i < n_ ? delta_ : -delta_ - d_inverse_[i];
+    kx_[diag_pos_[i]] += i < n_ ? delta_primal_ : -delta_dual_ - d_inverse_[i];
   }
   // Simple bounds condensed: d·c² on their variable's diagonal.
   for (std::size_t k = 0; k < simple_row_.size(); ++k) {
@@ -160,6 +166,7 @@ bool KktSystem::Factor(const Eigen::VectorXd& d) {
     kx_[diag_pos_[simple_column_[k]]] += d[simple_row_[k]] * c * c;
   }
   ++numeric_count_;
+  if (form_ == QpKktForm::kNormalEquations) return normal_.Factor(kx_);
   const int done = ldl_numeric(nk_, kp_.data(), ki_.data(), kx_.data(), lp_.data(), parent_.data(),
                                lnz_.data(), li_.data(), lx_.data(), diag_.data(), work_.data(),
                                pattern_.data(), flag_.data(), perm_.data(), perm_inv_.data());
@@ -173,6 +180,10 @@ bool KktSystem::Factor(const Eigen::VectorXd& d) {
 }
 
 void KktSystem::SolveWithFactor(const double* rhs, double* x) {
+  if (form_ == QpKktForm::kNormalEquations) {
+    normal_.Solve(rhs, x);
+    return;
+  }
   ldl_perm(nk_, work_.data(), const_cast<double*>(rhs), perm_.data());
   ldl_lsolve(nk_, work_.data(), lp_.data(), li_.data(), lx_.data());
   ldl_dsolve(nk_, work_.data(), diag_.data());
@@ -215,8 +226,8 @@ double KktSystem::Residual(const Eigen::VectorXd& x) {
     residual[j] -= row_j;
     scale[j] += scale_j;
   }
-  for (int i = 0; i < n_; ++i) residual[i] += delta_ * xv[i];
-  for (int i = n_; i < nk_; ++i) residual[i] -= delta_ * xv[i];
+  for (int i = 0; i < n_; ++i) residual[i] += delta_primal_ * xv[i];
+  for (int i = n_; i < nk_; ++i) residual[i] -= delta_dual_ * xv[i];
   double error = 0.0;
   for (int i = 0; i < nk_; ++i) {
     if (scale[i] > 0.0) error = std::max(error, std::abs(residual[i]) / scale[i]);

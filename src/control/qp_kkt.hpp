@@ -14,13 +14,16 @@
 /// cancel (a simple bound's weight only adds to one diagonal entry, nothing cancels).
 /// Quasi-definite for δ > 0, so an L·D·L' factorization exists in any order: SuiteSparse AMD
 /// orders it once per pattern, SuiteSparse LDL factors it (symbolic once per pattern, numeric
-/// per call of Factor); solves refine iteratively against K(d) with δ = 0. Internal to the
+/// per call of Factor); solves refine iteratively against K(d) with δ = 0. In the
+/// normal-equations form (qp_normal.hpp) the factorization is that of the Schur complement of
+/// K's primal block instead, and the refinement against K(d) is the same. Internal to the
 /// control library.
 
 #include <Eigen/Core>
 #include <vector>
 
 #include "icestab/control/qp.hpp"
+#include "qp_normal.hpp"
 
 namespace icestab::qp_detail {
 
@@ -28,15 +31,23 @@ class KktSystem {
  public:
   /// Builds the pattern of K from those of H (upper triangle), A and the rows of C flagged in
   /// bounded (m entries; those with one entry condensed), the AMD ordering and the symbolic
-  /// factorization. Allocates. Returns
+  /// factorization, in the form asked for (the augmented one when H has a connected
+  /// component larger than kMaxNormalEquationsBlock: form() says which). Allocates. Returns
   /// false if AMD rejects the pattern.
-  bool Analyze(const QpProblem& problem, const std::vector<char>& bounded);
+  bool Analyze(const QpProblem& problem, const std::vector<char>& bounded, QpKktForm form);
+
+  /// The form the last Analyze set up.
+  QpKktForm form() const { return form_; }
 
   /// Loads the values of H, A and C for the factorizations that follow.
   void LoadValues(const QpProblem& problem);
 
-  /// Sets δ for the factorizations that follow.
-  void SetRegularization(double regularization) { delta_ = regularization; }
+  /// Sets the regularization of the factorizations that follow: +primal on the z block, −dual
+  /// on the others (the augmented form uses one δ for both; refinement removes both).
+  void SetRegularization(double primal, double dual) {
+    delta_primal_ = primal;
+    delta_dual_ = dual;
+  }
 
   /// Forms K(d) for the row weights d (m entries; those of bounded rows > 0) and factors it.
   /// Allocates nothing. Returns false on a zero pivot or a factor of the wrong inertia (the
@@ -57,10 +68,12 @@ class KktSystem {
   void SolveWithFactor(const double* rhs, double* x);
   double Residual(const Eigen::VectorXd& x);
 
+  QpKktForm form_ = QpKktForm::kAugmented;
+  NormalEquations normal_;  // the factorization in the normal-equations form
   int n_ = 0;   // primal size
   int p_ = 0;   // equalities
   int nk_ = 0;  // n + p + mb
-  double delta_ = 0.0;
+  double delta_primal_ = 0.0, delta_dual_ = 0.0;
   std::vector<int> kkt_row_;  // row i of C → its index in K (−1: unbounded or simple row)
   // The bounded rows of C with a single stored entry (simple bounds, condensed into the
   // diagonal): the row, that entry's index in C's values, its column, its value.

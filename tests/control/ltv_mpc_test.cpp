@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -50,11 +51,27 @@ LoopVector SmallState(double scale) {
   return scale * z;
 }
 
+// Every test runs with both KKT forms of the QP (docs/qp.md, "KKT forms").
+class LtvMpc : public ::testing::TestWithParam<QpKktForm> {
+ protected:
+  static LtvMpcOptions Options() {
+    LtvMpcOptions o;
+    o.qp.kkt_form = GetParam();
+    return o;
+  }
+};
+
+INSTANTIATE_TEST_SUITE_P(QpForms, LtvMpc,
+                         ::testing::Values(QpKktForm::kAugmented, QpKktForm::kNormalEquations),
+                         [](const ::testing::TestParamInfo<QpKktForm>& info) {
+                           return std::string(ToString(info.param));
+                         });
+
 // With no active constraint the MPC's first move is −K_d z̄, K_d the infinite-horizon discrete
 // LQR gain of ARS-LQR's servo model and degree of stability Λ (taken from an ARS-LQR design at
 // the same linearization, discretized with its Λ and solved here). Λ = 0 at the clean trim,
 // > 0 at the iced linearization.
-TEST(LtvMpc, UnconstrainedFirstMoveIsTheDiscreteLqrMove) {
+TEST_P(LtvMpc, UnconstrainedFirstMoveIsTheDiscreteLqrMove) {
   for (const ServoWeights& w : {PaperCruiseWeights(), PaperClimbWeights()}) {
     ArsLqrOptions design;
     design.weights = w;
@@ -67,13 +84,14 @@ TEST(LtvMpc, UnconstrainedFirstMoveIsTheDiscreteLqrMove) {
                                 ars.design(0).R, 0.1, &d, ars.design(0).lambda));
       DareSolver dare;
       ASSERT_TRUE(dare.Solve(d).ok());
-      LtvMpcController mpc({}, design, p.clean.A, p.clean.B, AircraftLimits(), 0.1);
+      LtvMpcController mpc(Options(), design, p.clean.A, p.clean.B, AircraftLimits(), 0.1);
       ASSERT_TRUE(mpc.Redesign(lin->A, lin->B)) << mpc.failure();
       for (double scale : {1e-3, 1e-2}) {
         const LoopVector z = SmallState(scale);
         const Eigen::Vector2d lqr = -(dare.result().K * z);
         const MpcMove& m = mpc.Move(z, p.trim.u);
         ASSERT_EQ(m.source, MpcMoveSource::kQp) << ToString(m.qp_status);
+        EXPECT_EQ(mpc.qp_result().kkt_form, GetParam());
         EXPECT_LE((m.mu - lqr).norm(), 1e-7 * lqr.norm()) << scale;
         std::printf("[ measured ] |mu - (-K_d z)| / |K_d z| = %.2e (%d QP iterations)\n",
                     (m.mu - lqr).norm() / lqr.norm(), m.qp_iterations);
@@ -86,8 +104,8 @@ TEST(LtvMpc, UnconstrainedFirstMoveIsTheDiscreteLqrMove) {
 
 // A large error drives the moves to the rate limits; every move of the plan is within the rate
 // limits, and every commanded control of the plan within its range.
-TEST(LtvMpc, ConstrainedPlanRespectsEveryRangeAndRateLimit) {
-  LtvMpcOptions o;
+TEST_P(LtvMpc, ConstrainedPlanRespectsEveryRangeAndRateLimit) {
+  LtvMpcOptions o = Options();
   o.elevator_min_rad = -3.0 * kDeg;  // the trim is at -1.6 deg
   o.elevator_max_rad = 1.0 * kDeg;
   o.throttle_rate_limit_per_s = 0.05;
@@ -132,8 +150,8 @@ TEST(LtvMpc, ConstrainedPlanRespectsEveryRangeAndRateLimit) {
 
 // A QP that does not solve (one iteration allowed) is reported and replaced by the clipped
 // discrete LQR move.
-TEST(LtvMpc, FailedQpFallsBackToTheClippedLqrMove) {
-  LtvMpcOptions o;
+TEST_P(LtvMpc, FailedQpFallsBackToTheClippedLqrMove) {
+  LtvMpcOptions o = Options();
   o.qp.max_iterations = 1;
   ArsLqrOptions design;
   design.weights = PaperClimbWeights();
@@ -154,11 +172,11 @@ TEST(LtvMpc, FailedQpFallsBackToTheClippedLqrMove) {
   }
 }
 
-TEST(LtvMpc, RedesignAndMoveAllocateNothingAfterTheFirstMove) {
+TEST_P(LtvMpc, RedesignAndMoveAllocateNothingAfterTheFirstMove) {
   ArsLqrOptions design;
   design.weights = PaperClimbWeights();
   const LinearizationPoints& p = Points();
-  LtvMpcController mpc({}, design, p.clean.A, p.clean.B, AircraftLimits(), 0.1);
+  LtvMpcController mpc(Options(), design, p.clean.A, p.clean.B, AircraftLimits(), 0.1);
   ASSERT_TRUE(mpc.Redesign(p.clean.A, p.clean.B));
   mpc.Move(SmallState(1e-2), p.trim.u);
   std::size_t allocations = 0;
@@ -178,7 +196,7 @@ TEST(LtvMpc, RedesignAndMoveAllocateNothingAfterTheFirstMove) {
   EXPECT_EQ(mpc.qp_result().factorizations.symbolic, 0);  // one pattern for the run
 }
 
-TEST(LtvMpc, OptionsAndLimitsAreValidated) {
+TEST_P(LtvMpc, OptionsAndLimitsAreValidated) {
   LtvMpcOptions o;
   EXPECT_EQ(o.Validate(), "");
   o.horizon_steps = 0;

@@ -241,16 +241,33 @@ double KktError(const QpProblem& p, const QpResult& r) {
   return error;
 }
 
+// Every test of the solver runs in both KKT forms (docs/qp.md, "KKT forms"): the normal
+// equations must meet the same references, statuses and counts as the augmented form.
+class Qp : public ::testing::TestWithParam<QpKktForm> {
+ protected:
+  static QpOptions Options() {
+    QpOptions options;
+    options.kkt_form = GetParam();
+    return options;
+  }
+};
+
+INSTANTIATE_TEST_SUITE_P(Forms, Qp,
+                         ::testing::Values(QpKktForm::kAugmented, QpKktForm::kNormalEquations),
+                         [](const ::testing::TestParamInfo<QpKktForm>& info) {
+                           return std::string(ToString(info.param));
+                         });
+
 // ---- agreement with cvxopt -------------------------------------------------------------
 
-TEST(Qp, RandomQpsMatchCvxopt) {
+TEST_P(Qp, RandomQpsMatchCvxopt) {
   int cases = 0;
   for (const ReferenceCase& c : Reference()) {
     if (c.kind != "random") continue;
     ++cases;
     SCOPED_TRACE(c.name);
     EXPECT_GT(c.active_bounds, 0);  // the cases exercise the bounds
-    QpSolver solver;
+    QpSolver solver(Options());
     const QpResult& r = solver.Solve(c.problem);
     ASSERT_EQ(r.status, QpStatus::kSolved) << r.message;
     EXPECT_LE(RelativeDifference(r.objective, c.objective), kReferenceTolerance);
@@ -263,7 +280,7 @@ TEST(Qp, RandomQpsMatchCvxopt) {
   EXPECT_EQ(cases, 5);
 }
 
-TEST(Qp, MpcQpsBuiltHereMatchCvxoptOnIndependentlyBuiltQps) {
+TEST_P(Qp, MpcQpsBuiltHereMatchCvxoptOnIndependentlyBuiltQps) {
   int cases = 0;
   for (const ReferenceCase& c : Reference()) {
     if (c.kind != "mpc") continue;
@@ -271,7 +288,7 @@ TEST(Qp, MpcQpsBuiltHereMatchCvxoptOnIndependentlyBuiltQps) {
     SCOPED_TRACE(c.name);
     ASSERT_TRUE(c.has_mpc);
     const QpProblem built = BuildLinearMpcQp(c.mpc, c.x0, c.u_prev);
-    QpSolver solver;
+    QpSolver solver(Options());
     const QpResult& r = solver.Solve(built);
     ASSERT_EQ(r.status, QpStatus::kSolved) << r.message;
     EXPECT_LE(RelativeDifference(r.objective, c.objective), kReferenceTolerance);
@@ -284,14 +301,14 @@ TEST(Qp, MpcQpsBuiltHereMatchCvxoptOnIndependentlyBuiltQps) {
   EXPECT_EQ(cases, 4);
 }
 
-TEST(Qp, IllConditionedHessianReachesTheOptimum) {
+TEST_P(Qp, IllConditionedHessianReachesTheOptimum) {
   // H = V·diag(1 … 1e-10)·V' (condition 1e10), box bounds. The optimum is determined to
   // 1e-6; the solution is not along H's weak directions (the reference compares the optimum),
   // so the check on z is the KKT conditions recomputed here.
   const auto it = std::find_if(Reference().begin(), Reference().end(),
                                [](const ReferenceCase& c) { return c.kind == "ill"; });
   ASSERT_NE(it, Reference().end());
-  QpSolver solver;
+  QpSolver solver(Options());
   const QpResult& r = solver.Solve(it->problem);
   ASSERT_EQ(r.status, QpStatus::kSolved) << r.message;
   EXPECT_LE(RelativeDifference(r.objective, it->objective), kReferenceTolerance);
@@ -305,7 +322,7 @@ TEST(Qp, IllConditionedHessianReachesTheOptimum) {
 
 // ---- analytic cases --------------------------------------------------------------------
 
-TEST(Qp, EqualityConstrainedLeastNormIsTheMean) {
+TEST_P(Qp, EqualityConstrainedLeastNormIsTheMean) {
   // min ½‖z‖² s.t. Σz = 1: z = 1/n, y = −1/n.
   const int n = 8;
   QpProblem p;
@@ -316,14 +333,14 @@ TEST(Qp, EqualityConstrainedLeastNormIsTheMean) {
   p.C = QpSparseMatrix(0, n);
   p.l.resize(0);
   p.u.resize(0);
-  QpSolver solver;
+  QpSolver solver(Options());
   const QpResult& r = solver.Solve(p);
   ASSERT_EQ(r.status, QpStatus::kSolved);
   EXPECT_NEAR((r.z.array() - 1.0 / n).abs().maxCoeff(), 0.0, 1e-12);
   EXPECT_NEAR(r.y[0], -1.0 / n, 1e-12);
 }
 
-TEST(Qp, BoxClipsTheUnconstrainedMinimizer) {
+TEST_P(Qp, BoxClipsTheUnconstrainedMinimizer) {
   // min ½‖z − c‖² over −1 ≤ z ≤ 1 (H = I, g = −c): z = clip(c), λ = c − clip(c).
   VectorXd target(4);
   target << 3.0, -0.25, -2.0, 0.5;
@@ -335,7 +352,7 @@ TEST(Qp, BoxClipsTheUnconstrainedMinimizer) {
   p.C = Sparse(MatrixXd::Identity(4, 4));
   p.l = -VectorXd::Ones(4);
   p.u = VectorXd::Ones(4);
-  QpSolver solver;
+  QpSolver solver(Options());
   const QpResult& r = solver.Solve(p);
   ASSERT_EQ(r.status, QpStatus::kSolved);
   const VectorXd clipped = target.cwiseMax(-1.0).cwiseMin(1.0);
@@ -343,7 +360,7 @@ TEST(Qp, BoxClipsTheUnconstrainedMinimizer) {
   EXPECT_LE((r.lambda - (target - clipped)).lpNorm<Eigen::Infinity>(), 1e-9);
 }
 
-TEST(Qp, SimpleBoundRowsWithScaledAndRepeatedEntriesMeetTheirKktConditions) {
+TEST_P(Qp, SimpleBoundRowsWithScaledAndRepeatedEntriesMeetTheirKktConditions) {
   // Rows of C with one entry are condensed into H's diagonal (d·c²), the others stay rows
   // of the KKT matrix: both kinds here, non-unit and negative coefficients, two rows on z_0.
   // min ½‖z − t‖², t = (1, 0, 0.2):
@@ -364,7 +381,7 @@ TEST(Qp, SimpleBoundRowsWithScaledAndRepeatedEntriesMeetTheirKktConditions) {
   p.C = Sparse(c);
   p.l = Eigen::Vector4d(-1.0, -kInf, 0.5, -1.0);
   p.u = Eigen::Vector4d(kInf, 0.9, 2.0, kInf);
-  QpSolver solver;
+  QpSolver solver(Options());
   const QpResult& r = solver.Solve(p);
   ASSERT_EQ(r.status, QpStatus::kSolved);
   EXPECT_LE((r.z - Eigen::Vector3d(0.3, -0.5, 0.2)).lpNorm<Eigen::Infinity>(), 1e-9);
@@ -386,40 +403,40 @@ QpProblem TwoVariableProblem() {
   return p;
 }
 
-TEST(Qp, ContradictoryEqualitiesArePrimalInfeasible) {
+TEST_P(Qp, ContradictoryEqualitiesArePrimalInfeasible) {
   QpProblem p = TwoVariableProblem();
   p.A = Sparse(MatrixXd::Ones(2, 2));  // z1 + z2 = 1 and z1 + z2 = 2
   p.b = VectorXd(2);
   p.b << 1.0, 2.0;
-  QpSolver solver;
+  QpSolver solver(Options());
   const QpResult& r = solver.Solve(p);
   EXPECT_EQ(r.status, QpStatus::kPrimalInfeasible) << r.message;
   EXPECT_THAT(r.message, HasSubstr("no point"));
 }
 
-TEST(Qp, BoundsBeyondTheEqualitiesArePrimalInfeasible) {
+TEST_P(Qp, BoundsBeyondTheEqualitiesArePrimalInfeasible) {
   QpProblem p = TwoVariableProblem();
   p.A = Sparse(MatrixXd::Ones(1, 2));  // z1 + z2 = 1 with z1 ≥ 2, z2 ≥ 0
   p.b = VectorXd::Ones(1);
   p.l << 2.0, 0.0;
-  QpSolver solver;
+  QpSolver solver(Options());
   const QpResult& r = solver.Solve(p);
   EXPECT_EQ(r.status, QpStatus::kPrimalInfeasible) << r.message;
 }
 
-TEST(Qp, ContradictoryBoundRowsArePrimalInfeasible) {
+TEST_P(Qp, ContradictoryBoundRowsArePrimalInfeasible) {
   QpProblem p = TwoVariableProblem();
   MatrixXd c(2, 2);
   c << 1.0, 1.0, 1.0, 1.0;  // z1 + z2 ≤ 0 and z1 + z2 ≥ 1
   p.C = Sparse(c);
   p.l << -kInf, 1.0;
   p.u << 0.0, kInf;
-  QpSolver solver;
+  QpSolver solver(Options());
   const QpResult& r = solver.Solve(p);
   EXPECT_EQ(r.status, QpStatus::kPrimalInfeasible) << r.message;
 }
 
-TEST(Qp, UnboundedObjectiveIsDualInfeasible) {
+TEST_P(Qp, UnboundedObjectiveIsDualInfeasible) {
   // min −z1 + ½z2² over z1 ≥ 0: unbounded along z1.
   QpProblem p = TwoVariableProblem();
   MatrixXd h = MatrixXd::Zero(2, 2);
@@ -427,14 +444,14 @@ TEST(Qp, UnboundedObjectiveIsDualInfeasible) {
   p.H = UpperSparse(h);
   p.g << -1.0, 0.0;
   p.l << 0.0, -kInf;
-  QpSolver solver;
+  QpSolver solver(Options());
   const QpResult& r = solver.Solve(p);
   EXPECT_EQ(r.status, QpStatus::kDualInfeasible) << r.message;
   EXPECT_THAT(r.message, HasSubstr("unbounded"));
 }
 
-TEST(Qp, IterationLimitReported) {
-  QpOptions options;
+TEST_P(Qp, IterationLimitReported) {
+  QpOptions options = Options();
   options.max_iterations = 1;
   QpSolver solver(options);
   const ReferenceCase& c = Reference().front();
@@ -443,8 +460,8 @@ TEST(Qp, IterationLimitReported) {
   EXPECT_THAT(r.message, HasSubstr("1 iterations"));
 }
 
-TEST(Qp, BadInputIsReportedNotAsserted) {
-  QpSolver solver;
+TEST_P(Qp, BadInputIsReportedNotAsserted) {
+  QpSolver solver(Options());
   QpProblem p = TwoVariableProblem();
   p.g = VectorXd::Zero(3);
   EXPECT_EQ(solver.Solve(p).status, QpStatus::kBadInput);
@@ -473,8 +490,8 @@ TEST(Qp, BadInputIsReportedNotAsserted) {
   EXPECT_THAT(solver.result().message, HasSubstr("A must be p x n"));
 }
 
-TEST(Qp, InvalidOptionsThrow) {
-  QpOptions options;
+TEST_P(Qp, InvalidOptionsThrow) {
+  QpOptions options = Options();
   options.step_fraction = 1.0;
   EXPECT_THROW(QpSolver{options}, std::invalid_argument);
 }
@@ -488,12 +505,13 @@ const ReferenceCase& MpcCase(const std::string& name) {
   throw std::runtime_error("no reference case " + name);
 }
 
-TEST(Qp, FactorizationsAreSuiteSparseCallsSymbolicOncePerPattern) {
+TEST_P(Qp, FactorizationsAreSuiteSparseCallsSymbolicOncePerPattern) {
   const ReferenceCase& c = MpcCase("mpc_unstable_100");
-  QpSolver solver;
+  QpSolver solver(Options());
   g_ldl_numeric_calls = g_ldl_symbolic_calls = g_amd_order_calls = 0;
   const QpResult& first = solver.Solve(BuildLinearMpcQp(c.mpc, c.x0, c.u_prev));
   ASSERT_EQ(first.status, QpStatus::kSolved);
+  EXPECT_EQ(first.kkt_form, GetParam());  // the MPC's H has blocks of nx + nu = 6
   EXPECT_EQ(g_amd_order_calls, 1);
   EXPECT_EQ(g_ldl_symbolic_calls, 1);
   EXPECT_EQ(first.factorizations.symbolic, 1);
@@ -510,10 +528,44 @@ TEST(Qp, FactorizationsAreSuiteSparseCallsSymbolicOncePerPattern) {
   EXPECT_EQ(g_ldl_numeric_calls, second.iterations + 1);
 }
 
-TEST(Qp, SecondSolveOfAPatternAllocatesNothing) {
+// A Hessian whose pattern is one connected block larger than kMaxNormalEquationsBlock is
+// solved in the augmented form whatever the option (and the answer is the same).
+TEST_P(Qp, LargeHessianBlockIsSolvedInTheAugmentedForm) {
+  const int n = kMaxNormalEquationsBlock + 8;
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> normal;
+  const MatrixXd m = MatrixXd::NullaryExpr(n, n, [&] { return normal(rng); });
+  QpProblem p;
+  p.H = UpperSparse(m * m.transpose() + MatrixXd::Identity(n, n));
+  p.g = VectorXd::NullaryExpr(n, [&] { return 10.0 * normal(rng); });
+  p.A = Sparse(MatrixXd::Ones(1, n));
+  p.b = VectorXd::Ones(1);
+  p.C = Sparse(MatrixXd::Identity(n, n));
+  p.l = -VectorXd::Ones(n);
+  p.u = VectorXd::Ones(n);
+  QpSolver solver(Options());
+  const QpResult r = solver.Solve(p);
+  ASSERT_EQ(r.status, QpStatus::kSolved) << r.message;
+  EXPECT_EQ(r.kkt_form, QpKktForm::kAugmented);
+  EXPECT_LE(KktError(p, r), kKktTolerance);
+  // One more variable outside the block (a diagonal entry only) and the block cut below the
+  // limit: the normal equations are used when asked for.
+  QpProblem small = p;
+  MatrixXd h = MatrixXd(p.H);
+  h.block(0, kMaxNormalEquationsBlock, kMaxNormalEquationsBlock, n - kMaxNormalEquationsBlock)
+      .setZero();
+  small.H = Sparse(h);
+  QpSolver second(Options());
+  const QpResult& rs = second.Solve(small);
+  ASSERT_EQ(rs.status, QpStatus::kSolved) << rs.message;
+  EXPECT_EQ(rs.kkt_form, GetParam());
+  EXPECT_LE(KktError(small, rs), kKktTolerance);
+}
+
+TEST_P(Qp, SecondSolveOfAPatternAllocatesNothing) {
   const ReferenceCase& c = MpcCase("mpc_stable_100");
   QpProblem problem = BuildLinearMpcQp(c.mpc, c.x0, c.u_prev);
-  QpSolver solver;
+  QpSolver solver(Options());
   ASSERT_EQ(solver.Solve(problem).status, QpStatus::kSolved);
   const VectorXd x0 = 0.9 * c.x0;
   std::size_t allocations = 0;
@@ -528,19 +580,19 @@ TEST(Qp, SecondSolveOfAPatternAllocatesNothing) {
   EXPECT_EQ(allocations, 0u);
 }
 
-TEST(Qp, WarmStartOfAPerturbedProblemTakesFewerIterations) {
+TEST_P(Qp, WarmStartOfAPerturbedProblemTakesFewerIterations) {
   // Consecutive MPC steps: the second problem's state moved by 2 %.
   for (const char* name : {"mpc_stable_100", "mpc_unstable_100"}) {
     SCOPED_TRACE(name);
     const ReferenceCase& c = MpcCase(name);
     QpProblem problem = BuildLinearMpcQp(c.mpc, c.x0, c.u_prev);
-    QpSolver solver;
+    QpSolver solver(Options());
     ASSERT_EQ(solver.Solve(problem).status, QpStatus::kSolved);
     SetLinearMpcInitialState(c.mpc, 1.02 * c.x0, c.u_prev, &problem);
     const QpResult warm = solver.SolveWarm(problem);
     ASSERT_EQ(warm.status, QpStatus::kSolved);
     ASSERT_TRUE(warm.warm_started);
-    QpSolver fresh;
+    QpSolver fresh(Options());
     const QpResult cold = fresh.Solve(problem);
     ASSERT_EQ(cold.status, QpStatus::kSolved);
     EXPECT_LE(RelativeDifference(warm.z, cold.z), kReferenceTolerance);
@@ -575,11 +627,17 @@ TEST(LinearMpcQp, UnconstrainedFirstMoveIsTheFiniteHorizonLqrGain) {
   }
   VectorXd x0(3);
   x0 << 0.3, -0.2, 0.1;
-  QpSolver solver;
-  const QpResult& r = solver.Solve(BuildLinearMpcQp(d, x0, VectorXd::Zero(1)));
-  ASSERT_EQ(r.status, QpStatus::kSolved);
-  const double u0 = r.z[MpcInputIndex(0, 3, 1)];
-  EXPECT_NEAR(u0, (-k * x0)[0], 1e-8 * (1.0 + std::abs(u0)));
+  for (const QpKktForm form : {QpKktForm::kAugmented, QpKktForm::kNormalEquations}) {
+    SCOPED_TRACE(ToString(form));
+    QpOptions options;
+    options.kkt_form = form;
+    QpSolver solver(options);
+    const QpResult& r = solver.Solve(BuildLinearMpcQp(d, x0, VectorXd::Zero(1)));
+    ASSERT_EQ(r.status, QpStatus::kSolved);
+    EXPECT_EQ(r.kkt_form, form);
+    const double u0 = r.z[MpcInputIndex(0, 3, 1)];
+    EXPECT_NEAR(u0, (-k * x0)[0], 1e-8 * (1.0 + std::abs(u0)));
+  }
 }
 
 TEST(LinearMpcQp, InitialStateUpdateEqualsARebuild) {

@@ -8,7 +8,9 @@
 /// states), l and u with entries −∞/+∞ for absent sides. A primal-dual interior-point method
 /// (Mehrotra predictor–corrector) whose KKT system (augmented form for general bound rows,
 /// simple bounds condensed into the diagonal, quasi-definite after a small regularization)
-/// is ordered by SuiteSparse AMD and factored by SuiteSparse LDL: the
+/// is factored by SuiteSparse, in one of two forms (QpKktForm): the augmented matrix itself,
+/// or, when H is block diagonal with small blocks, the Schur complement of its primal block
+/// (the normal equations). Either way SuiteSparse AMD orders and SuiteSparse LDL factors: the
 /// symbolic analysis once per sparsity pattern, one numeric factorization per iteration,
 /// iterative refinement against the unregularized matrix. Method, statuses, accuracy:
 /// docs/qp.md.
@@ -47,6 +49,24 @@ enum class QpStatus {
 };
 std::string_view ToString(QpStatus s);
 
+/// How the KKT system of each iteration is factored (docs/qp.md, "KKT forms"). Both refine
+/// against the same unregularized augmented matrix, so they give the same iterates to
+/// rounding; they differ in cost.
+enum class QpKktForm {
+  /// The augmented (quasi-definite) matrix [Φ Ã'; Ã −E], ordered by AMD, factored by LDL.
+  kAugmented,
+  /// Φ = H + diag(simple-bound weights) + δ_p·I factored block by block (dense Cholesky of the
+  /// connected components of H's pattern, each at most kMaxNormalEquationsBlock variables),
+  /// and the Schur complement Y = ÃΦ⁻¹Ã' + E (SPD) ordered by AMD and factored by LDL. For an
+  /// MPC QP Y is block tridiagonal with one block per stage. A problem whose H has a larger
+  /// component is solved in the augmented form (QpResult::kkt_form says which was used).
+  kNormalEquations,
+};
+std::string_view ToString(QpKktForm f);
+
+/// The largest connected component of H's pattern the normal-equations form factors densely.
+inline constexpr int kMaxNormalEquationsBlock = 32;
+
 struct QpOptions {
   /// Iteration limit (each iteration: one numeric factorization, two solves).
   int max_iterations = 60;
@@ -58,10 +78,17 @@ struct QpOptions {
   double infeasibility_tolerance = 1e-6;
   /// Static regularization δ of the KKT matrix (+δ on the z block, −δ on the others): makes
   /// it quasi-definite, so an LDL' factorization exists in any (AMD) order. Removed again by
-  /// iterative refinement. Larger values failed on aircraft-sized MPC QPs (docs/qp.md).
+  /// iterative refinement. Larger values failed on aircraft-sized MPC QPs (docs/qp.md). In the
+  /// normal-equations form, only the −δ on the other blocks (E; the z block has δ_p).
   double regularization = 1e-12;
+  /// The normal-equations form's δ_p on Φ (its δ on E is `regularization`): Φ's blocks are
+  /// singular where H is (states without weight) and bounds are far, and Φ⁻¹ enters Y; δ_p
+  /// trades the factor's accuracy against refinement's contraction. Larger values made the
+  /// LTV-MPC's refinement cheaper but stopped a benchmark trajectory's QP from converging
+  /// (docs/qp.md, "KKT forms"). Unused by the augmented form.
+  double primal_regularization = 1e-12;
   /// A factorization that meets a zero pivot or a pivot of the wrong sign is retried with δ
-  /// multiplied by regularization_growth, at most max_regularization_retries times.
+  /// (and δ_p) multiplied by regularization_growth, at most max_regularization_retries times.
   int max_regularization_retries = 4;
   double regularization_growth = 100.0;
   /// At most this many refinement steps per KKT solve; they stop early when the residual
@@ -72,12 +99,18 @@ struct QpOptions {
   /// Warm start (SolveWarm): slacks and bound multipliers of the previous solution are raised
   /// to at least this before the first iteration, so the start is interior (> 0).
   double warm_start_floor = 0.1;
+  /// The KKT form. The augmented form is the default, and what the LTV-MPC and the optimal
+  /// bound use: it is the faster on their QPs (docs/performance.md, "The normal-equations KKT
+  /// form").
+  QpKktForm kkt_form = QpKktForm::kAugmented;
 
   /// "" when valid, else what is wrong (the solver's constructor throws with it).
   std::string Validate() const;
 };
 
 /// SuiteSparse calls made by a solve (the count test links a wrapper that counts them too).
+/// The matrix counted is the augmented K or, in the normal-equations form, the Schur
+/// complement Y (the dense Cholesky factors of Φ's small blocks are not counted).
 struct QpFactorizations {
   int symbolic = 0;  ///< AMD ordering + ldl_symbolic: 1 when the pattern is new, else 0
   int numeric = 0;   ///< ldl_numeric: cold start point, one per iteration, and any retries
@@ -96,6 +129,9 @@ struct QpResult {
   double dual_residual = 0.0;    ///< ‖Hz + g + A'y + C'λ‖∞
   double complementarity = 0.0;  ///< s'λ summed over the bound sides
   bool warm_started = false;     ///< the solve started from the previous solution
+  /// The KKT form used: QpOptions::kkt_form, or kAugmented when the normal equations were
+  /// asked for but H has a connected component larger than kMaxNormalEquationsBlock.
+  QpKktForm kkt_form = QpKktForm::kAugmented;
   QpFactorizations factorizations;
 };
 
