@@ -2,8 +2,11 @@
 // LTV-MPC benchmarks (issue 16; docs/performance.md, "LTV-MPC"): one MPC step at Np = 30 (the
 // QP warm-started from the previous step, the state moving along a closed-loop trajectory),
 // one redesign (servo model, Λ, Van Loan, DARE), and a whole 100 s MPC climb through Fly().
+// The last argument of the step and the climb is the QP's KKT form (0 augmented, the
+// default; 1 normal equations: docs/qp.md, "KKT forms").
 #include <benchmark/benchmark.h>
 
+#include <cstdint>
 #include <memory>
 #include <vector>
 
@@ -26,14 +29,20 @@ struct StepData {
   Linearization iced;
 };
 
-// The 100 s MPC climb at κ = 3 (fig11's h_ref) as a FlightSpec.
-FlightSpec ClimbSpec() {
+QpKktForm FormOf(int64_t arg) {
+  return arg == 0 ? QpKktForm::kAugmented : QpKktForm::kNormalEquations;
+}
+
+// The 100 s MPC climb at κ = 3 (fig11's h_ref) as a FlightSpec, its QPs in `form`.
+FlightSpec ClimbSpec(QpKktForm form = QpKktForm::kAugmented) {
   FlightSpec spec;
   spec.aircraft = std::make_shared<const Aircraft>(TheFlight().ac);
   spec.icing.kappa = 3.0;
   spec.loop.h_ref_m = 1800.0;
   spec.loop.simulation.t_end_s = 100.0;
-  spec.controller = LtvMpcSpec{};
+  LtvMpcSpec mpc;
+  mpc.options.qp.kkt_form = form;
+  spec.controller = mpc;
   return spec;
 }
 
@@ -68,6 +77,7 @@ void BM_LtvMpcStep(benchmark::State& state) {
   const StepData& d = Steps();
   LtvMpcOptions o;
   o.horizon_steps = static_cast<int>(state.range(0));
+  o.qp.kkt_form = FormOf(state.range(1));
   LtvMpcController mpc(o, ArsLqrOptions{}, f.clean.A, f.clean.B,
                        ResolveMpcLimits(o, f.ac.limits), 0.1);
   mpc.Redesign(d.iced.A, d.iced.B);
@@ -85,7 +95,7 @@ void BM_LtvMpcStep(benchmark::State& state) {
       benchmark::Counter(iterations, benchmark::Counter::kAvgIterations);
   state.counters["qp_failures"] = benchmark::Counter(failures, benchmark::Counter::kAvgIterations);
 }
-BENCHMARK(BM_LtvMpcStep)->Arg(30)->Arg(10)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_LtvMpcStep)->ArgsProduct({{30, 10}, {0, 1}})->Unit(benchmark::kMicrosecond);
 
 // One redesign: servo model, Λ, Van Loan (18 × 18 exponential), DARE, the QP's matrices.
 void BM_LtvMpcRedesign(benchmark::State& state) {
@@ -105,14 +115,14 @@ BENCHMARK(BM_LtvMpcRedesign)->Unit(benchmark::kMicrosecond);
 
 // A whole 100 s MPC climb at κ = 3 through Fly() (1000 QPs, 334 redesigns, records on).
 void BM_Fly100sClimbLtvMpc(benchmark::State& state) {
-  const FlightSpec spec = ClimbSpec();
+  const FlightSpec spec = ClimbSpec(FormOf(state.range(0)));
   for (auto _ : state) {
     const FlightResult r = Fly(spec);
     if (r.status != FlightStatus::kOk) state.SkipWithError(r.message.c_str());
     benchmark::DoNotOptimize(r.loop.summary.cost_J);
   }
 }
-BENCHMARK(BM_Fly100sClimbLtvMpc)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Fly100sClimbLtvMpc)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace icestab

@@ -3,11 +3,13 @@
 // input-rate bounds; docs/performance.md records the figures): a cold solve at Np = 30, one
 // warm-started MPC step along a closed-loop trajectory (set x0 and u_prev, solve from the
 // previous solution), and cold solves from Np = 10 to 1000. The system, weights and trajectory
-// are built outside the timed loops.
+// are built outside the timed loops. The last argument of each benchmark is the KKT form
+// (0 augmented, 1 normal equations; docs/qp.md, "KKT forms").
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <cstdint>
 #include <random>
 #include <vector>
 
@@ -50,21 +52,23 @@ LinearMpcData AircraftSizedMpc(int horizon) {
 
 VectorXd InitialState() { return VectorXd::LinSpaced(kStates, 2.0, -1.0); }
 
+QpOptions OptionsOfForm(int64_t form) {
+  QpOptions options;
+  options.kkt_form = form == 0 ? QpKktForm::kAugmented : QpKktForm::kNormalEquations;
+  return options;
+}
+
 void BM_MpcQpCold(benchmark::State& state) {
   const LinearMpcData d = AircraftSizedMpc(static_cast<int>(state.range(0)));
   const QpProblem problem = BuildLinearMpcQp(d, InitialState(), VectorXd::Zero(kInputs));
-  QpSolver solver;
+  QpSolver solver(OptionsOfForm(state.range(1)));
   solver.Solve(problem);  // the pattern's analysis, outside the timed loop
   for (auto _ : state) benchmark::DoNotOptimize(solver.Solve(problem).objective);
   state.counters["iterations"] = solver.result().iterations;
   state.counters["solved"] = solver.result().status == QpStatus::kSolved;
 }
 BENCHMARK(BM_MpcQpCold)
-    ->Arg(10)
-    ->Arg(30)
-    ->Arg(100)
-    ->Arg(300)
-    ->Arg(1000)
+    ->ArgsProduct({{10, 30, 100, 300, 1000}, {0, 1}})
     ->Unit(benchmark::kMicrosecond);
 
 // One MPC step: the state and last input of a closed-loop trajectory (made beforehand with the
@@ -72,7 +76,7 @@ BENCHMARK(BM_MpcQpCold)
 void BM_MpcStepWarm(benchmark::State& state) {
   const LinearMpcData d = AircraftSizedMpc(30);
   QpProblem problem = BuildLinearMpcQp(d, InitialState(), VectorXd::Zero(kInputs));
-  QpSolver solver;
+  QpSolver solver(OptionsOfForm(state.range(0)));
   std::vector<VectorXd> states, inputs;
   VectorXd x = InitialState(), u = VectorXd::Zero(kInputs);
   for (int k = 0; k < 100; ++k) {
@@ -95,7 +99,7 @@ void BM_MpcStepWarm(benchmark::State& state) {
   }
   state.counters["iterations"] = iterations / steps;
 }
-BENCHMARK(BM_MpcStepWarm)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_MpcStepWarm)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace icestab
