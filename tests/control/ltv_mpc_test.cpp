@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <ostream>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -18,6 +19,10 @@
 #include "support/test_aircraft.hpp"
 
 namespace icestab {
+
+// gtest prints a test's parameter by this (found by argument-dependent lookup).
+void PrintTo(QpKktForm form, std::ostream* os) { *os << ToString(form); }
+
 namespace {
 
 using testing::TwinOtter;

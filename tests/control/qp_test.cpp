@@ -15,6 +15,7 @@
 #include <random>
 #include <sstream>
 #include <stdexcept>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -53,6 +54,10 @@ int __wrap_amd_order(int n, const int* ap, const int* ai, int* p, double* contro
 }
 
 namespace icestab {
+
+// gtest prints a test's parameter by this (found by argument-dependent lookup).
+void PrintTo(QpKktForm form, std::ostream* os) { *os << ToString(form); }
+
 namespace {
 
 using Eigen::MatrixXd;
