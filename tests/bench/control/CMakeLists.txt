@@ -9,6 +9,9 @@ target_include_directories(riccati_bench PRIVATE "${PROJECT_SOURCE_DIR}/tests/co
 
 # Sparse QP core on aircraft-sized MPC QPs (docs/performance.md, "Sparse QP core").
 icestab_add_benchmark(NAME qp_bench SOURCES qp_bench.cpp LIBS icestab_control)
+# CHOLMOD's supernodal factorization of small dense SPD matrices: the kernel a condensed MPC
+# QP would use (docs/performance.md, "LTV-MPC").
+icestab_add_benchmark(NAME cholmod_bench SOURCES cholmod_bench.cpp LIBS SuiteSparse::CHOLMOD)
 
 # Robustness margins of one frozen-time design (docs/performance.md records the figures).
 icestab_add_benchmark(NAME margins_bench
