@@ -30,8 +30,10 @@ MetricSpread Spread(std::vector<double> v) {
 
 bool Ok(const RunRow& r) { return r.status == "ok"; }
 
-// A bound J/J* can be taken of (the step table's rule): a finite J* > 0.
-bool HasBound(const RunRow& r) { return std::isfinite(r.optimal_cost_J) && r.optimal_cost_J > 0.0; }
+// A bound J/J* can be taken of (the step table's rule): a finite J* > 0, and a finite J.
+bool HasBound(const RunRow& r) {
+  return std::isfinite(r.optimal_cost_J) && r.optimal_cost_J > 0.0 && std::isfinite(r.cost_J);
+}
 
 // J/J* over the ok runs of `group` with a bound; the runs with J* above J over all of them.
 OptimalGap Gap(const std::vector<const RunRow*>& group) {

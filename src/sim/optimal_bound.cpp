@@ -28,7 +28,7 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // Relative size of J's rounding over a rollout of K steps (a few ulps per term, summed).
 constexpr double kRoundingLevel = 64.0 * std::numeric_limits<double>::epsilon();
 // Full steps taken at J's rounding level (SolveOptimalControl), at most: J may rise by its
-// rounding at each, so by ≤ kMaxRoundingSteps·kRoundingLevel·J over the solve.
+// rounding at each, never above the start's J.
 constexpr int kMaxRoundingSteps = 10;
 
 template <typename T>
@@ -368,7 +368,8 @@ SqpResult SolveOptimalControl(const StepModel& model, const OptimalControlProble
     // Armijo backtracking on J along the rollout of u + α·δu (feasible by construction).
     // A predicted decrease below J's rounding cannot be measured along the rollout: the point
     // is stationary to working precision, but not to the tolerance. Then the full step is
-    // taken if J does not rise by more than its rounding, at most kMaxRoundingSteps times.
+    // taken if J does not rise by more than its rounding nor above the start's J, at most
+    // kMaxRoundingSteps times.
     const double slope = qp.g.dot(r.z);
     const double rounding = kRoundingLevel * std::max(1.0, current.cost);
     if (std::abs(slope) <= rounding && result.rounding_steps < kMaxRoundingSteps) {
@@ -376,7 +377,7 @@ SqpResult SolveOptimalControl(const StepModel& model, const OptimalControlProble
         trial.u[k] = Clamp(current.u[k] + r.z.segment<kNu>(MpcInputIndex(k, kNx, kNu)), p);
       }
       Rollout(model, p, &trial);
-      if (trial.cost <= current.cost + rounding) {
+      if (trial.cost <= current.cost + rounding && trial.cost <= result.start_cost) {
         ++result.rounding_steps;
         std::swap(current, trial);
         continue;

@@ -114,7 +114,7 @@ TEST(OptimalBoundCampaign, Fig13HardInitialConditionsReachTheKktTolerance) {
 }
 
 // The whole fig13 campaign (100 initial conditions, κ = 3, N = 3): J* ≤ J and the bound solved
-// to KKT ≤ 1e-6 in every run (docs/validation.md; ~90 s of CPU, on two threads).
+// to KKT ≤ 1e-6 in every run (docs/validation.md; ~75 s of CPU, on two threads).
 TEST(OptimalBoundCampaign, Fig13WholeCampaignIsAboveTheBoundAndSolved) {
   const Campaign c = LoadCampaign(kPaper / "fig13_eigenvalues.toml");
   constexpr int kRuns = 100;

@@ -8,6 +8,7 @@
 #include "icestab/sim/optimal_bound.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <vector>
 
 #include <Eigen/Dense>
@@ -287,6 +288,39 @@ TEST(OptimalBound, AircraftClimbFromTheTrimControlsIsSolvedBelowTheStart) {
   const SqpResult again = SolveOptimalControl(model, p, r.u);
   EXPECT_LE(again.cost, r.cost);
   EXPECT_EQ(again.start_cost, r.cost);
+}
+
+// The dynamics' curvature in the Hessian (SqpOptions::exact_curvature) against Gauss–Newton
+// alone on the same climb: the same optimum (a different J* or a worse one would mean a wrong
+// sign, index or stage of the curvature), in fewer QPs, every QP after the first with it.
+TEST(OptimalBound, CurvatureReachesGaussNewtonsOptimumInFewerQps) {
+  const testing::TrimStart start;
+  const IcingModel ice = testing::TwinOtterIce(3.0);
+  const AircraftStepModel model(TwinOtter(), ice, 0.1, 1);
+  OptimalControlProblem p;
+  p.steps = 200;
+  p.x0 = start.trim.x;
+  p.x0[kH] -= 5.0;  // off the trim: the multipliers are far from zero from the start
+  p.cost = RunCost(0.1, 1800.0, 57.25, start.trim.u);
+  const Aircraft& ac = TwinOtter();
+  p.u_min << ac.limits.elevator_min_rad, ac.limits.throttle_min;
+  p.u_max << ac.limits.elevator_max_rad, ac.limits.throttle_max;
+  const std::vector<ControlVector> u_start(p.steps, start.trim.u);
+  SqpOptions gauss_newton;
+  gauss_newton.exact_curvature = false;
+  gauss_newton.max_iterations = 400;
+  const SqpResult gn = SolveOptimalControl(model, p, u_start, gauss_newton);
+  const SqpResult newton = SolveOptimalControl(model, p, u_start);
+  ASSERT_EQ(gn.status, SqpStatus::kSolved) << gn.message << " KKT " << gn.kkt_residual;
+  ASSERT_EQ(newton.status, SqpStatus::kSolved) << newton.message << " KKT " << newton.kkt_residual;
+  EXPECT_EQ(gn.exact_curvature_iterations, 0);
+  EXPECT_EQ(newton.exact_curvature_iterations, newton.iterations - 1);
+  EXPECT_LT(newton.iterations, gn.iterations);
+  EXPECT_NEAR(newton.cost, gn.cost, 1e-8 * gn.cost) << "Gauss-Newton " << gn.iterations
+                                                    << " QPs, with the curvature " << newton.iterations;
+  EXPECT_LE(newton.cost, newton.start_cost);
+  std::printf("[ sqp      ] Gauss-Newton %d QPs (J %.12g), with the curvature %d QPs (J %.12g)\n",
+              gn.iterations, gn.cost, newton.iterations, newton.cost);
 }
 
 TEST(OptimalBound, BadInputIsAStatus) {

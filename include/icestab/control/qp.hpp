@@ -113,7 +113,10 @@ struct QpOptions {
 /// complement Y (the dense Cholesky factors of Φ's small blocks are not counted).
 struct QpFactorizations {
   int symbolic = 0;  ///< AMD ordering + ldl_symbolic: 1 when the pattern is new, else 0
-  int numeric = 0;   ///< ldl_numeric: cold start point, one per iteration, and any retries
+  /// Numeric factorizations attempted: cold start point, one per iteration, and any retries;
+  /// each an ldl_numeric call, except, in the normal-equations form, an attempt whose Φ block
+  /// fails its dense Cholesky before Y is formed.
+  int numeric = 0;
 };
 
 /// The outcome of a solve, owned by the solver (sized once per pattern).

@@ -146,7 +146,7 @@ struct SqpResult {
   int qp_iterations = 0;  ///< interior-point iterations, summed
   int exact_curvature_iterations = 0;  ///< QPs whose Hessian had the dynamics' curvature
   /// Full steps taken where the predicted decrease was below J's rounding (≤ 10; J may rise
-  /// by its rounding, 64ε·J, at each).
+  /// by its rounding, 64ε·J, at each, never above start_cost).
   int rounding_steps = 0;
 };
 

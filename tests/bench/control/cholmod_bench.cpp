@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // What the fastest SuiteSparse route for the LTV-MPC's QP could cost per interior-point
-// iteration (docs/performance.md, "LTV-MPC": the speed targets): CHOLMOD's supernodal
+// iteration (docs/performance.md, "The last SuiteSparse route"): CHOLMOD's supernodal
 // Cholesky (cholmod_factorize, BLAS inside) of a dense n×n SPD matrix — the condensed Hessian
 // of an MPC QP in its inputs alone is dense with n = Np·nu (60 at Np = 30) — and its solve.
 // Not the project's QP (which does not condense); a measurement of the kernel.
