@@ -15,15 +15,13 @@
 #include "plant_runtime.hpp"
 
 namespace icestab {
-
-// Derivatives with respect to [x (5), u (2)].
-using Derivatives = Eigen::Matrix<double, kNumStates + kNumControls, 1>;
-using Dual = Eigen::AutoDiffScalar<Derivatives>;
-
 namespace {
 
 constexpr int kNx = kNumStates;
 constexpr int kNu = kNumControls;
+// Derivatives with respect to [x (5), u (2)].
+using Derivatives = Eigen::Matrix<double, kNx + kNu, 1>;
+using Dual = Eigen::AutoDiffScalar<Derivatives>;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // Relative size of J's rounding over a rollout of K steps (a few ulps per term, summed).
 constexpr double kRoundingLevel = 64.0 * std::numeric_limits<double>::epsilon();
@@ -372,11 +370,16 @@ SqpResult SolveOptimalControl(const StepModel& model, const OptimalControlProble
     // kMaxRoundingSteps times.
     const double slope = qp.g.dot(r.z);
     const double rounding = kRoundingLevel * std::max(1.0, current.cost);
-    if (std::abs(slope) <= rounding && result.rounding_steps < kMaxRoundingSteps) {
+    // trial = the rollout of u + α·δu, clamped into the bounds.
+    auto roll_out_step = [&](double alpha) {
       for (int k = 0; k < K; ++k) {
-        trial.u[k] = Clamp(current.u[k] + r.z.segment<kNu>(MpcInputIndex(k, kNx, kNu)), p);
+        const ControlVector du = r.z.segment<kNu>(MpcInputIndex(k, kNx, kNu));
+        trial.u[k] = Clamp(current.u[k] + alpha * du, p);
       }
       Rollout(model, p, &trial);
+    };
+    if (std::abs(slope) <= rounding && result.rounding_steps < kMaxRoundingSteps) {
+      roll_out_step(1.0);
       if (trial.cost <= current.cost + rounding && trial.cost <= result.start_cost) {
         ++result.rounding_steps;
         std::swap(current, trial);
@@ -392,11 +395,7 @@ SqpResult SolveOptimalControl(const StepModel& model, const OptimalControlProble
     double alpha = 1.0;
     bool accepted = false;
     for (int b = 0; b <= options.max_backtracks && -alpha * slope > rounding; ++b) {
-      for (int k = 0; k < K; ++k) {
-        const ControlVector du = r.z.segment<kNu>(MpcInputIndex(k, kNx, kNu));
-        trial.u[k] = Clamp(current.u[k] + alpha * du, p);
-      }
-      Rollout(model, p, &trial);
+      roll_out_step(alpha);
       if (trial.cost < current.cost && trial.cost <= current.cost + options.armijo * alpha * slope) {
         accepted = true;
         break;

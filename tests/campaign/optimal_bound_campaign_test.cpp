@@ -32,14 +32,19 @@ const fs::path kPaper = fs::path(ICESTAB_SOURCE_DIR) / "campaigns" / "paper";
 // Flies `spec` with the bound and checks J* ≤ J (to J's rounding: the AN-NDI start is the run's
 // own trajectory, recomputed) and the KKT residual of a solved bound (and that it is solved,
 // if required).
-void ExpectBoundBelowTheRun(FlightSpec spec, const std::string& label,
-                            bool require_solved = false) {
+// `spec` with the bound on and the other analyses and records off.
+FlightSpec WithTheBoundOnly(FlightSpec spec) {
   spec.loop.optimal_bound = true;
   spec.loop.record_time_series = false;
   spec.loop.record_frozen = false;
   spec.loop.margins = false;
   spec.loop.ltv = false;
-  const FlightResult r = Fly(spec);
+  return spec;
+}
+
+void ExpectBoundBelowTheRun(const FlightSpec& spec, const std::string& label,
+                            bool require_solved = false) {
+  const FlightResult r = Fly(WithTheBoundOnly(spec));
   const ClosedLoopSummary& m = r.loop.summary;
   SCOPED_TRACE(label + ": run " + std::string(ToString(r.status)) + " (" + r.message +
                "), J = " + std::to_string(m.cost_J) + ", J* = " +
@@ -108,7 +113,7 @@ TEST(OptimalBoundCampaign, Fig13InitialConditionsAreAboveTheBound) {
 TEST(OptimalBoundCampaign, Fig13HardInitialConditionsReachTheKktTolerance) {
   const Campaign c = LoadCampaign(kPaper / "fig13_eigenvalues.toml");
   for (const std::int64_t id : {std::int64_t{37}, std::int64_t{4}}) {
-    FlightSpec spec = FlightForRun(c, DescribeRun(c, id));
+    const FlightSpec spec = FlightForRun(c, DescribeRun(c, id));
     ExpectBoundBelowTheRun(spec, "fig13 run " + std::to_string(id), /*require_solved=*/true);
   }
 }
@@ -123,13 +128,7 @@ TEST(OptimalBoundCampaign, Fig13WholeCampaignIsAboveTheBoundAndSolved) {
   std::atomic<int> next{0};
   auto worker = [&] {
     for (int id = next++; id < kRuns; id = next++) {
-      FlightSpec spec = FlightForRun(c, DescribeRun(c, id));
-      spec.loop.optimal_bound = true;
-      spec.loop.record_time_series = false;
-      spec.loop.record_frozen = false;
-      spec.loop.margins = false;
-      spec.loop.ltv = false;
-      const FlightResult r = Fly(spec);
+      const FlightResult r = Fly(WithTheBoundOnly(FlightForRun(c, DescribeRun(c, id))));
       summaries[id] = r.loop.summary;
       statuses[id] = std::string(ToString(r.status));
     }
