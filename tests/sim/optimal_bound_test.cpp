@@ -21,22 +21,64 @@ namespace {
 
 using testing::TwinOtter;
 
-// Central differences of the step in x and u, each variable's step scaled to it.
+// A point off the trim (in w, q, θ, u, δe, δt) where the step is nonlinear in every variable.
+struct OffTrimPoint {
+  StateVector x;
+  ControlVector u;
+};
+OffTrimPoint OffTrim(const testing::TrimStart& start) {
+  OffTrimPoint p{start.trim.x, start.trim.u};
+  p.x[kW] += 1.5;
+  p.x[kQ] += 0.05;
+  p.x[kTheta] -= 0.03;
+  p.x[kU] += 2.0;
+  p.u[kElevator] += 0.04;
+  p.u[kThrottle] += 0.1;
+  return p;
+}
+
+// A climb of `steps` steps of 0.1 s to 1800 m at 57.25 m/s (J's own weights, the trim's
+// controls as u_ref) within the aircraft's limits, from the trim displaced by dh_m in height,
+// in growing ice (3 mm/min), calm air, one RK4 step per step; started from the trim's controls.
+struct Climb {
+  Climb(int steps, double dh_m) {
+    p.steps = steps;
+    p.x0 = start.trim.x;
+    p.x0[kH] += dh_m;
+    p.cost = RunCost(0.1, 1800.0, 57.25, start.trim.u);
+    const Aircraft& ac = TwinOtter();
+    p.u_min << ac.limits.elevator_min_rad, ac.limits.throttle_min;
+    p.u_max << ac.limits.elevator_max_rad, ac.limits.throttle_max;
+    u_start.assign(steps, start.trim.u);
+  }
+  Climb(const Climb&) = delete;  // the model refers to the member ice
+  Climb& operator=(const Climb&) = delete;
+
+  const testing::TrimStart start;
+  const IcingModel ice = testing::TwinOtterIce(3.0);
+  const AircraftStepModel model{TwinOtter(), ice, 0.1, 1};
+  OptimalControlProblem p;
+  std::vector<ControlVector> u_start;
+};
+
+// Central differences of the step in each variable v of [x, u], the step 1e-6·max(1, |v|):
+// column v of [A B].
 void FiniteDifferenceJacobians(const StepModel& m, int k, const StateVector& x,
                                const ControlVector& u, StateMatrix* A, InputMatrix* B) {
-  for (int i = 0; i < kNumStates; ++i) {
-    const double h = 1e-6 * std::max(1.0, std::abs(x[i]));
+  for (int a = 0; a < kNumStates + kNumControls; ++a) {
     StateVector xp = x, xm = x;
-    xp[i] += h;
-    xm[i] -= h;
-    A->col(i) = (m.Step(k, xp, u) - m.Step(k, xm, u)) / (2.0 * h);
-  }
-  for (int j = 0; j < kNumControls; ++j) {
-    const double h = 1e-6 * std::max(1.0, std::abs(u[j]));
     ControlVector up = u, um = u;
-    up[j] += h;
-    um[j] -= h;
-    B->col(j) = (m.Step(k, x, up) - m.Step(k, x, um)) / (2.0 * h);
+    double& vp = a < kNumStates ? xp[a] : up[a - kNumStates];
+    double& vm = a < kNumStates ? xm[a] : um[a - kNumStates];
+    const double h = 1e-6 * std::max(1.0, std::abs(vp));
+    vp += h;
+    vm -= h;
+    const StateVector column = (m.Step(k, xp, up) - m.Step(k, xm, um)) / (2.0 * h);
+    if (a < kNumStates) {
+      A->col(a) = column;
+    } else {
+      B->col(a - kNumStates) = column;
+    }
   }
 }
 
@@ -44,14 +86,7 @@ TEST(OptimalBound, Rk4StepJacobiansEqualFiniteDifferences) {
   const testing::TrimStart start;
   const IcingModel ice = testing::TwinOtterIce(3.0);
   // Off the trim, in growing ice (t = 40 s), in a gust, with one and with three sub-steps.
-  StateVector x = start.trim.x;
-  x[kW] += 1.5;
-  x[kQ] += 0.05;
-  x[kTheta] -= 0.03;
-  x[kU] += 2.0;
-  ControlVector u = start.trim.u;
-  u[kElevator] += 0.04;
-  u[kThrottle] += 0.1;
+  const auto [x, u] = OffTrim(start);
   for (int substeps : {1, 3}) {
     const AircraftStepModel model(TwinOtter(), ice, 0.1, substeps,
                                   std::vector<Gust>(401, Gust{1.2, -0.8}));
@@ -131,13 +166,7 @@ std::vector<ControlVector> DiscreteLqrControls(const StateMatrix& A, const Input
 TEST(OptimalBound, WeightedCurvatureEqualsSecondDifferencesOfTheStep) {
   const testing::TrimStart start;
   const IcingModel ice = testing::TwinOtterIce(3.0);
-  StateVector x = start.trim.x;
-  x[kW] += 1.5;
-  x[kQ] += 0.05;
-  x[kU] += 2.0;
-  ControlVector u = start.trim.u;
-  u[kElevator] += 0.04;
-  u[kThrottle] += 0.1;
+  const auto [x, u] = OffTrim(start);
   StateVector y;
   y << 0.7, -1.3, 25.0, -4.0, 0.02;  // multipliers of the five dynamics rows
   const AircraftStepModel model(TwinOtter(), ice, 0.1, 2, std::vector<Gust>(401, Gust{1.2, -0.8}));
@@ -261,31 +290,22 @@ TEST(OptimalBound, ActiveBoundsAreHeldAndTheCostStaysBelowTheUnconstrained) {
 }
 
 TEST(OptimalBound, AircraftClimbFromTheTrimControlsIsSolvedBelowTheStart) {
-  const testing::TrimStart start;
-  const IcingModel ice = testing::TwinOtterIce(3.0);
-  const AircraftStepModel model(TwinOtter(), ice, 0.1, 1);
-  OptimalControlProblem p;
-  p.steps = 200;  // 20 s
-  p.x0 = start.trim.x;
-  p.cost = RunCost(0.1, 1800.0, 57.25, start.trim.u);
-  const Aircraft& ac = TwinOtter();
-  p.u_min << ac.limits.elevator_min_rad, ac.limits.throttle_min;
-  p.u_max << ac.limits.elevator_max_rad, ac.limits.throttle_max;
-  const std::vector<ControlVector> u_start(p.steps, start.trim.u);
-  const SqpResult r = SolveOptimalControl(model, p, u_start);
+  const Climb climb(200, 0.0);  // 20 s
+  const SqpResult r = SolveOptimalControl(climb.model, climb.p, climb.u_start);
   ASSERT_EQ(r.status, SqpStatus::kSolved) << r.message << " KKT " << r.kkt_residual;
   EXPECT_LE(r.kkt_residual, 1e-6);
   EXPECT_LT(r.cost, 0.9 * r.start_cost) << "a climb of 87 m does better than the trim's controls";
-  ASSERT_EQ(r.x.size(), static_cast<std::size_t>(p.steps) + 1);
-  StateVector x = p.x0;
-  for (int k = 0; k < p.steps; ++k) {
-    EXPECT_TRUE((r.u[k].array() >= p.u_min.array()).all() && (r.u[k].array() <= p.u_max.array()).all());
-    x = model.Step(k, x, r.u[k]);
+  ASSERT_EQ(r.x.size(), static_cast<std::size_t>(climb.p.steps) + 1);
+  StateVector x = climb.p.x0;
+  for (int k = 0; k < climb.p.steps; ++k) {
+    EXPECT_TRUE((r.u[k].array() >= climb.p.u_min.array()).all() &&
+                (r.u[k].array() <= climb.p.u_max.array()).all());
+    x = climb.model.Step(k, x, r.u[k]);
   }
   EXPECT_EQ(x, r.x.back()) << "the trajectory is the rollout of its controls";
-  EXPECT_DOUBLE_EQ(r.cost, TrajectoryCost(p.cost, r.x, r.u));
+  EXPECT_DOUBLE_EQ(r.cost, TrajectoryCost(climb.p.cost, r.x, r.u));
   // From its own answer the method cannot get worse; the throttle saturates in a climb.
-  const SqpResult again = SolveOptimalControl(model, p, r.u);
+  const SqpResult again = SolveOptimalControl(climb.model, climb.p, r.u);
   EXPECT_LE(again.cost, r.cost);
   EXPECT_EQ(again.start_cost, r.cost);
 }
@@ -294,23 +314,12 @@ TEST(OptimalBound, AircraftClimbFromTheTrimControlsIsSolvedBelowTheStart) {
 // alone on the same climb: the same optimum (a different J* or a worse one would mean a wrong
 // sign, index or stage of the curvature), in fewer QPs, every QP after the first with it.
 TEST(OptimalBound, CurvatureReachesGaussNewtonsOptimumInFewerQps) {
-  const testing::TrimStart start;
-  const IcingModel ice = testing::TwinOtterIce(3.0);
-  const AircraftStepModel model(TwinOtter(), ice, 0.1, 1);
-  OptimalControlProblem p;
-  p.steps = 200;
-  p.x0 = start.trim.x;
-  p.x0[kH] -= 5.0;  // off the trim: the multipliers are far from zero from the start
-  p.cost = RunCost(0.1, 1800.0, 57.25, start.trim.u);
-  const Aircraft& ac = TwinOtter();
-  p.u_min << ac.limits.elevator_min_rad, ac.limits.throttle_min;
-  p.u_max << ac.limits.elevator_max_rad, ac.limits.throttle_max;
-  const std::vector<ControlVector> u_start(p.steps, start.trim.u);
+  const Climb climb(200, -5.0);  // off the trim: the multipliers are far from zero from the start
   SqpOptions gauss_newton;
   gauss_newton.exact_curvature = false;
   gauss_newton.max_iterations = 400;
-  const SqpResult gn = SolveOptimalControl(model, p, u_start, gauss_newton);
-  const SqpResult newton = SolveOptimalControl(model, p, u_start);
+  const SqpResult gn = SolveOptimalControl(climb.model, climb.p, climb.u_start, gauss_newton);
+  const SqpResult newton = SolveOptimalControl(climb.model, climb.p, climb.u_start);
   ASSERT_EQ(gn.status, SqpStatus::kSolved) << gn.message << " KKT " << gn.kkt_residual;
   ASSERT_EQ(newton.status, SqpStatus::kSolved) << newton.message << " KKT " << newton.kkt_residual;
   EXPECT_EQ(gn.exact_curvature_iterations, 0);
