@@ -10,6 +10,7 @@
 #include <Eigen/Eigenvalues>
 #include <unsupported/Eigen/AutoDiff>
 
+#include "icestab/common/text.hpp"
 #include "icestab/sim/closed_loop.hpp"
 #include "icestab/sim/rk4.hpp"
 #include "plant_runtime.hpp"
@@ -25,9 +26,6 @@ using Dual = Eigen::AutoDiffScalar<Derivatives>;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // Relative size of J's rounding over a rollout of K steps (a few ulps per term, summed).
 constexpr double kRoundingLevel = 64.0 * std::numeric_limits<double>::epsilon();
-// Full steps taken at J's rounding level (SolveOptimalControl), at most: J may rise by its
-// rounding at each, never above the start's J.
-constexpr int kMaxRoundingSteps = 10;
 
 template <typename T>
 using StateOf = Eigen::Matrix<T, kNx, 1>;
@@ -218,17 +216,17 @@ StateVector AircraftStepModel::StepWithJacobians(int k, const StateVector& x,
   return out;
 }
 
-bool StepModel::WeightedCurvature(int, const StateVector&, const ControlVector&,
-                                  const StateVector&, StageMatrix*) const {
+bool StepModel::WeightedCurvature(int, const StateVector&, const ControlVector&, const StateVector&,
+                                  double, StageMatrix*) const {
   return false;
 }
 
 bool AircraftStepModel::WeightedCurvature(int k, const StateVector& x, const ControlVector& u,
-                                          const StateVector& y, StageMatrix* curvature) const {
+                                          const StateVector& y, double relative_step,
+                                          StageMatrix* curvature) const {
   // Column a is ∂/∂v_a of the gradient [A B]'y of y'F, by central differences of the exact
-  // (AD) Jacobians with the step ε^(1/3)·max(1, |v_a|): truncation and rounding both
-  // ~1e-10 relative.
-  constexpr double kStep = 6e-6;
+  // (AD) Jacobians with the step relative_step·max(1, |v_a|) (SqpOptions::curvature_step:
+  // ε^(1/3) makes truncation and rounding both ~1e-10 relative).
   StateMatrix a_plus, a_minus;
   InputMatrix b_plus, b_minus;
   for (int a = 0; a < kNx + kNu; ++a) {
@@ -236,7 +234,7 @@ bool AircraftStepModel::WeightedCurvature(int k, const StateVector& x, const Con
     ControlVector up = u, um = u;
     double& vp = a < kNx ? xp[a] : up[a - kNx];
     double& vm = a < kNx ? xm[a] : um[a - kNx];
-    const double h = kStep * std::max(1.0, std::abs(vp));
+    const double h = relative_step * std::max(1.0, std::abs(vp));
     vp += h;
     vm -= h;
     StepWithJacobians(k, xp, up, &a_plus, &b_plus);
@@ -295,11 +293,42 @@ std::string_view ToString(SqpStatus s) {
   return "unknown";
 }
 
+std::string SqpOptions::Validate() const {
+  if (max_iterations < 1) {
+    return "max_iterations must be >= 1 (got " + std::to_string(max_iterations) + ")";
+  }
+  if (!(tolerance > 0.0 && std::isfinite(tolerance))) {
+    return "tolerance must be > 0 and finite (got " + FormatExact(tolerance) + ")";
+  }
+  if (!(armijo > 0.0 && armijo < 1.0)) {
+    return "armijo must be in (0, 1) (got " + FormatExact(armijo) + ")";
+  }
+  if (!(backtrack > 0.0 && backtrack < 1.0)) {
+    return "backtrack must be in (0, 1) (got " + FormatExact(backtrack) + ")";
+  }
+  if (max_backtracks < 0) {
+    return "max_backtracks must be >= 0 (got " + std::to_string(max_backtracks) + ")";
+  }
+  if (max_rounding_steps < 0) {
+    return "max_rounding_steps must be >= 0 (got " + std::to_string(max_rounding_steps) + ")";
+  }
+  if (!(curvature_step > 0.0 && curvature_step < 1.0)) {
+    return "curvature_step must be in (0, 1) (got " + FormatExact(curvature_step) + ")";
+  }
+  if (std::string e = qp.Validate(); !e.empty()) return "qp." + e;
+  return "";
+}
+
 SqpResult SolveOptimalControl(const StepModel& model, const OptimalControlProblem& p,
                               const std::vector<ControlVector>& u_start,
                               const SqpOptions& options) {
   SqpResult result;
   result.kkt_residual = kNaN;
+  if (std::string e = options.Validate(); !e.empty()) {
+    result.status = SqpStatus::kBadInput;
+    result.message = "invalid SqpOptions: " + e;
+    return result;
+  }
   if (std::string e = ProblemError(p, u_start.size()); !e.empty()) {
     result.status = SqpStatus::kBadInput;
     result.message = e;
@@ -343,7 +372,7 @@ SqpResult SolveOptimalControl(const StepModel& model, const OptimalControlProble
     bool exact = options.exact_curvature && y.size() == K * kNx;
     for (int k = 0; k < K && exact; ++k) {
       exact = model.WeightedCurvature(k, current.x[k], current.u[k], y.segment<kNx>(k * kNx),
-                                      &curvature[k]);
+                                      options.curvature_step, &curvature[k]);
     }
     if (exact) ++result.exact_curvature_iterations;
     BuildStepQp(p, current, A, B, exact ? &curvature : nullptr, &qp);
@@ -367,7 +396,7 @@ SqpResult SolveOptimalControl(const StepModel& model, const OptimalControlProble
     // A predicted decrease below J's rounding cannot be measured along the rollout: the point
     // is stationary to working precision, but not to the tolerance. Then the full step is
     // taken if J does not rise by more than its rounding nor above the start's J, at most
-    // kMaxRoundingSteps times.
+    // options.max_rounding_steps times.
     const double slope = qp.g.dot(r.z);
     const double rounding = kRoundingLevel * std::max(1.0, current.cost);
     // trial = the rollout of u + α·δu, clamped into the bounds.
@@ -378,7 +407,7 @@ SqpResult SolveOptimalControl(const StepModel& model, const OptimalControlProble
       }
       Rollout(model, p, &trial);
     };
-    if (std::abs(slope) <= rounding && result.rounding_steps < kMaxRoundingSteps) {
+    if (std::abs(slope) <= rounding && result.rounding_steps < options.max_rounding_steps) {
       roll_out_step(1.0);
       if (trial.cost <= current.cost + rounding && trial.cost <= result.start_cost) {
         ++result.rounding_steps;

@@ -4,11 +4,15 @@
 // bound, the SQP's answer against the finite-horizon discrete LQR (an affine Riccati recursion,
 // dynamic programming, nothing shared with the QP); on the aircraft, a climb from the trim
 // controls: solved with KKT ≤ 1e-6, within the limits, a rollout of its controls, and never
-// above the start's cost.
+// above the start's cost; the options (SqpOptions): each invalid value a bad_input, the
+// curvature and the rounding-level full steps each changing the solve.
 #include "icestab/sim/optimal_bound.hpp"
 
 #include <cmath>
 #include <cstdio>
+#include <functional>
+#include <limits>
+#include <string>
 #include <vector>
 
 #include <Eigen/Dense>
@@ -171,7 +175,7 @@ TEST(OptimalBound, WeightedCurvatureEqualsSecondDifferencesOfTheStep) {
   y << 0.7, -1.3, 25.0, -4.0, 0.02;  // multipliers of the five dynamics rows
   const AircraftStepModel model(TwinOtter(), ice, 0.1, 2, std::vector<Gust>(401, Gust{1.2, -0.8}));
   StageMatrix w;
-  ASSERT_TRUE(model.WeightedCurvature(400, x, u, y, &w));
+  ASSERT_TRUE(model.WeightedCurvature(400, x, u, y, SqpOptions{}.curvature_step, &w));
   EXPECT_EQ(w, w.transpose());
   constexpr int kNv = kNumStates + kNumControls;
   auto phi = [&](const Eigen::Matrix<double, kNv, 1>& v) {
@@ -209,7 +213,7 @@ TEST(OptimalBound, WeightedCurvatureEqualsSecondDifferencesOfTheStep) {
       return s;
     }
   } plain;
-  EXPECT_FALSE(plain.WeightedCurvature(0, x, u, y, &w));
+  EXPECT_FALSE(plain.WeightedCurvature(0, x, u, y, SqpOptions{}.curvature_step, &w));
 }
 
 TEST(OptimalBound, LinearQuadraticProblemEqualsTheDiscreteLqr) {
@@ -332,13 +336,20 @@ TEST(OptimalBound, CurvatureReachesGaussNewtonsOptimumInFewerQps) {
               gn.iterations, gn.cost, newton.iterations, newton.cost);
 }
 
-TEST(OptimalBound, BadInputIsAStatus) {
-  const LinearStepModel model(StateMatrix::Identity(), InputMatrix::Identity());
+// 4 steps of x_{k+1} = x_k + [u_k; 0], from 0, the control weighted, |u| ≤ 1: valid, and
+// optimal at u = 0.
+OptimalControlProblem SmallProblem() {
   OptimalControlProblem p;
   p.steps = 4;
   p.cost.r.setOnes();
   p.u_min = ControlVector::Constant(-1.0);
   p.u_max = ControlVector::Constant(1.0);
+  return p;
+}
+
+TEST(OptimalBound, BadInputIsAStatus) {
+  const LinearStepModel model(StateMatrix::Identity(), InputMatrix::Identity());
+  OptimalControlProblem p = SmallProblem();
   SqpResult r = SolveOptimalControl(model, p, std::vector<ControlVector>(3, ControlVector::Zero()));
   EXPECT_EQ(r.status, SqpStatus::kBadInput);
   EXPECT_NE(r.message.find("3 controls"), std::string::npos) << r.message;
@@ -346,6 +357,158 @@ TEST(OptimalBound, BadInputIsAStatus) {
   r = SolveOptimalControl(model, p, std::vector<ControlVector>(4, ControlVector::Zero()));
   EXPECT_EQ(r.status, SqpStatus::kBadInput);
   EXPECT_EQ(ToString(r.status), "bad_input");
+}
+
+// Every invalid value of every option is a bad_input (not a throw: the QP solver's constructor
+// would throw on invalid QpOptions) whose message names the field and the value given.
+TEST(OptimalBound, InvalidOptionsAreBadInputNamingTheField) {
+  const LinearStepModel model(StateMatrix::Identity(), InputMatrix::Identity());
+  const OptimalControlProblem p = SmallProblem();
+  const std::vector<ControlVector> u_start(p.steps, ControlVector::Zero());
+  ASSERT_EQ(SqpOptions{}.Validate(), "");
+  ASSERT_EQ(SolveOptimalControl(model, p, u_start).status, SqpStatus::kSolved)
+      << "the problem itself is valid";
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  struct Case {
+    std::string field;  // as the message names it
+    std::string given;  // the value as the message prints it ("" for the QP's options)
+    std::function<void(SqpOptions*)> set;
+  };
+  const std::vector<Case> cases = {
+      {"max_iterations", "0", [](SqpOptions* o) { o->max_iterations = 0; }},
+      {"max_iterations", "-3", [](SqpOptions* o) { o->max_iterations = -3; }},
+      {"tolerance", "0", [](SqpOptions* o) { o->tolerance = 0.0; }},
+      {"tolerance", "-1e-06", [](SqpOptions* o) { o->tolerance = -1e-6; }},
+      {"tolerance", "nan", [=](SqpOptions* o) { o->tolerance = kNaN; }},
+      {"tolerance", "inf", [=](SqpOptions* o) { o->tolerance = kInf; }},
+      {"armijo", "0", [](SqpOptions* o) { o->armijo = 0.0; }},
+      {"armijo", "1", [](SqpOptions* o) { o->armijo = 1.0; }},
+      {"armijo", "nan", [=](SqpOptions* o) { o->armijo = kNaN; }},
+      {"backtrack", "0", [](SqpOptions* o) { o->backtrack = 0.0; }},
+      {"backtrack", "1.5", [](SqpOptions* o) { o->backtrack = 1.5; }},
+      {"backtrack", "nan", [=](SqpOptions* o) { o->backtrack = kNaN; }},
+      {"max_backtracks", "-1", [](SqpOptions* o) { o->max_backtracks = -1; }},
+      {"max_rounding_steps", "-1", [](SqpOptions* o) { o->max_rounding_steps = -1; }},
+      {"curvature_step", "0", [](SqpOptions* o) { o->curvature_step = 0.0; }},
+      {"curvature_step", "-6e-06", [](SqpOptions* o) { o->curvature_step = -6e-6; }},
+      {"curvature_step", "1", [](SqpOptions* o) { o->curvature_step = 1.0; }},
+      {"curvature_step", "nan", [=](SqpOptions* o) { o->curvature_step = kNaN; }},
+      {"curvature_step", "inf", [=](SqpOptions* o) { o->curvature_step = kInf; }},
+      {"qp.max_iterations", "", [](SqpOptions* o) { o->qp.max_iterations = 0; }},
+      {"qp.tolerance", "", [](SqpOptions* o) { o->qp.tolerance = 0.0; }},
+      {"qp.step_fraction", "", [](SqpOptions* o) { o->qp.step_fraction = 1.0; }},
+  };
+  for (const Case& c : cases) {
+    SqpOptions options;
+    c.set(&options);
+    const std::string problem = options.Validate();
+    EXPECT_EQ(problem.rfind(c.field + " must", 0), 0u)
+        << c.field << " = " << c.given << ": " << problem;
+    if (!c.given.empty()) {
+      EXPECT_NE(problem.find("(got " + c.given + ")"), std::string::npos) << problem;
+    }
+    SqpResult r;
+    EXPECT_NO_THROW(r = SolveOptimalControl(model, p, u_start, options)) << c.field;
+    EXPECT_EQ(r.status, SqpStatus::kBadInput) << c.field << " = " << c.given;
+    EXPECT_EQ(r.message, "invalid SqpOptions: " + problem);
+    EXPECT_EQ(r.iterations, 0);
+    EXPECT_TRUE(r.u.empty() && r.x.empty());
+  }
+}
+
+// SqpOptions::max_rounding_steps on a 5 s climb from the trim, whose predicted decrease falls
+// below J's rounding before the KKT residual reaches 1e-8 (and, at the default tolerance, before
+// 1e-6): the cap is the number of full steps taken there, and each brings the residual down.
+TEST(OptimalBound, RoundingLevelStepsAreCappedByTheirOption) {
+  const Climb climb(50, 0.0);
+  auto solve = [&](double tolerance, int max_rounding_steps) {
+    SqpOptions options;
+    options.tolerance = tolerance;
+    options.max_rounding_steps = max_rounding_steps;
+    const SqpResult r = SolveOptimalControl(climb.model, climb.p, climb.u_start, options);
+    std::printf(
+        "[ sqp      ] tolerance %g, max_rounding_steps %d: %s after %d QPs, %d rounding-level "
+        "steps, KKT %.3g, J %.15g\n",
+        tolerance, max_rounding_steps, std::string(ToString(r.status)).c_str(), r.iterations,
+        r.rounding_steps, r.kkt_residual, r.cost);
+    EXPECT_LE(r.cost, r.start_cost);
+    return r;
+  };
+  const SqpResult uncapped = solve(1e-8, SqpOptions{}.max_rounding_steps);
+  const SqpResult three = solve(1e-8, 3);
+  const SqpResult none = solve(1e-8, 0);
+  ASSERT_EQ(uncapped.status, SqpStatus::kSolved) << uncapped.message;
+  EXPECT_GT(uncapped.rounding_steps, 3) << "the test needs more rounding-level steps than the cap";
+  EXPECT_LE(uncapped.rounding_steps, SqpOptions{}.max_rounding_steps);
+  EXPECT_LE(uncapped.kkt_residual, 1e-8);
+  EXPECT_EQ(three.rounding_steps, 3);
+  EXPECT_EQ(three.status, SqpStatus::kLineSearchFailed) << three.message;
+  EXPECT_EQ(none.rounding_steps, 0);
+  EXPECT_EQ(none.status, SqpStatus::kLineSearchFailed) << none.message;
+  EXPECT_GT(three.kkt_residual, uncapped.kkt_residual);
+  EXPECT_GT(none.kkt_residual, three.kkt_residual);
+  // The steps move J by its rounding only: the same J* to 1e-12, whatever the cap.
+  EXPECT_NEAR(three.cost, uncapped.cost, 1e-12 * uncapped.cost);
+  EXPECT_NEAR(none.cost, uncapped.cost, 1e-12 * uncapped.cost);
+  // At the default tolerance the default cap is what solves it: without the steps the
+  // residual stops above 1e-6.
+  const SqpResult default_tolerance =
+      solve(SqpOptions{}.tolerance, SqpOptions{}.max_rounding_steps);
+  const SqpResult default_tolerance_none = solve(SqpOptions{}.tolerance, 0);
+  EXPECT_EQ(default_tolerance.status, SqpStatus::kSolved) << default_tolerance.message;
+  EXPECT_GT(default_tolerance.rounding_steps, 0);
+  EXPECT_EQ(default_tolerance_none.status, SqpStatus::kLineSearchFailed);
+  EXPECT_GT(default_tolerance_none.kkt_residual, SqpOptions{}.tolerance);
+}
+
+// SqpOptions::curvature_step is the step the SQP gives the model's curvature (a linear model
+// with zero curvature that records it), and the aircraft's curvature differences use it.
+TEST(OptimalBound, CurvatureStepIsTheModelsDifferenceStep) {
+  class RecordingModel : public LinearStepModel {
+   public:
+    using LinearStepModel::LinearStepModel;
+    bool WeightedCurvature(int, const StateVector&, const ControlVector&, const StateVector&,
+                           double relative_step, StageMatrix* curvature) const override {
+      steps_seen.push_back(relative_step);
+      curvature->setZero();
+      return true;
+    }
+    mutable std::vector<double> steps_seen;
+  };
+  const RecordingModel model(StateMatrix::Identity(), InputMatrix::Identity());
+  const OptimalControlProblem p = SmallProblem();
+  SqpOptions options;
+  options.curvature_step = 3e-4;
+  // From u = 0.5 (the optimum is u = 0): a first QP, a step, a second QP with the curvature.
+  const SqpResult r = SolveOptimalControl(
+      model, p, std::vector<ControlVector>(p.steps, ControlVector::Constant(0.5)), options);
+  ASSERT_EQ(r.status, SqpStatus::kSolved) << r.message;
+  ASSERT_GT(r.exact_curvature_iterations, 0);
+  ASSERT_EQ(model.steps_seen.size(),
+            static_cast<std::size_t>(r.exact_curvature_iterations * p.steps));
+  for (double step : model.steps_seen) EXPECT_EQ(step, 3e-4);
+
+  // The aircraft's curvature at the default step agrees with a step 10× larger (truncation
+  // ~ h², rounding ~ ε/h: both ≪ 1e-6 relative); at a coarse step (0.05) its truncation shows.
+  const testing::TrimStart start;
+  const IcingModel ice = testing::TwinOtterIce(3.0);
+  const auto [x, u] = OffTrim(start);
+  StateVector y;
+  y << 0.7, -1.3, 25.0, -4.0, 0.02;
+  const AircraftStepModel aircraft(TwinOtter(), ice, 0.1, 1,
+                                   std::vector<Gust>(401, Gust{1.2, -0.8}));
+  StageMatrix w_default, w_tenfold, w_coarse;
+  ASSERT_TRUE(aircraft.WeightedCurvature(400, x, u, y, SqpOptions{}.curvature_step, &w_default));
+  ASSERT_TRUE(aircraft.WeightedCurvature(400, x, u, y, 6e-5, &w_tenfold));
+  ASSERT_TRUE(aircraft.WeightedCurvature(400, x, u, y, 0.05, &w_coarse));
+  const double scale = w_default.lpNorm<Eigen::Infinity>();
+  const double tenfold_diff = (w_tenfold - w_default).lpNorm<Eigen::Infinity>();
+  const double coarse_diff = (w_coarse - w_default).lpNorm<Eigen::Infinity>();
+  std::printf("[ sqp      ] curvature ‖W‖∞ %.6g: step 6e-5 vs 6e-6 differ by %.3g, 0.05 by %.3g\n",
+              scale, tenfold_diff, coarse_diff);
+  EXPECT_LE(tenfold_diff, 1e-6 * scale);
+  EXPECT_GT(coarse_diff, 1e-4 * scale);
 }
 
 }  // namespace

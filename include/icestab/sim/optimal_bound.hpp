@@ -39,10 +39,13 @@ class StepModel {
   virtual StateVector StepWithJacobians(int k, const StateVector& x, const ControlVector& u,
                                         StateMatrix* A, InputMatrix* B) const = 0;
   /// The curvature Σ_i y_i ∇²F_{k,i}(x, u) of step k weighted by y (the dynamics rows'
-  /// multipliers), in the variables [x, u]: 7×7, symmetric. Returns false when the model
-  /// does not provide it (the SQP then stays Gauss–Newton); the default.
+  /// multipliers), in the variables [x, u]: 7×7, symmetric. `relative_step` (> 0, < 1): the
+  /// relative step of a model that computes it by differences (SqpOptions::curvature_step);
+  /// others ignore it. Returns false when the model does not provide it (the SQP then stays
+  /// Gauss–Newton); the default.
   virtual bool WeightedCurvature(int k, const StateVector& x, const ControlVector& u,
-                                 const StateVector& y, StageMatrix* curvature) const;
+                                 const StateVector& y, double relative_step,
+                                 StageMatrix* curvature) const;
 };
 
 /// The plant's RK4 step of dt with the controls held (the simulation's `Rk4Step`, ice at each
@@ -56,9 +59,10 @@ class AircraftStepModel : public StepModel {
   StateVector Step(int k, const StateVector& x, const ControlVector& u) const override;
   StateVector StepWithJacobians(int k, const StateVector& x, const ControlVector& u,
                                 StateMatrix* A, InputMatrix* B) const override;
-  /// By central differences of the exact (AD) Jacobians.
-  bool WeightedCurvature(int k, const StateVector& x, const ControlVector& u,
-                         const StateVector& y, StageMatrix* curvature) const override;
+  /// By central differences of the exact (AD) Jacobians, the step of each variable v
+  /// relative_step·max(1, |v|).
+  bool WeightedCurvature(int k, const StateVector& x, const ControlVector& u, const StateVector& y,
+                         double relative_step, StageMatrix* curvature) const override;
 
  private:
   const Gust& GustOf(int k) const;
@@ -100,21 +104,36 @@ double TrajectoryCost(const TrackingCost& cost, const std::vector<StateVector>& 
                       const std::vector<ControlVector>& u);
 
 struct SqpOptions {
-  int max_iterations = 100;  ///< QPs solved at most
-  /// Solved when the KKT residual (SqpResult::kkt_residual) is ≤ this. Convergence is linear
-  /// (ratio ~0.5 per QP with exact_curvature, up to 0.997 without, on the paper's 100 s
-  /// flights); near 1e-6 the predicted decrease reaches J's rounding (docs/controller.md,
-  /// "Optimal-cost bound").
+  int max_iterations = 100;  ///< QPs solved at most (≥ 1)
+  /// Solved when the KKT residual (SqpResult::kkt_residual, relative, dimensionless) is ≤ this
+  /// (> 0, finite). Convergence is linear (ratio ~0.5 per QP with exact_curvature, up to 0.997
+  /// without, on the paper's 100 s flights); near 1e-6 the predicted decrease reaches J's
+  /// rounding (docs/controller.md, "Optimal-cost bound").
   double tolerance = 1e-6;
-  double armijo = 1e-4;        ///< sufficient-decrease fraction of the line search
-  double backtrack = 0.5;      ///< step shrink factor
-  int max_backtracks = 40;
+  /// Sufficient-decrease fraction of the line search, in (0, 1): a step of length α is taken
+  /// if J falls by at least armijo·α·|∇J'δz|.
+  double armijo = 1e-4;
+  double backtrack = 0.5;   ///< the line search's step shrink factor, in (0, 1)
+  int max_backtracks = 40;  ///< step shrinks per line search, at most (≥ 0)
+  /// Full steps taken, per solve, where the predicted decrease is below J's rounding (64ε·J)
+  /// and the line search cannot judge a step (SqpResult::rounding_steps), at most (≥ 0). Each
+  /// is taken if J rises by no more than its rounding and not above the start's J. 0: none,
+  /// the solve then ends `line_search_failed` where the predicted decrease reaches J's rounding.
+  int max_rounding_steps = 10;
   /// From the second QP on, add the dynamics' curvature weighted by the last QP's multipliers
   /// (StepModel::WeightedCurvature; each stage's block made positive semidefinite) to the
   /// Gauss–Newton Hessian: Newton-like convergence where Gauss–Newton's is slow. false: pure
   /// Gauss–Newton.
   bool exact_curvature = true;
-  QpOptions qp;
+  /// The relative central-difference step of the curvature (StepModel::WeightedCurvature's
+  /// relative_step; dimensionless, each variable v steps by this·max(1, |v|)), in (0, 1).
+  /// The default ≈ ε^{1/3} balances truncation and rounding, both ~1e-10 relative.
+  double curvature_step = 6e-6;
+  QpOptions qp;  ///< the QP of every step (control/qp.hpp)
+
+  /// "" when valid, else the first problem: the field, what is allowed and the value given
+  /// (the QP's options' problems prefixed "qp.", as QpOptions::Validate words them).
+  std::string Validate() const;
 };
 
 enum class SqpStatus {
@@ -123,7 +142,7 @@ enum class SqpStatus {
   kMaxIterations,     ///< max_iterations QPs solved first
   kLineSearchFailed,  ///< no step decreased J (at a rounding-level stationary point, typically)
   kQpFailed,          ///< a step's QP did not end `solved`
-  kBadInput,          ///< sizes, bounds, a non-finite start
+  kBadInput,          ///< sizes, bounds, a non-finite start, invalid options
 };
 /// "not_run", "solved", "max_iterations", "line_search_failed", "qp_failed", "bad_input".
 std::string_view ToString(SqpStatus s);
@@ -145,12 +164,14 @@ struct SqpResult {
   int iterations = 0;     ///< QPs solved
   int qp_iterations = 0;  ///< interior-point iterations, summed
   int exact_curvature_iterations = 0;  ///< QPs whose Hessian had the dynamics' curvature
-  /// Full steps taken where the predicted decrease was below J's rounding (≤ 10; J may rise
-  /// by its rounding, 64ε·J, at each, never above start_cost).
+  /// Full steps taken where the predicted decrease was below J's rounding (at most
+  /// SqpOptions::max_rounding_steps; J may rise by its rounding, 64ε·J, at each, never above
+  /// start_cost).
   int rounding_steps = 0;
 };
 
-/// Solves the problem from `u_start` (K controls, clamped into the bounds first). Never throws.
+/// Solves the problem from `u_start` (K controls, clamped into the bounds first). Never throws:
+/// a bad problem, start or options (options.Validate()) is kBadInput with the message.
 SqpResult SolveOptimalControl(const StepModel& model, const OptimalControlProblem& problem,
                               const std::vector<ControlVector>& u_start,
                               const SqpOptions& options = {});
