@@ -5,7 +5,7 @@
 find_package(SuiteSparse REQUIRED COMPONENTS LDL AMD)
 icestab_library(icestab_control
   SOURCES riccati.cpp dense_kernels.cpp ars_lqr.cpp an_ndi.cpp margins.cpp
-          qp.cpp qp_kkt.cpp qp_normal.cpp qp_mpc.cpp discrete_lqr.cpp ltv_mpc.cpp
+          qp.cpp qp_kkt.cpp qp_normal.cpp qp_condensed.cpp qp_mpc.cpp discrete_lqr.cpp ltv_mpc.cpp
   PUBLIC icestab_model
   PRIVATE SuiteSparse::LDL SuiteSparse::AMD SuiteSparse::KLU SuiteSparse::UMFPACK)
 # The Schur and Lyapunov kernels take square roots of non-negative sums only: without

@@ -153,6 +153,8 @@ std::string_view ToString(QpKktForm f) {
       return "augmented";
     case QpKktForm::kNormalEquations:
       return "normal_equations";
+    case QpKktForm::kCondensed:
+      return "condensed";
   }
   return "unknown";
 }
@@ -176,8 +178,12 @@ std::string QpOptions::Validate() const {
   if (!(warm_start_floor > 0.0 && std::isfinite(warm_start_floor))) {
     return "warm_start_floor must be > 0 and finite";
   }
-  if (kkt_form != QpKktForm::kAugmented && kkt_form != QpKktForm::kNormalEquations) {
-    return "kkt_form must be augmented or normal_equations";
+  if (kkt_form != QpKktForm::kAugmented && kkt_form != QpKktForm::kNormalEquations &&
+      kkt_form != QpKktForm::kCondensed) {
+    return "kkt_form must be augmented, normal_equations or condensed";
+  }
+  if (!(condensed_weight_cap >= 1.0 && std::isfinite(condensed_weight_cap))) {
+    return "condensed_weight_cap must be >= 1 and finite";
   }
   return "";
 }
@@ -268,6 +274,7 @@ bool QpSolver::Workspace::Analyze(const QpProblem& pr) {
   has_solution = false;
   std::vector<char> bounded(m);
   for (int i = 0; i < m; ++i) bounded[i] = lower_finite[i] || upper_finite[i];
+  kkt.SetWeightCap(options->condensed_weight_cap);
   analyzed = kkt.Analyze(pr, bounded, options->kkt_form);
   return analyzed;
 }

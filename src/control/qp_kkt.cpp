@@ -109,6 +109,10 @@ bool KktSystem::Analyze(const QpProblem& pr, const std::vector<char>& bounded, Q
     v->setZero(nk_);
 
   form_ = QpKktForm::kAugmented;
+  if (form == QpKktForm::kCondensed && p_ == 0 && condensed_.Analyze(n_, nk_, kp_, ki_)) {
+    form_ = QpKktForm::kCondensed;
+    return true;
+  }
   if (form == QpKktForm::kNormalEquations &&
       normal_.Analyze(n_, nk_, kp_, ki_, kMaxNormalEquationsBlock)) {
     form_ = QpKktForm::kNormalEquations;
@@ -149,6 +153,9 @@ void KktSystem::LoadValues(const QpProblem& pr) {
   for (std::size_t k = 0; k < simple_row_.size(); ++k) {
     simple_value_[k] = pr.C.valuePtr()[simple_entry_[k]];
   }
+  double h_scale = 1.0;
+  for (int i = 0; i < n_; ++i) h_scale = std::max(h_scale, std::abs(kbase_[diag_pos_[i]]));
+  weight_cap_ = weight_cap_relative_ * h_scale;
 }
 
 bool KktSystem::Factor(const Eigen::VectorXd& d) {
@@ -167,6 +174,7 @@ bool KktSystem::Factor(const Eigen::VectorXd& d) {
   }
   ++numeric_count_;
   if (form_ == QpKktForm::kNormalEquations) return normal_.Factor(kx_);
+  if (form_ == QpKktForm::kCondensed) return condensed_.Factor(kx_, weight_cap_);
   const int done = ldl_numeric(nk_, kp_.data(), ki_.data(), kx_.data(), lp_.data(), parent_.data(),
                                lnz_.data(), li_.data(), lx_.data(), diag_.data(), work_.data(),
                                pattern_.data(), flag_.data(), perm_.data(), perm_inv_.data());
@@ -182,6 +190,10 @@ bool KktSystem::Factor(const Eigen::VectorXd& d) {
 void KktSystem::SolveWithFactor(const double* rhs, double* x) {
   if (form_ == QpKktForm::kNormalEquations) {
     normal_.Solve(rhs, x);
+    return;
+  }
+  if (form_ == QpKktForm::kCondensed) {
+    condensed_.Solve(rhs, x);
     return;
   }
   ldl_perm(nk_, work_.data(), const_cast<double*>(rhs), perm_.data());

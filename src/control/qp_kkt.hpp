@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "icestab/control/qp.hpp"
+#include "qp_condensed.hpp"
 #include "qp_normal.hpp"
 
 namespace icestab::qp_detail {
@@ -49,6 +50,13 @@ class KktSystem {
     delta_dual_ = dual;
   }
 
+  /// The condensed form's cap on the weights of general rows, relative to max(1, max_i H_ii)
+  /// (QpOptions::condensed_weight_cap; read at LoadValues).
+  void SetWeightCap(double relative) { weight_cap_relative_ = relative; }
+
+  /// Rows whose weight the condensed form capped at the last Factor (0 in the other forms).
+  int capped_rows() const { return form_ == QpKktForm::kCondensed ? condensed_.capped_rows() : 0; }
+
   /// Forms K(d) for the row weights d (m entries; those of bounded rows > 0) and factors it.
   /// Allocates nothing. Returns false on a zero pivot or a factor of the wrong inertia (the
   /// pivots of z positive, all others negative).
@@ -70,6 +78,8 @@ class KktSystem {
 
   QpKktForm form_ = QpKktForm::kAugmented;
   NormalEquations normal_;  // the factorization in the normal-equations form
+  CondensedHessian condensed_;  // the factorization in the condensed form
+  double weight_cap_relative_ = 1e12, weight_cap_ = 1e12;  // the condensed form's cap
   int n_ = 0;   // primal size
   int p_ = 0;   // equalities
   int nk_ = 0;  // n + p + mb

@@ -215,4 +215,181 @@ void UpdateLinearMpcMatrices(const LinearMpcData& data, QpProblem* qp) {
   }
 }
 
+CondensedMpcQp BuildCondensedMpcQp(const LinearMpcData& data, const VectorXd& x0,
+                                   const VectorXd& u_prev, const MpcPattern* pattern) {
+  if (std::string p = data.Validate(); !p.empty()) {
+    throw std::invalid_argument("BuildCondensedMpcQp: " + p);
+  }
+  const int nx = static_cast<int>(data.A.rows());
+  const int nu = static_cast<int>(data.B.cols());
+  const int np = data.horizon;
+  if (x0.size() != nx || u_prev.size() != nu) {
+    throw std::invalid_argument("BuildCondensedMpcQp: x0 must have nx entries, u_prev nu");
+  }
+  const int n = np * nu;
+  CondensedMpcQp c;
+  c.nx = nx;
+  c.nu = nu;
+  c.horizon = np;
+  c.has_cross_term = data.S.size() > 0;
+  if (pattern != nullptr && (pattern->a.rows() != nx || pattern->a.cols() != nx ||
+                             pattern->b.rows() != nx || pattern->b.cols() != nu)) {
+    throw std::invalid_argument("BuildCondensedMpcQp: the pattern must be nx x nx and nx x nu");
+  }
+  c.a_pattern = pattern != nullptr ? pattern->a : MpcPattern::Mask(data.A.array() != 0.0);
+  c.b_pattern = pattern != nullptr ? pattern->b : MpcPattern::Mask(data.B.array() != 0.0);
+  // Structural pattern of A^m·B: boolean powers of A's and B's nonzeros.
+  std::vector<Eigen::Array<bool, Eigen::Dynamic, Eigen::Dynamic>> e_pattern(np);
+  {
+    const MatrixXd a = c.a_pattern.cast<double>();
+    MatrixXd reach = c.b_pattern.cast<double>();
+    for (int m = 0; m < np; ++m) {
+      e_pattern[m] = reach.array() != 0.0;
+      reach = a * reach;
+    }
+  }
+  // Work arrays of the value update (sized once).
+  c.power.assign(np + 1, MatrixXd::Zero(nx, nx));
+  c.e.assign(np, MatrixXd::Zero(nx, nu));
+  c.gamma = MatrixXd::Zero(np * nx, n);
+  c.weighted_gamma = MatrixXd::Zero(np * nx, n);
+  c.weighted_power = MatrixXd::Zero(np * nx, nx);
+  c.hessian = MatrixXd::Zero(n, n);
+  c.s_gamma = MatrixXd::Zero(nu, n);
+  c.g_x0 = MatrixXd::Zero(n, nx);
+  c.free_response = MatrixXd::Zero(np * nx, nx);
+  c.free = VectorXd::Zero(np * nx);
+  // H: every entry of the upper triangle (dense); values below.
+  std::vector<Triplet> t;
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i <= j; ++i) t.emplace_back(i, j, 1.0);
+  }
+  QpProblem& qp = c.problem;
+  qp.H = FromTriplets(n, n, t);
+  qp.g = VectorXd::Zero(n);
+  qp.A.resize(0, n);
+  qp.A.makeCompressed();
+  qp.b.resize(0);
+  // C: the inputs, the rates (u_0 − u_prev: a simple row), then the bounded states (the
+  // entries A^m·B may have; values below).
+  t.clear();
+  int row = 0;
+  std::vector<double> lo, hi;
+  for (int k = 0; k < np; ++k) {
+    for (int i = 0; i < nu; ++i, ++row) {
+      t.emplace_back(row, k * nu + i, 1.0);
+      lo.push_back(data.u_min[i]);
+      hi.push_back(data.u_max[i]);
+    }
+  }
+  c.first_rate_row = row;
+  for (int k = 0; k < np; ++k) {
+    for (int i = 0; i < nu; ++i, ++row) {
+      t.emplace_back(row, k * nu + i, 1.0);
+      if (k > 0) t.emplace_back(row, (k - 1) * nu + i, -1.0);
+      lo.push_back(data.du_min[i]);
+      hi.push_back(data.du_max[i]);
+    }
+  }
+  c.first_state_row = row;
+  for (int k = 1; k <= np; ++k) {
+    for (int s = 0; s < nx; ++s) {
+      if (!StateBounded(data, s)) continue;
+      for (int j = 0; j < k; ++j) {
+        for (int i = 0; i < nu; ++i) {
+          if (e_pattern[k - 1 - j](s, i)) t.emplace_back(row, j * nu + i, 1.0);
+        }
+      }
+      c.state_row_index.push_back((k - 1) * nx + s);
+      lo.push_back(data.x_min[s]);
+      hi.push_back(data.x_max[s]);
+      ++row;
+    }
+  }
+  qp.C = FromTriplets(row, n, t);
+  qp.l = Eigen::Map<VectorXd>(lo.data(), row);
+  qp.u = Eigen::Map<VectorXd>(hi.data(), row);
+  c.state_lower = qp.l.tail(row - c.first_state_row);
+  c.state_upper = qp.u.tail(row - c.first_state_row);
+  UpdateCondensedMpcMatrices(data, &c);
+  SetCondensedMpcInitialState(data, x0, u_prev, &c);
+  return c;
+}
+
+void UpdateCondensedMpcMatrices(const LinearMpcData& data, CondensedMpcQp* c) {
+  const int nx = c->nx, nu = c->nu, np = c->horizon, n = np * nu;
+  if (data.A.rows() != nx || data.A.cols() != nx || data.B.rows() != nx || data.B.cols() != nu ||
+      data.horizon != np || (data.S.size() > 0) != c->has_cross_term) {
+    throw std::invalid_argument("UpdateCondensedMpcMatrices: the sizes differ from the build's");
+  }
+  if (((data.A.array() != 0.0) && !c->a_pattern).any() ||
+      ((data.B.array() != 0.0) && !c->b_pattern).any()) {
+    throw std::invalid_argument(
+        "UpdateCondensedMpcMatrices: A or B has a nonzero where the built problem had a zero");
+  }
+  // A^k and E_m = A^m·B: x_k = A^k x0 + Σ_{j<k} E_{k−1−j} u_j.
+  c->power[0].setIdentity();
+  for (int k = 1; k <= np; ++k) c->power[k].noalias() = data.A * c->power[k - 1];
+  for (int m = 0; m < np; ++m) c->e[m].noalias() = c->power[m] * data.B;
+  // Γ (x_1 … x_Np stacked over z) and the weighted Q̄Γ, Q̄·[A; …; A^Np] (Q̄ = diag(Q, …, Q, P)).
+  for (int k = 1; k <= np; ++k) {
+    for (int j = 0; j < k; ++j) c->gamma.block((k - 1) * nx, j * nu, nx, nu) = c->e[k - 1 - j];
+    const MatrixXd& w = k == np ? data.P : data.Q;
+    c->weighted_gamma.middleRows((k - 1) * nx, nx).noalias() =
+        w * c->gamma.middleRows((k - 1) * nx, nx);
+    c->free_response.middleRows((k - 1) * nx, nx) = c->power[k];
+    c->weighted_power.middleRows((k - 1) * nx, nx).noalias() = w * c->power[k];
+  }
+  // H = 2·(Γ'Q̄Γ + R̄ + the cross terms), g = g_x0·x0.
+  c->hessian.noalias() = 2.0 * c->gamma.transpose() * c->weighted_gamma;
+  c->g_x0.noalias() = 2.0 * c->gamma.transpose() * c->weighted_power;
+  for (int k = 0; k < np; ++k) c->hessian.block(k * nu, k * nu, nu, nu) += 2.0 * data.R;
+  if (c->has_cross_term) {
+    // 2·x_k'S·u_k: x_0 = x0 (k = 0), else A^k·x0 + Γ_k·z.
+    c->g_x0.topRows(nu).noalias() += 2.0 * data.S.transpose();
+    for (int k = 1; k < np; ++k) {
+      c->s_gamma.noalias() = data.S.transpose() * c->gamma.middleRows((k - 1) * nx, nx);
+      c->hessian.middleRows(k * nu, nu) += 2.0 * c->s_gamma;
+      c->hessian.middleCols(k * nu, nu) += 2.0 * c->s_gamma.transpose();
+      c->g_x0.middleRows(k * nu, nu).noalias() += 2.0 * data.S.transpose() * c->power[k];
+    }
+  }
+  QpSparseMatrix& h = c->problem.H;
+  for (int j = 0; j < n; ++j) {
+    for (QpSparseMatrix::InnerIterator it(h, j); it; ++it) {
+      const auto i = it.row();
+      it.valueRef() = 0.5 * (c->hessian(i, j) + c->hessian(j, i));
+    }
+  }
+  // The state rows' entries: row of state s at step k, column of input i at step j.
+  QpSparseMatrix& cm = c->problem.C;
+  for (int col = 0; col < n; ++col) {
+    const int j = col / nu, i = col % nu;
+    for (QpSparseMatrix::InnerIterator it(cm, col); it; ++it) {
+      const int r = static_cast<int>(it.row()) - c->first_state_row;
+      if (r < 0) continue;
+      const int index = c->state_row_index[static_cast<std::size_t>(r)];
+      const int k = index / nx + 1, s = index % nx;
+      it.valueRef() = c->e[k - 1 - j](s, i);
+    }
+  }
+}
+
+void SetCondensedMpcInitialState(const LinearMpcData& data, const VectorXd& x0,
+                                 const VectorXd& u_prev, CondensedMpcQp* c) {
+  QpProblem& qp = c->problem;
+  qp.g.noalias() = c->g_x0 * x0;
+  c->free.noalias() = c->free_response * x0;
+  for (int i = 0; i < c->nu; ++i) {
+    qp.l[c->first_rate_row + i] = data.du_min[i] + u_prev[i];
+    qp.u[c->first_rate_row + i] = data.du_max[i] + u_prev[i];
+  }
+  for (std::size_t r = 0; r < c->state_row_index.size(); ++r) {
+    const double f = c->free[c->state_row_index[r]];
+    const auto row = static_cast<Eigen::Index>(c->first_state_row + r);
+    qp.l[row] = c->state_lower[static_cast<Eigen::Index>(r)] - f;
+    qp.u[row] = c->state_upper[static_cast<Eigen::Index>(r)] - f;
+  }
+}
+
 }  // namespace icestab

@@ -721,3 +721,281 @@ TEST(LinearMpcQp, InconsistentDataThrows) {
 
 }  // namespace
 }  // namespace icestab
+
+// ---- the condensed form on MPC QPs condensed to their inputs ------------------------------
+
+namespace icestab {
+namespace {
+
+QpOptions CondensedOptions() {
+  QpOptions options;
+  options.kkt_form = QpKktForm::kCondensed;
+  return options;
+}
+
+// The inputs u_0 … u_{Np−1} of a solution of the uncondensed MPC QP, stacked.
+VectorXd InputsOf(const VectorXd& z, const LinearMpcData& d) {
+  const int nx = static_cast<int>(d.A.rows()), nu = static_cast<int>(d.B.cols());
+  VectorXd u(d.horizon * nu);
+  for (int k = 0; k < d.horizon; ++k) u.segment(k * nu, nu) = z.segment(MpcInputIndex(k, nx, nu), nu);
+  return u;
+}
+
+// The uncondensed QP's z for inputs u: the states rolled out by x_{k+1} = A x_k + B u_k.
+VectorXd RolledOut(const LinearMpcData& d, const VectorXd& x0, const VectorXd& u) {
+  const int nx = static_cast<int>(d.A.rows()), nu = static_cast<int>(d.B.cols());
+  VectorXd z(d.horizon * (nx + nu));
+  VectorXd x = x0;
+  for (int k = 0; k < d.horizon; ++k) {
+    z.segment(MpcInputIndex(k, nx, nu), nu) = u.segment(k * nu, nu);
+    x = d.A * x + d.B * u.segment(k * nu, nu);
+    z.segment(MpcStateIndex(k + 1, nx, nu), nx) = x;
+  }
+  return z;
+}
+
+double Objective(const QpProblem& p, const VectorXd& z) {
+  const MatrixXd h = MatrixXd(p.H);
+  const MatrixXd full = h + h.transpose() - MatrixXd(h.diagonal().asDiagonal());
+  return 0.5 * z.dot(full * z) + p.g.dot(z);
+}
+
+}  // namespace
+
+TEST(CondensedQp, MpcQpsMatchCvxoptOnTheUncondensedQps) {
+  int cases = 0;
+  for (const ReferenceCase& c : Reference()) {
+    if (c.kind != "mpc") continue;
+    ++cases;
+    SCOPED_TRACE(c.name);
+    const CondensedMpcQp condensed = BuildCondensedMpcQp(c.mpc, c.x0, c.u_prev);
+    EXPECT_EQ(condensed.problem.A.rows(), 0);
+    QpSolver solver(CondensedOptions());
+    const QpResult& r = solver.Solve(condensed.problem);
+    ASSERT_EQ(r.status, QpStatus::kSolved) << r.message;
+    EXPECT_EQ(r.kkt_form, QpKktForm::kCondensed);
+    EXPECT_LE(KktError(condensed.problem, r), kKktTolerance);
+    // The inputs are cvxopt's, and so is the uncondensed objective of their rollout.
+    // Condensing the unstable system over 100 steps (Γ holds A^99·B) leaves the inputs
+    // determined to ~1e-5 only (measured 1.1e-5; the objective to 1.3e-9): docs/qp.md.
+    const VectorXd reference_u = InputsOf(c.z, c.mpc);
+    const double z_tolerance = c.name == "mpc_unstable_100" ? 2e-5 : kReferenceTolerance;
+    EXPECT_LE(RelativeDifference(r.z, reference_u), z_tolerance);
+    const QpProblem full = BuildLinearMpcQp(c.mpc, c.x0, c.u_prev);
+    const double objective = Objective(full, RolledOut(c.mpc, c.x0, r.z));
+    EXPECT_LE(RelativeDifference(objective, c.objective), kReferenceTolerance);
+    std::printf("[ measured ] %s condensed: %d iterations, z %.1e, objective %.1e relative to cvxopt\n",
+                c.name.c_str(), r.iterations, RelativeDifference(r.z, reference_u),
+                RelativeDifference(objective, c.objective));
+  }
+  EXPECT_EQ(cases, 4);
+}
+
+// The state rows of the condensed QP are the states of a simulation: C_state·u + (free
+// response) = x_k for random inputs, and the bounds move with x0.
+TEST(CondensedQp, StateRowsAreTheRolledOutStates) {
+  LinearMpcData d;
+  d.A.resize(3, 3);
+  d.A << 1.0, 0.1, 0.0, 0.0, 1.0, 0.1, 0.0, 0.0, 0.0;  // x3 forgets itself: A's zeros stay
+  d.B.resize(3, 2);
+  d.B << 0.0, 0.0, 0.005, 0.0, 0.1, 0.2;
+  d.Q = MatrixXd::Identity(3, 3);
+  d.R = 0.1 * MatrixXd::Identity(2, 2);
+  d.P = 10.0 * MatrixXd::Identity(3, 3);
+  d.S = MatrixXd::Constant(3, 2, 0.01);
+  d.horizon = 6;
+  d.u_min = VectorXd::Constant(2, -1.0);
+  d.u_max = VectorXd::Constant(2, 1.0);
+  d.du_min = VectorXd::Constant(2, -0.3);
+  d.du_max = VectorXd::Constant(2, 0.3);
+  d.x_min = VectorXd::Constant(3, -std::numeric_limits<double>::infinity());
+  d.x_max = VectorXd::Constant(3, std::numeric_limits<double>::infinity());
+  d.x_min[0] = -0.5;  // x1 bounded below, x3 above
+  d.x_max[2] = 0.25;
+  VectorXd x0(3);
+  x0 << 0.3, -0.2, 0.1;
+  const CondensedMpcQp c = BuildCondensedMpcQp(d, x0, VectorXd::Zero(2));
+  ASSERT_EQ(c.problem.C.rows(), 2 * 2 * d.horizon + 2 * d.horizon);
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> normal;
+  const VectorXd u = VectorXd::NullaryExpr(2 * d.horizon, [&] { return normal(rng); });
+  const VectorXd z = RolledOut(d, x0, u);
+  const VectorXd cu = c.problem.C * u;
+  for (int k = 1; k <= d.horizon; ++k) {
+    const VectorXd x = z.segment(MpcStateIndex(k, 3, 2), 3);
+    const int row = c.first_state_row + 2 * (k - 1);
+    // row ≤ u − free: l and u of the row are the bounds minus the free response
+    EXPECT_NEAR(cu[row] - c.problem.l[row], x[0] - d.x_min[0], 1e-12) << "k " << k;
+    EXPECT_NEAR(cu[row + 1] - c.problem.u[row + 1], x[2] - d.x_max[2], 1e-12) << "k " << k;
+  }
+  // The objective is the uncondensed one minus its constant terms in x0.
+  const QpProblem full = BuildLinearMpcQp(d, x0, VectorXd::Zero(2));
+  const VectorXd v = VectorXd::NullaryExpr(2 * d.horizon, [&] { return normal(rng); });
+  const double difference_u = Objective(full, z) - Objective(c.problem, u);
+  const double difference_v = Objective(full, RolledOut(d, x0, v)) - Objective(c.problem, v);
+  EXPECT_NEAR(difference_u, difference_v, 1e-10 * (1.0 + std::abs(difference_u)));
+  // Solved with the states' bounds active: the same inputs as the uncondensed QP.
+  QpSolver condensed_solver(CondensedOptions());
+  const QpResult rc = condensed_solver.Solve(c.problem);
+  ASSERT_EQ(rc.status, QpStatus::kSolved) << rc.message;
+  QpSolver full_solver;
+  const QpResult rf = full_solver.Solve(full);
+  ASSERT_EQ(rf.status, QpStatus::kSolved) << rf.message;
+  EXPECT_LE(RelativeDifference(rc.z, InputsOf(rf.z, d)), 1e-8);
+  EXPECT_LE(KktError(c.problem, rc), kKktTolerance);
+  int active = 0;
+  for (int i = c.first_state_row; i < c.problem.C.rows(); ++i) active += rc.lambda[i] != 0.0;
+  EXPECT_GT(active, 0);
+  // A new x0 rewrites g and the bounds as a rebuild does.
+  CondensedMpcQp updated = c;
+  const VectorXd x1 = -0.5 * x0;
+  SetCondensedMpcInitialState(d, x1, VectorXd::Constant(2, 0.1), &updated);
+  const CondensedMpcQp rebuilt = BuildCondensedMpcQp(d, x1, VectorXd::Constant(2, 0.1));
+  EXPECT_LE((updated.problem.g - rebuilt.problem.g).cwiseAbs().maxCoeff(), 1e-14);
+  EXPECT_EQ(updated.problem.l, rebuilt.problem.l);
+  EXPECT_EQ(updated.problem.u, rebuilt.problem.u);
+}
+
+// Random QPs without equality rows whose general rows are dense and two-sided, many active at
+// the optimum: the condensed form meets the KKT conditions and the augmented form's solution.
+// (With n = 90 and 48 such rows it does not converge: docs/qp.md, "KKT forms".)
+TEST(CondensedQp, DenseGeneralRowsMeetTheirKktConditions) {
+  std::mt19937_64 rng(29);
+  std::normal_distribution<double> normal;
+  for (const int n : {5, 20, 40}) {
+    SCOPED_TRACE(n);
+    const int m = n / 2 + 3;
+    const MatrixXd f = MatrixXd::NullaryExpr(n, n, [&] { return normal(rng); });
+    QpProblem p;
+    p.H = UpperSparse(f * f.transpose() / n + 1e-3 * MatrixXd::Identity(n, n));
+    p.g = VectorXd::NullaryExpr(n, [&] { return 5.0 * normal(rng); });
+    p.A.resize(0, n);
+    p.A.makeCompressed();
+    p.b.resize(0);
+    MatrixXd c = MatrixXd::NullaryExpr(m + n, n, [&] { return normal(rng); });
+    c.bottomRows(n) = MatrixXd::Identity(n, n);  // and a box
+    p.C = Sparse(c);
+    p.l = -VectorXd::Ones(m + n);
+    p.u = VectorXd::Ones(m + n);
+    QpSolver condensed(CondensedOptions());
+    const QpResult rc = condensed.Solve(p);
+    ASSERT_EQ(rc.status, QpStatus::kSolved) << rc.message;
+    EXPECT_EQ(rc.kkt_form, QpKktForm::kCondensed);
+    EXPECT_LE(KktError(p, rc), kKktTolerance);
+    QpSolver augmented;
+    const QpResult ra = augmented.Solve(p);
+    ASSERT_EQ(ra.status, QpStatus::kSolved) << ra.message;
+    EXPECT_LE(RelativeDifference(rc.z, ra.z), 1e-7);
+    int active = 0;
+    for (int i = 0; i < m; ++i) active += std::abs(rc.lambda[i]) > 1e-6;
+    EXPECT_GT(active, 0);
+    std::printf("[ measured ] n = %d, %d general rows (%d active): %d iterations condensed, %d "
+                "augmented\n", n, m, active, rc.iterations, ra.iterations);
+  }
+}
+
+// An LTV sequence: the matrices rewritten in place equal a rebuild from the new data (the
+// pattern given wide enough), and a nonzero outside the built pattern is refused.
+TEST(CondensedQp, MatrixUpdateEqualsARebuild) {
+  const ReferenceCase& c = MpcCase("mpc_unstable_10");
+  LinearMpcData second = c.mpc;
+  second.A *= 0.97;
+  second.A(0, 1) += 0.05;
+  second.B *= 1.1;
+  second.Q *= 2.0;
+  second.S = 0.01 * MatrixXd::Ones(second.A.rows(), second.B.cols());
+  const auto inf = std::numeric_limits<double>::infinity();
+  second.x_min = VectorXd::Constant(second.A.rows(), -inf);
+  second.x_max = VectorXd::Constant(second.A.rows(), inf);
+  second.x_min[0] = -5.0;  // state rows too
+  second.x_max[1] = 5.0;
+  LinearMpcData first = second;
+  first.A = c.mpc.A;
+  first.B = c.mpc.B;
+  first.Q = c.mpc.Q;
+  first.S = MatrixXd::Zero(second.A.rows(), second.B.cols());
+  MpcPattern pattern;
+  pattern.a = MpcPattern::Mask::Constant(first.A.rows(), first.A.cols(), true);
+  pattern.b = MpcPattern::Mask::Constant(first.B.rows(), first.B.cols(), true);
+  CondensedMpcQp updated = BuildCondensedMpcQp(first, c.x0, c.u_prev, &pattern);
+  UpdateCondensedMpcMatrices(second, &updated);
+  SetCondensedMpcInitialState(second, c.x0, c.u_prev, &updated);
+  const CondensedMpcQp rebuilt = BuildCondensedMpcQp(second, c.x0, c.u_prev, &pattern);
+  const double scale = MatrixXd(rebuilt.problem.H).cwiseAbs().maxCoeff();
+  EXPECT_LE(MatrixXd(updated.problem.H - rebuilt.problem.H).cwiseAbs().maxCoeff(), 1e-13 * scale);
+  EXPECT_LE((updated.problem.g - rebuilt.problem.g).cwiseAbs().maxCoeff(),
+            1e-13 * (1.0 + rebuilt.problem.g.cwiseAbs().maxCoeff()));
+  ASSERT_GT(rebuilt.problem.C.rows(), rebuilt.first_state_row);
+  EXPECT_LE(MatrixXd(updated.problem.C - rebuilt.problem.C).cwiseAbs().maxCoeff(), 1e-14);
+  EXPECT_LE((updated.problem.l - rebuilt.problem.l).cwiseAbs().maxCoeff(), 1e-13);
+  EXPECT_NE(MatrixXd(updated.problem.C), MatrixXd(BuildCondensedMpcQp(first, c.x0, c.u_prev,
+                                                                      &pattern).problem.C));
+  // Built from data whose A has a zero there, the problem cannot take a nonzero there.
+  LinearMpcData sparse = c.mpc;
+  sparse.A(1, 0) = 0.0;
+  CondensedMpcQp narrow = BuildCondensedMpcQp(sparse, c.x0, c.u_prev);
+  EXPECT_THROW(UpdateCondensedMpcMatrices(c.mpc, &narrow), std::invalid_argument);
+}
+
+TEST(CondensedQp, FactorizationsAreSuiteSparseCallsSymbolicOncePerPattern) {
+  const ReferenceCase& c = MpcCase("mpc_unstable_100");
+  CondensedMpcQp condensed = BuildCondensedMpcQp(c.mpc, c.x0, c.u_prev);
+  QpSolver solver(CondensedOptions());
+  g_ldl_numeric_calls = g_ldl_symbolic_calls = g_amd_order_calls = 0;
+  const QpResult& first = solver.Solve(condensed.problem);
+  ASSERT_EQ(first.status, QpStatus::kSolved) << first.message;
+  EXPECT_EQ(first.kkt_form, QpKktForm::kCondensed);
+  EXPECT_EQ(g_amd_order_calls, 1);
+  EXPECT_EQ(g_ldl_symbolic_calls, 1);
+  EXPECT_EQ(first.factorizations.symbolic, 1);
+  EXPECT_EQ(g_ldl_numeric_calls, first.iterations + 1);  // start point + iterations
+  EXPECT_EQ(first.factorizations.numeric, g_ldl_numeric_calls);
+  g_ldl_numeric_calls = g_ldl_symbolic_calls = g_amd_order_calls = 0;
+  SetCondensedMpcInitialState(c.mpc, 0.5 * c.x0, c.u_prev, &condensed);
+  const QpResult& second = solver.SolveWarm(condensed.problem);
+  ASSERT_EQ(second.status, QpStatus::kSolved) << second.message;
+  EXPECT_EQ(g_amd_order_calls, 0);
+  EXPECT_EQ(g_ldl_symbolic_calls, 0);
+  EXPECT_EQ(second.factorizations.symbolic, 0);
+  EXPECT_EQ(g_ldl_numeric_calls, second.iterations);  // warm: no start-point factorization
+  EXPECT_EQ(second.factorizations.numeric, g_ldl_numeric_calls);
+}
+
+TEST(CondensedQp, SecondSolveOfAPatternAllocatesNothing) {
+  const ReferenceCase& c = MpcCase("mpc_stable_100");
+  CondensedMpcQp condensed = BuildCondensedMpcQp(c.mpc, c.x0, c.u_prev);
+  QpSolver solver(CondensedOptions());
+  ASSERT_EQ(solver.Solve(condensed.problem).status, QpStatus::kSolved);
+  const VectorXd x0 = 0.9 * c.x0;
+  std::size_t allocations = 0;
+  {
+    const testing::AllocationScope scope;
+    SetCondensedMpcInitialState(c.mpc, x0, c.u_prev, &condensed);
+    solver.Solve(condensed.problem);
+    solver.SolveWarm(condensed.problem);
+    allocations = scope.count();
+  }
+  EXPECT_EQ(solver.result().status, QpStatus::kSolved);
+  EXPECT_EQ(allocations, 0u);
+}
+
+TEST(CondensedQp, EqualityRowsAreSolvedInTheAugmentedForm) {
+  const ReferenceCase& c = MpcCase("mpc_stable_10");
+  QpSolver solver(CondensedOptions());
+  const QpResult& r = solver.Solve(BuildLinearMpcQp(c.mpc, c.x0, c.u_prev));
+  ASSERT_EQ(r.status, QpStatus::kSolved) << r.message;
+  EXPECT_EQ(r.kkt_form, QpKktForm::kAugmented);
+  EXPECT_LE(RelativeDifference(r.z, c.z), kReferenceTolerance);
+}
+
+TEST(CondensedQp, InvalidWeightCapThrows) {
+  for (const double cap : {0.5, 0.0, -1.0, std::numeric_limits<double>::infinity(),
+                           std::numeric_limits<double>::quiet_NaN()}) {
+    QpOptions options = CondensedOptions();
+    options.condensed_weight_cap = cap;
+    EXPECT_THAT(options.Validate(), ::testing::HasSubstr("condensed_weight_cap")) << cap;
+    EXPECT_THROW(QpSolver{options}, std::invalid_argument) << cap;
+  }
+}
+
+}  // namespace icestab

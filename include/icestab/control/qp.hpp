@@ -20,6 +20,7 @@
 #include <memory>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace icestab {
 
@@ -61,6 +62,11 @@ enum class QpKktForm {
   /// MPC QP Y is block tridiagonal with one block per stage. A problem whose H has a larger
   /// component is solved in the augmented form (QpResult::kkt_form says which was used).
   kNormalEquations,
+  /// For problems without equality rows (p = 0; others are solved in the augmented form):
+  /// the dual block eliminated, M = Φ + C_b'·W·C_b (SPD) with the general rows' weights W
+  /// capped (QpOptions::condensed_weight_cap), ordered by AMD and factored by LDL. Meant for
+  /// an MPC QP condensed to its inputs (BuildCondensedMpcQp: a small dense M).
+  kCondensed,
 };
 std::string_view ToString(QpKktForm f);
 
@@ -99,10 +105,15 @@ struct QpOptions {
   /// Warm start (SolveWarm): slacks and bound multipliers of the previous solution are raised
   /// to at least this before the first iteration, so the start is interior (> 0).
   double warm_start_floor = 0.1;
-  /// The KKT form. The augmented form is the default, and what the LTV-MPC and the optimal
-  /// bound use: it is the faster on their QPs (docs/performance.md, "The normal-equations KKT
-  /// form").
+  /// The KKT form. The augmented form is the default, and what the optimal bound uses (the
+  /// faster on its QPs, docs/performance.md); the LTV-MPC condenses its QP to its moves and
+  /// uses kCondensed (LtvMpcOptions).
   QpKktForm kkt_form = QpKktForm::kAugmented;
+  /// The condensed form's cap on the weight λ/s of a general row, relative to
+  /// max(1, max_i H_ii): larger weights (active rows, up to 1e18) would cancel in the sums of
+  /// M = Φ + C_b'WC_b; the cap is undone by the refinement against the exact KKT matrix
+  /// (docs/qp.md, "KKT forms"). Unused by the other forms.
+  double condensed_weight_cap = 1e12;
 
   /// "" when valid, else what is wrong (the solver's constructor throws with it).
   std::string Validate() const;
@@ -133,8 +144,14 @@ struct QpResult {
   double complementarity = 0.0;  ///< s'λ summed over the bound sides
   bool warm_started = false;     ///< the solve started from the previous solution
   /// The KKT form used: QpOptions::kkt_form, or kAugmented when the normal equations were
-  /// asked for but H has a connected component larger than kMaxNormalEquationsBlock.
+  /// asked for but H has a connected component larger than kMaxNormalEquationsBlock, or the
+  /// condensed form for a problem with equality rows.
   QpKktForm kkt_form = QpKktForm::kAugmented;
+  /// The condensed form's cap on the weight λ/s of a general row, relative to
+  /// max(1, max_i H_ii): larger weights (active rows, up to 1e18) would cancel in the sums of
+  /// M = Φ + C_b'WC_b; the cap is undone by the refinement against the exact KKT matrix
+  /// (docs/qp.md, "KKT forms"). Unused by the other forms.
+  double condensed_weight_cap = 1e12;
   QpFactorizations factorizations;
 };
 
@@ -222,6 +239,60 @@ void SetLinearMpcInitialState(const LinearMpcData& data, const Eigen::VectorXd& 
 /// SetLinearMpcInitialState writes are not touched (call it after this). Allocates nothing.
 /// @throws std::invalid_argument if the sizes do not match the problem's.
 void UpdateLinearMpcMatrices(const LinearMpcData& data, QpProblem* problem);
+
+/// The linear MPC problem condensed to its inputs (docs/qp.md, "Condensed MPC QP"): the states
+/// eliminated through x_k = A^k·x0 + Σ_{j<k} A^{k−1−j}·B·u_j, so that z = [u_0, …, u_{Np−1}]
+/// (n = Np·nu), H = 2·(Γ'Q̄Γ + R̄ + the cross terms) dense, no equality rows (p = 0), and C
+/// the Np·nu input rows, the Np·nu rate rows (u_0 − u_prev: a simple row) and one row per
+/// bounded state and step, Γ's row for it (the entries A^m·B can have by the patterns of A and
+/// B, MpcPattern). Its objective omits
+/// the constant terms of x0. QpKktForm::kCondensed factors its KKT systems.
+/// Which entries of A and B may be nonzero over an LTV sequence (the condensed problem's
+/// pattern follows from them).
+struct MpcPattern {
+  using Mask = Eigen::Array<bool, Eigen::Dynamic, Eigen::Dynamic>;
+  Mask a;  ///< nx×nx
+  Mask b;  ///< nx×nu
+};
+
+struct CondensedMpcQp {
+  QpProblem problem;
+  int nx = 0, nu = 0, horizon = 0;
+  bool has_cross_term = false;
+  Eigen::MatrixXd g_x0;           ///< n×nx: g = g_x0·x0
+  Eigen::MatrixXd free_response;  ///< Np·nx × nx: [A; A²; …; A^Np]
+  int first_rate_row = 0;         ///< row of C of u_0's rate bound
+  int first_state_row = 0;        ///< first state-bound row of C
+  std::vector<int> state_row_index;  ///< per state-bound row: its state in the stacked x_1…x_Np
+  /// The state bounds of those rows (set by the builder from x_min, x_max; a caller may
+  /// rewrite them, e.g. per step, before SetCondensedMpcInitialState).
+  Eigen::VectorXd state_lower, state_upper;
+  // Work of the value update and the initial state (sized once by the builder).
+  MpcPattern::Mask a_pattern, b_pattern;
+  std::vector<Eigen::MatrixXd> power, e;
+  Eigen::MatrixXd gamma, weighted_gamma, weighted_power, hessian, s_gamma;
+  Eigen::VectorXd free;
+};
+
+/// Builds the condensed problem at x0, u_prev. `pattern`: the entries of A and B that later
+/// updates may make nonzero (nullptr: those nonzero in data). Allocates.
+/// @throws std::invalid_argument if data.Validate() is not empty, x0, u_prev or the pattern
+///   mis-sized.
+CondensedMpcQp BuildCondensedMpcQp(const LinearMpcData& data, const Eigen::VectorXd& x0,
+                                   const Eigen::VectorXd& u_prev,
+                                   const MpcPattern* pattern = nullptr);
+
+/// Rewrites H, g_x0, the free response and the state rows' entries from new A, B, Q, R, S, P
+/// of the same sizes (the pattern kept: an LTV sequence keeps the solver's analysis). Bounds
+/// and g are not touched (call SetCondensedMpcInitialState after it). Allocates nothing.
+/// @throws std::invalid_argument if the sizes differ from the build's or A or B has a
+///   nonzero where the built problem's had a zero.
+void UpdateCondensedMpcMatrices(const LinearMpcData& data, CondensedMpcQp* condensed);
+
+/// Rewrites g, the first rate rows' and the state rows' bounds (state_lower/upper minus the
+/// free response) for a new x0, u_prev. Allocates nothing.
+void SetCondensedMpcInitialState(const LinearMpcData& data, const Eigen::VectorXd& x0,
+                                 const Eigen::VectorXd& u_prev, CondensedMpcQp* condensed);
 
 /// Index of u_k (k < Np) and of x_k (1 ≤ k ≤ Np) in z, for nu inputs and nx states.
 inline int MpcInputIndex(int k, int nx, int nu) { return k * (nu + nx); }

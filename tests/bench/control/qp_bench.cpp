@@ -54,7 +54,9 @@ VectorXd InitialState() { return VectorXd::LinSpaced(kStates, 2.0, -1.0); }
 
 QpOptions OptionsOfForm(int64_t form) {
   QpOptions options;
-  options.kkt_form = form == 0 ? QpKktForm::kAugmented : QpKktForm::kNormalEquations;
+  options.kkt_form = form == 0   ? QpKktForm::kAugmented
+                     : form == 1 ? QpKktForm::kNormalEquations
+                                 : QpKktForm::kCondensed;
   return options;
 }
 
@@ -100,6 +102,39 @@ void BM_MpcStepWarm(benchmark::State& state) {
   state.counters["iterations"] = iterations / steps;
 }
 BENCHMARK(BM_MpcStepWarm)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+// The same MPC step on the QP condensed to its inputs (BuildCondensedMpcQp: 60 variables, a
+// dense H, the rate rows general) in the condensed KKT form (CHOLMOD supernodal).
+void BM_MpcStepWarmCondensed(benchmark::State& state) {
+  const LinearMpcData d = AircraftSizedMpc(30);
+  CondensedMpcQp c = BuildCondensedMpcQp(d, InitialState(), VectorXd::Zero(kInputs));
+  QpSolver solver(OptionsOfForm(2));
+  std::vector<VectorXd> states, inputs;
+  VectorXd x = InitialState(), u = VectorXd::Zero(kInputs);
+  for (int k = 0; k < 100; ++k) {
+    states.push_back(x);
+    inputs.push_back(u);
+    SetCondensedMpcInitialState(d, x, u, &c);
+    const QpResult& r = solver.SolveWarm(c.problem);
+    if (r.status != QpStatus::kSolved) state.SkipWithError("trajectory solve failed");
+    if (r.kkt_form != QpKktForm::kCondensed) state.SkipWithError("not the condensed form");
+    u = r.z.head(kInputs);
+    x = d.A * x + d.B * u;
+  }
+  std::size_t k = 0;
+  double iterations = 0.0, steps = 0.0, factorizations = 0.0;
+  for (auto _ : state) {
+    SetCondensedMpcInitialState(d, states[k], inputs[k], &c);
+    benchmark::DoNotOptimize(solver.SolveWarm(c.problem).objective);
+    iterations += solver.result().iterations;
+    factorizations += solver.result().factorizations.numeric;
+    steps += 1.0;
+    k = (k + 1) % states.size();
+  }
+  state.counters["iterations"] = iterations / steps;
+  state.counters["factorizations"] = factorizations / steps;
+}
+BENCHMARK(BM_MpcStepWarmCondensed)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace icestab
