@@ -36,6 +36,8 @@ const std::vector<std::string> kStructures = {"full", "sequential"};
 const std::vector<std::string> kPresets = {"paper_cruise", "paper_climb", "tuned_sequential"};
 const std::vector<std::string> kLambdaModes = {"mode_shift", "literal", "abscissa", "fixed"};
 const std::vector<std::string> kUpdates = {"continuous", "discrete"};
+// The LTV-MPC's QP forms (QpKktForm; docs/controller.md, "The QP of each sample").
+const std::vector<std::string> kQpForms = {"condensed", "augmented", "normal_equations"};
 
 // [controller] of an ars_lqr scenario (docs/campaign-format.md).
 void ReadController(TomlSection s, ArsLqrSpec* spec, ClosedLoopOptions* loop) {
@@ -146,6 +148,10 @@ void ReadLtvMpc(TomlSection s, LtvMpcOptions* o) {
   o->throttle_rate_limit_per_s =
       s.Number("throttle_rate_limit_per_s", NumberRule::Positive("1/s"),
                o->throttle_rate_limit_per_s);
+  const std::string form = s.String("qp_form", kQpForms, std::string(ToString(o->qp.kkt_form)));
+  o->qp.kkt_form = form == "augmented"          ? QpKktForm::kAugmented
+                   : form == "normal_equations" ? QpKktForm::kNormalEquations
+                                                : QpKktForm::kCondensed;
   const double nan = std::numeric_limits<double>::quiet_NaN();
   auto optional = [&](const char* key, const NumberRule& rule, double scale) {
     if (!s.Has(key)) {

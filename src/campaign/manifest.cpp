@@ -131,7 +131,8 @@ Json VariantManifest(const CampaignVariant& v, std::int64_t first_run_id) {
                 {"elevator_min_rad", limit(p.elevator_min_rad)},
                 {"elevator_max_rad", limit(p.elevator_max_rad)},
                 {"throttle_min", limit(p.throttle_min)},
-                {"throttle_max", limit(p.throttle_max)}};
+                {"throttle_max", limit(p.throttle_max)},
+                {"qp_form", Str(ToString(p.qp.kkt_form))}};
     j["design_model"] = design_model(m->design_model);
   }
   j["plant"] = PlantManifest(sc.plant, v.dispersions);

@@ -173,7 +173,10 @@ const MpcMove& LtvMpcController::Move(const LoopVector& zbar, const ControlVecto
   if (!designed_) throw std::logic_error("LtvMpcController::Move before a successful Redesign");
   x0_.head(nz_) = zbar;
   x0_.tail<kNumControls>() = delta;
-  if (!built_) {
+  const bool condensed = options_.qp.kkt_form == QpKktForm::kCondensed;
+  if (condensed) {
+    PrepareCondensed();
+  } else if (!built_) {
     problem_ = BuildLinearMpcQp(data_, x0_, u_prev_);
     built_ = true;
     ScaleBounds();
@@ -185,7 +188,7 @@ const MpcMove& LtvMpcController::Move(const LoopVector& zbar, const ControlVecto
     SetLinearMpcInitialState(data_, x0_, u_prev_, &problem_);
   }
   fresh_ = false;
-  const QpResult& r = qp_.SolveWarm(problem_);
+  const QpResult& r = qp_.SolveWarm(condensed ? condensed_.problem : problem_);
   move_.qp_status = r.status;
   move_.qp_iterations = r.iterations;
   if (r.status == QpStatus::kSolved) {
@@ -206,6 +209,45 @@ const MpcMove& LtvMpcController::Move(const LoopVector& zbar, const ControlVecto
     }
   }
   return move_;
+}
+
+// The QP condensed to its inputs (QpKktForm::kCondensed; docs/controller.md): built at the
+// first move, its matrices rewritten in place after each redesign, its bounds scaled for Λ.
+void LtvMpcController::PrepareCondensed() {
+  const int np = options_.horizon_steps;
+  constexpr int nu = kNumControls;
+  const int nx = nz_ + nu;
+  if (!built_) {
+    // The prediction model's structure: z̄'s block dense, δ_{k+1} = e^{ΛT}(δ_k + T·μ_k).
+    MpcPattern pattern;
+    pattern.a = MpcPattern::Mask::Constant(nx, nx, false);
+    pattern.a.topLeftCorner(nz_, nz_).setConstant(true);
+    pattern.b = MpcPattern::Mask::Constant(nx, nu, false);
+    pattern.b.topRows(nz_).setConstant(true);
+    for (int j = 0; j < nu; ++j) pattern.a(nz_ + j, nz_ + j) = pattern.b(nz_ + j, j) = true;
+    condensed_ = BuildCondensedMpcQp(data_, x0_, u_prev_, &pattern);
+    built_ = true;
+  } else if (fresh_) {
+    UpdateCondensedMpcMatrices(data_, &condensed_);
+  }
+  if (fresh_) {
+    // Bounds of the scaled variables: μ̃_k = e^{ΛkT} μ_k, δ̃_k = e^{ΛkT} δ_k.
+    for (int k = 0; k < np; ++k) {
+      const double scale_u = std::exp(lambda_ * T_ * k);
+      for (int j = 0; j < nu; ++j) {
+        condensed_.problem.l[k * nu + j] = -limits_.rate[j] * scale_u;
+        condensed_.problem.u[k * nu + j] = limits_.rate[j] * scale_u;
+      }
+    }
+    for (std::size_t r = 0; r < condensed_.state_row_index.size(); ++r) {
+      const int index = condensed_.state_row_index[r];
+      const int k = index / nx + 1, j = index % nx - nz_;  // the row of δ_{k}, control j
+      const double scale_x = std::exp(lambda_ * T_ * k);
+      condensed_.state_lower[static_cast<Eigen::Index>(r)] = limits_.lo[j] * scale_x;
+      condensed_.state_upper[static_cast<Eigen::Index>(r)] = limits_.hi[j] * scale_x;
+    }
+  }
+  SetCondensedMpcInitialState(data_, x0_, u_prev_, &condensed_);
 }
 
 }  // namespace icestab

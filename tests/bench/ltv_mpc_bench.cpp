@@ -2,8 +2,8 @@
 // LTV-MPC benchmarks (issue 16; docs/performance.md, "LTV-MPC"): one MPC step at Np = 30 (the
 // QP warm-started from the previous step, the state moving along a closed-loop trajectory),
 // one redesign (servo model, Λ, Van Loan, DARE), and a whole 100 s MPC climb through Fly().
-// The last argument of the step and the climb is the QP's KKT form (0 augmented, the
-// default; 1 normal equations: docs/qp.md, "KKT forms").
+// The last argument of the step and the climb is the QP's form (0 augmented, 1 normal
+// equations, 2 condensed — the default: docs/qp.md, "KKT forms").
 #include <benchmark/benchmark.h>
 
 #include <cstdint>
@@ -29,8 +29,12 @@ struct StepData {
   Linearization iced;
 };
 
+// The benchmarks' last argument: 0 augmented, 1 normal equations, 2 condensed (the LTV-MPC's
+// default; docs/controller.md, "How the QP is solved").
 QpKktForm FormOf(int64_t arg) {
-  return arg == 0 ? QpKktForm::kAugmented : QpKktForm::kNormalEquations;
+  return arg == 0   ? QpKktForm::kAugmented
+         : arg == 1 ? QpKktForm::kNormalEquations
+                    : QpKktForm::kCondensed;
 }
 
 // The 100 s MPC climb at κ = 3 (fig11's h_ref) as a FlightSpec, its QPs in `form`.
@@ -95,7 +99,7 @@ void BM_LtvMpcStep(benchmark::State& state) {
       benchmark::Counter(iterations, benchmark::Counter::kAvgIterations);
   state.counters["qp_failures"] = benchmark::Counter(failures, benchmark::Counter::kAvgIterations);
 }
-BENCHMARK(BM_LtvMpcStep)->ArgsProduct({{30, 10}, {0, 1}})->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_LtvMpcStep)->ArgsProduct({{30, 10}, {0, 1, 2}})->Unit(benchmark::kMicrosecond);
 
 // One redesign: servo model, Λ, Van Loan (18 × 18 exponential), DARE, the QP's matrices.
 void BM_LtvMpcRedesign(benchmark::State& state) {
@@ -122,7 +126,7 @@ void BM_Fly100sClimbLtvMpc(benchmark::State& state) {
     benchmark::DoNotOptimize(r.loop.summary.cost_J);
   }
 }
-BENCHMARK(BM_Fly100sClimbLtvMpc)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Fly100sClimbLtvMpc)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace icestab

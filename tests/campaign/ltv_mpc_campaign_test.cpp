@@ -4,7 +4,9 @@
 // refused with file:line, key, value and what is allowed.
 #include <cmath>
 #include <filesystem>
+#include <cstdio>
 #include <fstream>
+#include <iterator>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -91,6 +93,42 @@ TEST(LtvMpcCampaign, EveryStepOfEveryRunIsWithinEveryLimit) {
   EXPECT_GT(active_steps, 0);  // the limits are meant to bind
 }
 
+// The QP's form (`qp_form`) changes how each plan is computed, not the plan: the condensed
+// and the augmented QPs give the same flights to the QP's tolerance, and the manifest says
+// which form flew.
+TEST(LtvMpcCampaign, QpFormsFlyTheSameFlights) {
+  std::vector<double> costs[2];
+  const char* forms[2] = {"condensed", "augmented"};
+  for (int f = 0; f < 2; ++f) {
+    std::string text = MpcCampaignText("elevator_rate_limit_deg_s = 2.0\nqp_form = \"" +
+                                       std::string(forms[f]) + "\"\n");
+    text.replace(text.find("count = 3"), 9, "count = 1");
+    text.replace(text.find("frame = 0"), 9, "frozen = \"none\"");
+    const icestab::Campaign c = LoadCampaign(Write("mpc_forms.toml", text));
+    const fs::path out = icestab::testing::TempDir() / "mpc_forms_out";
+    fs::remove_all(out);
+    EngineOptions o;
+    o.out = out;
+    o.threads = 2;
+    RunCampaign(c, o);
+    const CsvTable runs = CsvTable::Read(out / "runs.csv");
+    ASSERT_EQ(runs.records().size(), 3u);
+    for (std::size_t r = 0; r < runs.records().size(); ++r) {
+      EXPECT_EQ(runs.records()[r][runs.Column("status")], "ok");
+      EXPECT_EQ(CsvNumber(runs, r, runs.Column("mpc_qp_failures")), 0.0);
+      costs[f].push_back(CsvNumber(runs, r, runs.Column("cost_J")));
+    }
+    std::ifstream manifest(out / "manifest.json");
+    const std::string m((std::istreambuf_iterator<char>(manifest)), std::istreambuf_iterator<char>());
+    EXPECT_NE(m.find("\"qp_form\": \"" + std::string(forms[f]) + "\""), std::string::npos);
+  }
+  for (std::size_t r = 0; r < costs[0].size(); ++r) {
+    EXPECT_NEAR(costs[0][r], costs[1][r], 1e-6 * costs[1][r]) << "run " << r;
+    std::printf("[ measured ] run %zu: J condensed %.12g, augmented %.12g\n", r, costs[0][r],
+                costs[1][r]);
+  }
+}
+
 TEST(LtvMpcCampaign, BadKeysNameFileLineKeyValueAndWhatIsAllowed) {
   struct Case {
     const char* keys;
@@ -105,7 +143,8 @@ TEST(LtvMpcCampaign, BadKeysNameFileLineKeyValueAndWhatIsAllowed) {
                              "elevator_min_deg < elevator_max_deg"},
                         Case{"throttle_max = 1.5\n", "throttle_max", "1"},
                         Case{"structure = \"sequential\"\n", "structure", "full"},
-                        Case{"control_update = \"discrete\"\n", "control_update", "sample_s"}}) {
+                        Case{"control_update = \"discrete\"\n", "control_update", "sample_s"},
+                        Case{"qp_form = \"dense\"\n", "qp_form", "condensed"}}) {
     std::string text = MpcCampaignText(k.keys);
     text.replace(text.find("frame = 0"), 9, "frozen = \"none\"");
     const fs::path file = Write("mpc_bad.toml", text);

@@ -67,7 +67,8 @@ class LtvMpc : public ::testing::TestWithParam<QpKktForm> {
 };
 
 INSTANTIATE_TEST_SUITE_P(QpForms, LtvMpc,
-                         ::testing::Values(QpKktForm::kAugmented, QpKktForm::kNormalEquations),
+                         ::testing::Values(QpKktForm::kAugmented, QpKktForm::kNormalEquations,
+                                           QpKktForm::kCondensed),
                          [](const ::testing::TestParamInfo<QpKktForm>& info) {
                            return std::string(ToString(info.param));
                          });
@@ -128,14 +129,21 @@ TEST_P(LtvMpc, ConstrainedPlanRespectsEveryRangeAndRateLimit) {
   const int nx = mpc.n_servo() + 2, nu = 2;
   bool some_rate_active = false, some_range_active = false;
   ASSERT_GT(mpc.lambda(), 0.0);  // the QP's variables are scaled by e^{ΛkT}
+  // The condensed form's z is μ̃ alone: its δ̃ rolled out, δ̃_{k+1} = e^{ΛT}(δ̃_k + T·μ̃_k).
+  const bool condensed = GetParam() == QpKktForm::kCondensed;
+  Eigen::Vector2d rolled = p.trim.u;
   for (int k = 0; k < o.horizon_steps; ++k) {
     const double unscale_u = std::exp(-mpc.lambda() * 0.1 * k);
     const double unscale_x = std::exp(-mpc.lambda() * 0.1 * (k + 1));
     for (int j = 0; j < nu; ++j) {
-      const double mu = unscale_u * r.z[MpcInputIndex(k, nx, nu) + j];
+      const double mu_scaled = r.z[condensed ? k * nu + j : MpcInputIndex(k, nx, nu) + j];
+      rolled[j] = std::exp(mpc.lambda() * 0.1) * (rolled[j] + 0.1 * mu_scaled);
+      const double mu = unscale_u * mu_scaled;
       EXPECT_LE(std::abs(mu), lim.rate[j] * (1 + 1e-9)) << k << " " << j;
       some_rate_active = some_rate_active || std::abs(mu) > lim.rate[j] * (1 - 1e-6);
-      const double delta = unscale_x * r.z[MpcStateIndex(k + 1, nx, nu) + mpc.n_servo() + j];
+      const double delta =
+          unscale_x * (condensed ? rolled[j]
+                                 : r.z[MpcStateIndex(k + 1, nx, nu) + mpc.n_servo() + j]);
       EXPECT_GE(delta, lim.lo[j] - 1e-9) << k << " " << j;
       EXPECT_LE(delta, lim.hi[j] + 1e-9) << k << " " << j;
       some_range_active = some_range_active || delta > lim.hi[j] - 1e-6 || delta < lim.lo[j] + 1e-6;

@@ -18,8 +18,8 @@
 /// bounds both the rates (every instant: μ is constant over a sample) and the ranges (every
 /// instant: δ is linear over a sample). P is the DARE's solution (DareSolver), so with no
 /// active constraint the first move is the infinite-horizon discrete LQR's, μ_0 = −K_d z̄_0.
-/// The QP (QpSolver) keeps one sparsity pattern for the whole run and is warm-started from the
-/// previous solve. A QP that does not end `solved` is counted and replaced by the fallback
+/// The QP (QpSolver; by default condensed to the moves, QpKktForm::kCondensed) keeps one
+/// sparsity pattern for the whole run and is warm-started from the previous solve. A QP that does not end `solved` is counted and replaced by the fallback
 /// move: −K_d z̄_0 clipped to the rate limits and to what keeps δ in range after the sample.
 
 #include <array>
@@ -36,6 +36,17 @@
 
 namespace icestab {
 
+/// The LTV-MPC's default QP options: the condensed QP (kkt_form = kCondensed) and steps
+/// that go 0.9999 of the way to the boundary instead of the core's 0.99 (step_fraction):
+/// warm-started from the previous sample's plan the interior-point method then needs ~3
+/// iterations per QP instead of ~5.7 (docs/performance.md, "The QP condensed to its moves").
+inline QpOptions LtvMpcQpOptions() {
+  QpOptions o;
+  o.kkt_form = QpKktForm::kCondensed;
+  o.step_fraction = 0.9999;
+  return o;
+}
+
 struct LtvMpcOptions {
   /// Np: moves over the horizon (default 30: 3 s at the 0.1 s simulation step).
   int horizon_steps = 30;
@@ -51,7 +62,12 @@ struct LtvMpcOptions {
   double elevator_max_rad = std::numeric_limits<double>::quiet_NaN();
   double throttle_min = std::numeric_limits<double>::quiet_NaN();
   double throttle_max = std::numeric_limits<double>::quiet_NaN();
-  QpOptions qp;
+  /// The QP's options (LtvMpcQpOptions); its kkt_form chooses the QP itself: kCondensed (the
+  /// default) solves it over the moves alone (BuildCondensedMpcQp), kAugmented and
+  /// kNormalEquations over moves and predicted states (BuildLinearMpcQp) — the same plan to
+  /// the QP's tolerance, the condensed one 3× faster (docs/controller.md, "How the QP is
+  /// solved").
+  QpOptions qp = LtvMpcQpOptions();
   DareOptions dare;
   /// "" when valid (limits consistent, horizon ≥ 1, sample ≥ 0), else the first problem.
   std::string Validate() const;
@@ -110,7 +126,10 @@ class LtvMpcController {
   const DareResult& dare() const { return dare_.result(); }
   const DareGainMatrix& gain() const { return K_; }          ///< K_d of the current design
   const QpResult& qp_result() const { return qp_.result(); }
-  const QpProblem& qp_problem() const { return problem_; }
+  /// The QP of the last move (over μ alone in the condensed form, docs/controller.md).
+  const QpProblem& qp_problem() const {
+    return options_.qp.kkt_form == QpKktForm::kCondensed ? condensed_.problem : problem_;
+  }
   const MpcLimits& limits() const { return limits_; }
   const LtvMpcOptions& options() const { return options_; }
   const LoopDesign& servo_model() const { return servo_design_; }  ///< Ā, B̄, Q, R only
@@ -123,6 +142,7 @@ class LtvMpcController {
 
  private:
   void ScaleBounds();  // the problem's bounds for the scaled variables of the current Λ
+  void PrepareCondensed();  // the condensed QP for this move (kkt_form kCondensed)
 
   LtvMpcOptions options_;
   ArsLqrController servo_;  // the servo augmentation, Λ and z̄ (never designs)
@@ -135,7 +155,8 @@ class LtvMpcController {
   DareSolver dare_;
   DareGainMatrix K_;
   LinearMpcData data_;  // the prediction model [z̄; δ] (sized once)
-  QpProblem problem_;
+  QpProblem problem_;          // the QP over [μ, z̄, δ] (augmented, normal-equations forms)
+  CondensedMpcQp condensed_;  // the QP over μ alone (the condensed form)
   QpSolver qp_;
   bool built_ = false;   // problem_ built (first Move)
   bool fresh_ = false;   // data_ changed since problem_'s matrices were written
