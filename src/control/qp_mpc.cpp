@@ -251,11 +251,10 @@ CondensedMpcQp BuildCondensedMpcQp(const LinearMpcData& data, const VectorXd& x0
   // Work arrays of the value update (sized once).
   c.power.assign(np + 1, MatrixXd::Zero(nx, nx));
   c.e.assign(np, MatrixXd::Zero(nx, nu));
-  c.gamma = MatrixXd::Zero(np * nx, n);
-  c.weighted_gamma = MatrixXd::Zero(np * nx, n);
-  c.weighted_power = MatrixXd::Zero(np * nx, nx);
+  c.w.assign(np, MatrixXd::Zero(nx, nx));
+  c.t.assign(np, MatrixXd::Zero(nx, nu));
+  c.aw = MatrixXd::Zero(nx, nx);
   c.hessian = MatrixXd::Zero(n, n);
-  c.s_gamma = MatrixXd::Zero(nu, n);
   c.g_x0 = MatrixXd::Zero(n, nx);
   c.free_response = MatrixXd::Zero(np * nx, nx);
   c.free = VectorXd::Zero(np * nx);
@@ -331,34 +330,43 @@ void UpdateCondensedMpcMatrices(const LinearMpcData& data, CondensedMpcQp* c) {
   c->power[0].setIdentity();
   for (int k = 1; k <= np; ++k) c->power[k].noalias() = data.A * c->power[k - 1];
   for (int m = 0; m < np; ++m) c->e[m].noalias() = c->power[m] * data.B;
-  // Γ (x_1 … x_Np stacked over z) and the weighted Q̄Γ, Q̄·[A; …; A^Np] (Q̄ = diag(Q, …, Q, P)).
-  for (int k = 1; k <= np; ++k) {
-    for (int j = 0; j < k; ++j) c->gamma.block((k - 1) * nx, j * nu, nx, nu) = c->e[k - 1 - j];
-    const MatrixXd& w = k == np ? data.P : data.Q;
-    c->weighted_gamma.middleRows((k - 1) * nx, nx).noalias() =
-        w * c->gamma.middleRows((k - 1) * nx, nx);
-    c->free_response.middleRows((k - 1) * nx, nx) = c->power[k];
-    c->weighted_power.middleRows((k - 1) * nx, nx).noalias() = w * c->power[k];
+  for (int k = 1; k <= np; ++k) c->free_response.middleRows((k - 1) * nx, nx) = c->power[k];
+  // The states' weights seen from step j: W_j = Σ_{m≥0} (A')^m Q_{j+1+m} A^m (Q_Np = P), by
+  // the backward recursion W_{Np−1} = P, W_j = Q + A'·W_{j+1}·A; T_j = W_j·B.
+  c->w[np - 1] = data.P;
+  for (int j = np - 2; j >= 0; --j) {
+    c->aw.noalias() = data.A.transpose() * c->w[j + 1];
+    c->w[j].noalias() = c->aw * data.A;
+    c->w[j] += data.Q;
   }
-  // H = 2·(Γ'Q̄Γ + R̄ + the cross terms), g = g_x0·x0.
-  c->hessian.noalias() = 2.0 * c->gamma.transpose() * c->weighted_gamma;
-  c->g_x0.noalias() = 2.0 * c->gamma.transpose() * c->weighted_power;
-  for (int k = 0; k < np; ++k) c->hessian.block(k * nu, k * nu, nu, nu) += 2.0 * data.R;
-  if (c->has_cross_term) {
-    // 2·x_k'S·u_k: x_0 = x0 (k = 0), else A^k·x0 + Γ_k·z.
-    c->g_x0.topRows(nu).noalias() += 2.0 * data.S.transpose();
-    for (int k = 1; k < np; ++k) {
-      c->s_gamma.noalias() = data.S.transpose() * c->gamma.middleRows((k - 1) * nx, nx);
-      c->hessian.middleRows(k * nu, nu) += 2.0 * c->s_gamma;
-      c->hessian.middleCols(k * nu, nu) += 2.0 * c->s_gamma.transpose();
-      c->g_x0.middleRows(k * nu, nu).noalias() += 2.0 * data.S.transpose() * c->power[k];
+  for (int j = 0; j < np; ++j) c->t[j].noalias() = c->w[j] * data.B;
+  // H's blocks i ≤ j: ∂²J/∂u_i∂u_j = 2·Σ_{k>j} E_{k−1−i}'Q_k E_{k−1−j} = 2·E_{j−i}'·T_j, plus
+  // 2R (i = j) or the cross term 2·E_{j−1−i}'·S of 2·x_j'S·u_j (i < j).
+  for (int j = 0; j < np; ++j) {
+    for (int i = 0; i <= j; ++i) {
+      auto block = c->hessian.block(i * nu, j * nu, nu, nu);
+      block.noalias() = 2.0 * c->e[j - i].transpose() * c->t[j];
+      if (i == j) {
+        block += 2.0 * data.R;
+      } else if (c->has_cross_term) {
+        block.noalias() += 2.0 * c->e[j - 1 - i].transpose() * data.S;
+      }
+    }
+  }
+  // g = g_x0·x0: ∂J/∂u_i at z = 0 is 2·Σ_{k>i} E_{k−1−i}'Q_k A^k x0 + 2·S'A^i x0
+  // = 2·(T_i'·A^{i+1} + S'·A^i)·x0.
+  for (int i = 0; i < np; ++i) {
+    c->g_x0.middleRows(i * nu, nu).noalias() = 2.0 * c->t[i].transpose() * c->power[i + 1];
+    if (c->has_cross_term) {
+      c->g_x0.middleRows(i * nu, nu).noalias() += 2.0 * data.S.transpose() * c->power[i];
     }
   }
   QpSparseMatrix& h = c->problem.H;
   for (int j = 0; j < n; ++j) {
     for (QpSparseMatrix::InnerIterator it(h, j); it; ++it) {
-      const auto i = it.row();
-      it.valueRef() = 0.5 * (c->hessian(i, j) + c->hessian(j, i));
+      const auto i = it.row();  // ≤ j: upper blocks, symmetrized within the diagonal ones
+      it.valueRef() = i / nu == j / nu ? 0.5 * (c->hessian(i, j) + c->hessian(j, i))
+                                       : c->hessian(i, j);
     }
   }
   // The state rows' entries: row of state s at step k, column of input i at step j.

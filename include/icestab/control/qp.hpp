@@ -269,8 +269,8 @@ struct CondensedMpcQp {
   Eigen::VectorXd state_lower, state_upper;
   // Work of the value update and the initial state (sized once by the builder).
   MpcPattern::Mask a_pattern, b_pattern;
-  std::vector<Eigen::MatrixXd> power, e;
-  Eigen::MatrixXd gamma, weighted_gamma, weighted_power, hessian, s_gamma;
+  std::vector<Eigen::MatrixXd> power, e, w, t;
+  Eigen::MatrixXd aw, hessian;
   Eigen::VectorXd free;
 };
 
