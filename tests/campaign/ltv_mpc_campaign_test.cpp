@@ -43,17 +43,24 @@ std::string MpcCampaignText(const std::string& controller_keys) {
          "[record]\nframe = 0\n";
 }
 
-TEST(LtvMpcCampaign, EveryStepOfEveryRunIsWithinEveryLimit) {
-  std::string text = MpcCampaignText(
-      "elevator_rate_limit_deg_s = 2.0\nthrottle_rate_limit_per_s = 0.02\nhorizon_steps = 20\n");
-  text.replace(text.find("frame = 0"), 9, "frozen = \"none\"\ntimeseries = \"all\"");
-  const icestab::Campaign c = LoadCampaign(Write("mpc_limits.toml", text));
-  const fs::path out = icestab::testing::TempDir() / "mpc_limits_out";
+// Writes the campaign `text` as NAME.toml, runs it on two threads into a fresh NAME_out and
+// returns that folder.
+fs::path RunInto(const std::string& text, const std::string& name) {
+  const icestab::Campaign c = LoadCampaign(Write(name + ".toml", text));
+  const fs::path out = icestab::testing::TempDir() / (name + "_out");
   fs::remove_all(out);
   EngineOptions o;
   o.out = out;
   o.threads = 2;
   RunCampaign(c, o);
+  return out;
+}
+
+TEST(LtvMpcCampaign, EveryStepOfEveryRunIsWithinEveryLimit) {
+  std::string text = MpcCampaignText(
+      "elevator_rate_limit_deg_s = 2.0\nthrottle_rate_limit_per_s = 0.02\nhorizon_steps = 20\n");
+  text.replace(text.find("frame = 0"), 9, "frozen = \"none\"\ntimeseries = \"all\"");
+  const fs::path out = RunInto(text, "mpc_limits");
   const CsvTable runs = CsvTable::Read(out / "runs.csv");
   ASSERT_EQ(runs.records().size(), 9u);
   const double lo[2] = {-5.0 * kDeg, 0.0}, hi[2] = {5.0 * kDeg, 1.0};
@@ -104,13 +111,7 @@ TEST(LtvMpcCampaign, QpFormsFlyTheSameFlights) {
                                        std::string(forms[f]) + "\"\n");
     text.replace(text.find("count = 3"), 9, "count = 1");
     text.replace(text.find("frame = 0"), 9, "frozen = \"none\"");
-    const icestab::Campaign c = LoadCampaign(Write("mpc_forms.toml", text));
-    const fs::path out = icestab::testing::TempDir() / "mpc_forms_out";
-    fs::remove_all(out);
-    EngineOptions o;
-    o.out = out;
-    o.threads = 2;
-    RunCampaign(c, o);
+    const fs::path out = RunInto(text, "mpc_forms");
     const CsvTable runs = CsvTable::Read(out / "runs.csv");
     ASSERT_EQ(runs.records().size(), 3u);
     for (std::size_t r = 0; r < runs.records().size(); ++r) {
