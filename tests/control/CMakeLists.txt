@@ -47,7 +47,9 @@ icestab_add_test(NAME discrete_lqr_test
   LIBS icestab_control icestab_alloc_counter)
 
 # LTV-MPC: the unconstrained first move against the discrete LQR of ARS-LQR's servo model,
-# limits over the plan, the fallback, no allocation.
+# limits over the plan, the fallback, no allocation, the SuiteSparse calls.
 icestab_add_test(NAME ltv_mpc_test
   SOURCES ltv_mpc_test.cpp
   LIBS icestab_control icestab_test_support icestab_alloc_counter)
+# Counts the SuiteSparse factorizations the LTV-MPC's QPs make (linked with --wrap).
+target_link_options(ltv_mpc_test PRIVATE "LINKER:--wrap=ldl_numeric,--wrap=amd_order")

@@ -18,6 +18,30 @@
 #include "support/alloc_counter.hpp"
 #include "support/test_aircraft.hpp"
 
+// The test binary is linked with --wrap for these SuiteSparse entry points
+// (tests/control/CMakeLists.txt): every call the library makes is counted here.
+extern "C" {
+int __real_ldl_numeric(int, int*, int*, double*, int*, int*, int*, int*, double*, double*, double*,
+                       int*, int*, int*, int*);
+int __real_amd_order(int, const int*, const int*, int*, double*, double*);
+}
+namespace {
+int g_ldl_numeric_calls = 0;
+int g_amd_order_calls = 0;
+}  // namespace
+extern "C" {
+int __wrap_ldl_numeric(int n, int* ap, int* ai, double* ax, int* lp, int* parent, int* lnz, int* li,
+                       double* lx, double* d, double* y, int* pattern, int* flag, int* p,
+                       int* pinv) {
+  ++g_ldl_numeric_calls;
+  return __real_ldl_numeric(n, ap, ai, ax, lp, parent, lnz, li, lx, d, y, pattern, flag, p, pinv);
+}
+int __wrap_amd_order(int n, const int* ap, const int* ai, int* p, double* control, double* info) {
+  ++g_amd_order_calls;
+  return __real_amd_order(n, ap, ai, p, control, info);
+}
+}
+
 namespace icestab {
 
 // gtest prints a test's parameter by this (found by argument-dependent lookup).
@@ -207,6 +231,31 @@ TEST_P(LtvMpc, RedesignAndMoveAllocateNothingAfterTheFirstMove) {
   EXPECT_EQ(solved, 6);
   EXPECT_EQ(allocations, 0u);
   EXPECT_EQ(mpc.qp_result().factorizations.symbolic, 0);  // one pattern for the run
+}
+
+// Every KKT factorization of every form the LTV-MPC's QPs use is a SuiteSparse call: the
+// wrapped ldl_numeric counts what QpResult reports, over redesigns and moves, and the pattern
+// is ordered by AMD once.
+TEST_P(LtvMpc, KktFactorizationsAreSuiteSparseCalls) {
+  ArsLqrOptions design;
+  design.weights = PaperClimbWeights();
+  const LinearizationPoints& p = Points();
+  LtvMpcController mpc(Options(), design, p.clean.A, p.clean.B, AircraftLimits(), 0.1);
+  g_ldl_numeric_calls = g_amd_order_calls = 0;
+  int reported = 0, iterations = 0;
+  for (int k = 0; k < 6; ++k) {
+    const Linearization& lin = k % 2 ? p.iced : p.clean;
+    ASSERT_TRUE(mpc.Redesign(lin.A, lin.B));
+    const MpcMove& m = mpc.Move(SmallState(1e-2 * (k + 1)), p.trim.u);
+    ASSERT_EQ(m.source, MpcMoveSource::kQp);
+    EXPECT_EQ(mpc.qp_result().kkt_form, GetParam());
+    reported += mpc.qp_result().factorizations.numeric;
+    iterations += mpc.qp_result().iterations;
+  }
+  EXPECT_EQ(g_amd_order_calls, 1);  // one pattern for the run
+  EXPECT_EQ(g_ldl_numeric_calls, reported);
+  EXPECT_GE(reported, iterations);  // at least one per iteration
+  EXPECT_GT(iterations, 0);
 }
 
 TEST_P(LtvMpc, OptionsAndLimitsAreValidated) {
