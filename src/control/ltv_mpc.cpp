@@ -146,16 +146,26 @@ bool LtvMpcController::Redesign(const StateMatrix& A, const InputMatrix& B) {
   return true;
 }
 
+void LtvMpcController::ScaleRateBounds(QpProblem* problem) const {
+  // Bounds on the scaled variables: ũ_k = e^{ΛkT} μ_k (docs/controller.md).
+  constexpr int nu = kNumControls;
+  for (int k = 0; k < options_.horizon_steps; ++k) {
+    const double scale_u = std::exp(lambda_ * T_ * k);
+    for (int j = 0; j < nu; ++j) {
+      problem->l[k * nu + j] = -limits_.rate[j] * scale_u;
+      problem->u[k * nu + j] = limits_.rate[j] * scale_u;
+    }
+  }
+}
+
 void LtvMpcController::ScaleBounds() {
-  // Bounds on the scaled variables: ũ_k = e^{ΛkT} μ_k, δ̃_k = e^{ΛkT} δ_k (docs/controller.md).
+  // The rates, then δ̃_{k+1} = e^{Λ(k+1)T} δ_{k+1} (docs/controller.md).
+  ScaleRateBounds(&problem_);
   const int np = options_.horizon_steps;
   constexpr int nu = kNumControls;
   for (int k = 0; k < np; ++k) {
-    const double scale_u = std::exp(lambda_ * T_ * k);
     const double scale_x = std::exp(lambda_ * T_ * (k + 1));
     for (int j = 0; j < nu; ++j) {
-      problem_.l[k * nu + j] = -limits_.rate[j] * scale_u;
-      problem_.u[k * nu + j] = limits_.rate[j] * scale_u;
       const int row = 2 * np * nu + k * nu + j;  // δ_{k+1}'s rows
       problem_.l[row] = limits_.lo[j] * scale_x;
       problem_.u[row] = limits_.hi[j] * scale_x;
@@ -214,7 +224,6 @@ const MpcMove& LtvMpcController::Move(const LoopVector& zbar, const ControlVecto
 // The QP condensed to its inputs (QpKktForm::kCondensed; docs/controller.md): built at the
 // first move, its matrices rewritten in place after each redesign, its bounds scaled for Λ.
 void LtvMpcController::PrepareCondensed() {
-  const int np = options_.horizon_steps;
   constexpr int nu = kNumControls;
   const int nx = nz_ + nu;
   if (!built_) {
@@ -231,14 +240,8 @@ void LtvMpcController::PrepareCondensed() {
     UpdateCondensedMpcMatrices(data_, &condensed_);
   }
   if (fresh_) {
-    // Bounds of the scaled variables: μ̃_k = e^{ΛkT} μ_k, δ̃_k = e^{ΛkT} δ_k.
-    for (int k = 0; k < np; ++k) {
-      const double scale_u = std::exp(lambda_ * T_ * k);
-      for (int j = 0; j < nu; ++j) {
-        condensed_.problem.l[k * nu + j] = -limits_.rate[j] * scale_u;
-        condensed_.problem.u[k * nu + j] = limits_.rate[j] * scale_u;
-      }
-    }
+    // Bounds of the scaled variables: the rates, then δ̃_k = e^{ΛkT} δ_k.
+    ScaleRateBounds(&condensed_.problem);
     for (std::size_t r = 0; r < condensed_.state_row_index.size(); ++r) {
       const int index = condensed_.state_row_index[r];
       const int k = index / nx + 1, j = index % nx - nz_;  // the row of δ_{k}, control j

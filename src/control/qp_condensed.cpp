@@ -135,11 +135,9 @@ bool CondensedHessian::Factor(const std::vector<double>& kx, double w_max) {
   std::fill(mx_.begin(), mx_.end(), 0.0);
   for (std::size_t k = 0; k < phi_src_.size(); ++k) mx[phi_dst_[k]] += kx[phi_src_[k]];
   const double e_min = 1.0 / w_max;
-  capped_ = 0;
   for (int r = 0; r < q_; ++r) {
     const double e = -kx[e_src_[r]];
     if (!(e > 0.0)) return false;  // K's lower-right block must be negative
-    if (e < e_min) ++capped_;
     const double w = 1.0 / std::max(e, e_min);
     w_[r] = w;
     const int first = row_start_[r], count = row_start_[r + 1] - first;

@@ -41,9 +41,6 @@ class CondensedHessian {
   /// x = K_c⁻¹·rhs (nk entries each) with the last factor. Allocates nothing.
   void Solve(const double* rhs, double* x);
 
-  /// Rows capped at the last Factor (W_r below 1/E_r).
-  int capped_rows() const { return capped_; }
-
  private:
   int n_ = 0;
   int q_ = 0;  // rows of C_b
@@ -54,7 +51,6 @@ class CondensedHessian {
   std::vector<int> phi_src_, phi_dst_, row_start_, row_src_, row_col_, pair_start_, pair_dst_,
       e_src_;
   std::vector<double> w_, row_value_;  // W per row; C_b's entries (row_src_'s order)
-  int capped_ = 0;
   // M in AMD's order (perm_[k]: the variable at position k), upper triangle, CSC; its LDL'.
   std::vector<int> perm_, mp_, mi_, lp_, parent_, lnz_, flag_, pattern_, li_;
   std::vector<double> mx_, lx_, diag_, work_, b_;

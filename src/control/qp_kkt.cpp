@@ -153,9 +153,11 @@ void KktSystem::LoadValues(const QpProblem& pr) {
   for (std::size_t k = 0; k < simple_row_.size(); ++k) {
     simple_value_[k] = pr.C.valuePtr()[simple_entry_[k]];
   }
-  double h_scale = 1.0;
-  for (int i = 0; i < n_; ++i) h_scale = std::max(h_scale, std::abs(kbase_[diag_pos_[i]]));
-  weight_cap_ = weight_cap_relative_ * h_scale;
+  if (form_ == QpKktForm::kCondensed) {
+    double h_scale = 1.0;
+    for (int i = 0; i < n_; ++i) h_scale = std::max(h_scale, std::abs(kbase_[diag_pos_[i]]));
+    weight_cap_ = weight_cap_relative_ * h_scale;
+  }
 }
 
 bool KktSystem::Factor(const Eigen::VectorXd& d) {

@@ -54,9 +54,6 @@ class KktSystem {
   /// (QpOptions::condensed_weight_cap; read at LoadValues).
   void SetWeightCap(double relative) { weight_cap_relative_ = relative; }
 
-  /// Rows whose weight the condensed form capped at the last Factor (0 in the other forms).
-  int capped_rows() const { return form_ == QpKktForm::kCondensed ? condensed_.capped_rows() : 0; }
-
   /// Forms K(d) for the row weights d (m entries; those of bounded rows > 0) and factors it.
   /// Allocates nothing. Returns false on a zero pivot or a factor of the wrong inertia (the
   /// pivots of z positive, all others negative).

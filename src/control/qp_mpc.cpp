@@ -239,7 +239,7 @@ CondensedMpcQp BuildCondensedMpcQp(const LinearMpcData& data, const VectorXd& x0
   c.a_pattern = pattern != nullptr ? pattern->a : MpcPattern::Mask(data.A.array() != 0.0);
   c.b_pattern = pattern != nullptr ? pattern->b : MpcPattern::Mask(data.B.array() != 0.0);
   // Structural pattern of A^m·B: boolean powers of A's and B's nonzeros.
-  std::vector<Eigen::Array<bool, Eigen::Dynamic, Eigen::Dynamic>> e_pattern(np);
+  std::vector<MpcPattern::Mask> e_pattern(np);
   {
     const MatrixXd a = c.a_pattern.cast<double>();
     MatrixXd reach = c.b_pattern.cast<double>();
@@ -256,8 +256,6 @@ CondensedMpcQp BuildCondensedMpcQp(const LinearMpcData& data, const VectorXd& x0
   c.aw = MatrixXd::Zero(nx, nx);
   c.hessian = MatrixXd::Zero(n, n);
   c.g_x0 = MatrixXd::Zero(n, nx);
-  c.free_response = MatrixXd::Zero(np * nx, nx);
-  c.free = VectorXd::Zero(np * nx);
   // H: every entry of the upper triangle (dense); values below.
   std::vector<Triplet> t;
   for (int j = 0; j < n; ++j) {
@@ -330,7 +328,6 @@ void UpdateCondensedMpcMatrices(const LinearMpcData& data, CondensedMpcQp* c) {
   c->power[0].setIdentity();
   for (int k = 1; k <= np; ++k) c->power[k].noalias() = data.A * c->power[k - 1];
   for (int m = 0; m < np; ++m) c->e[m].noalias() = c->power[m] * data.B;
-  for (int k = 1; k <= np; ++k) c->free_response.middleRows((k - 1) * nx, nx) = c->power[k];
   // The states' weights seen from step j: W_j = Σ_{m≥0} (A')^m Q_{j+1+m} A^m (Q_Np = P), by
   // the backward recursion W_{Np−1} = P, W_j = Q + A'·W_{j+1}·A; T_j = W_j·B.
   c->w[np - 1] = data.P;
@@ -387,13 +384,13 @@ void SetCondensedMpcInitialState(const LinearMpcData& data, const VectorXd& x0,
                                  const VectorXd& u_prev, CondensedMpcQp* c) {
   QpProblem& qp = c->problem;
   qp.g.noalias() = c->g_x0 * x0;
-  c->free.noalias() = c->free_response * x0;
   for (int i = 0; i < c->nu; ++i) {
     qp.l[c->first_rate_row + i] = data.du_min[i] + u_prev[i];
     qp.u[c->first_rate_row + i] = data.du_max[i] + u_prev[i];
   }
   for (std::size_t r = 0; r < c->state_row_index.size(); ++r) {
-    const double f = c->free[c->state_row_index[r]];
+    const int index = c->state_row_index[r];  // state s of x_k: its free response A^k·x0
+    const double f = c->power[index / c->nx + 1].row(index % c->nx).dot(x0);
     const auto row = static_cast<Eigen::Index>(c->first_state_row + r);
     qp.l[row] = c->state_lower[static_cast<Eigen::Index>(r)] - f;
     qp.u[row] = c->state_upper[static_cast<Eigen::Index>(r)] - f;

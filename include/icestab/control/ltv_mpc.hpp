@@ -19,8 +19,9 @@
 /// instant: δ is linear over a sample). P is the DARE's solution (DareSolver), so with no
 /// active constraint the first move is the infinite-horizon discrete LQR's, μ_0 = −K_d z̄_0.
 /// The QP (QpSolver; by default condensed to the moves, QpKktForm::kCondensed) keeps one
-/// sparsity pattern for the whole run and is warm-started from the previous solve. A QP that does not end `solved` is counted and replaced by the fallback
-/// move: −K_d z̄_0 clipped to the rate limits and to what keeps δ in range after the sample.
+/// sparsity pattern for the whole run and is warm-started from the previous solve. A QP that
+/// does not end `solved` is counted and replaced by the fallback move: −K_d z̄_0 clipped to the
+/// rate limits and to what keeps δ in range after the sample.
 
 #include <array>
 #include <limits>
@@ -142,6 +143,8 @@ class LtvMpcController {
 
  private:
   void ScaleBounds();  // the problem's bounds for the scaled variables of the current Λ
+  // The rate rows' bounds (C's first Np·nu rows in both QPs) scaled for the current Λ.
+  void ScaleRateBounds(QpProblem* problem) const;
   void PrepareCondensed();  // the condensed QP for this move (kkt_form kCondensed)
 
   LtvMpcOptions options_;

@@ -260,7 +260,6 @@ struct CondensedMpcQp {
   int nx = 0, nu = 0, horizon = 0;
   bool has_cross_term = false;
   Eigen::MatrixXd g_x0;           ///< n×nx: g = g_x0·x0
-  Eigen::MatrixXd free_response;  ///< Np·nx × nx: [A; A²; …; A^Np]
   int first_rate_row = 0;         ///< row of C of u_0's rate bound
   int first_state_row = 0;        ///< first state-bound row of C
   std::vector<int> state_row_index;  ///< per state-bound row: its state in the stacked x_1…x_Np
@@ -269,9 +268,8 @@ struct CondensedMpcQp {
   Eigen::VectorXd state_lower, state_upper;
   // Work of the value update and the initial state (sized once by the builder).
   MpcPattern::Mask a_pattern, b_pattern;
-  std::vector<Eigen::MatrixXd> power, e, w, t;
+  std::vector<Eigen::MatrixXd> power, e, w, t;  // A^k (k ≤ Np), A^m·B, W_j, W_j·B
   Eigen::MatrixXd aw, hessian;
-  Eigen::VectorXd free;
 };
 
 /// Builds the condensed problem at x0, u_prev. `pattern`: the entries of A and B that later
@@ -282,7 +280,7 @@ CondensedMpcQp BuildCondensedMpcQp(const LinearMpcData& data, const Eigen::Vecto
                                    const Eigen::VectorXd& u_prev,
                                    const MpcPattern* pattern = nullptr);
 
-/// Rewrites H, g_x0, the free response and the state rows' entries from new A, B, Q, R, S, P
+/// Rewrites H, g_x0, the powers A^k and the state rows' entries from new A, B, Q, R, S, P
 /// of the same sizes (the pattern kept: an LTV sequence keeps the solver's analysis). Bounds
 /// and g are not touched (call SetCondensedMpcInitialState after it). Allocates nothing.
 /// @throws std::invalid_argument if the sizes differ from the build's or A or B has a
@@ -290,7 +288,7 @@ CondensedMpcQp BuildCondensedMpcQp(const LinearMpcData& data, const Eigen::Vecto
 void UpdateCondensedMpcMatrices(const LinearMpcData& data, CondensedMpcQp* condensed);
 
 /// Rewrites g, the first rate rows' and the state rows' bounds (state_lower/upper minus the
-/// free response) for a new x0, u_prev. Allocates nothing.
+/// free response A^k·x0 of their state) for a new x0, u_prev. Allocates nothing.
 void SetCondensedMpcInitialState(const LinearMpcData& data, const Eigen::VectorXd& x0,
                                  const Eigen::VectorXd& u_prev, CondensedMpcQp* condensed);
 
